@@ -1,0 +1,64 @@
+"""Statics: the closed-form cable calculation, the FE equilibrium against it, wire sag."""
+import math
+
+import numpy as np
+import pytest
+
+import warpcat
+from warpcat.model.classical import cable
+from warpcat.verification import check_sag
+
+
+def test_cable_uniform_load_is_the_parabola():
+    L, H, w = 55.0, 16000.0, 10.6
+    x = np.linspace(0, L, 111)
+    z, on_held = cable([0, L], [0, 0], w, H, [], [], x)
+    assert np.allclose(z, -w * x * (L - x) / (2 * H), atol=1e-12)
+    assert np.allclose(on_held, [w * L / 2, w * L / 2])
+
+
+def test_cable_point_load_and_inclined_chord():
+    L, H, P = 40.0, 20000.0, 300.0
+    z, on_held = cable([0, L], [0.0, 0.5], 0.0, H, [10.0], [P], [10.0, 20.0])
+    # simple-beam moment under the load: P a b / L; chord height 0.5 * 10/40
+    assert z[0] == pytest.approx(0.125 - P * 10 * 30 / L / H, abs=1e-12)
+    # vertical loads on the held points balance the point load
+    assert on_held.sum() == pytest.approx(P, rel=1e-12)
+
+
+def test_cable_piecewise_tension_matches_two_subcables():
+    # H changes on [10, 30]: integrate V/H exactly -> slope jumps by the tension ratio
+    z, _ = cable([0, 40], [0, 0], 5.0, 1000.0, [], [], np.linspace(0, 40, 401), [10.0, 30.0], [-500.0])
+    assert np.isfinite(z).all() and abs(z[0]) < 1e-12 and abs(z[-1]) < 1e-12
+    # symmetric, and sagging more than with constant tension
+    assert np.allclose(z, z[::-1], atol=1e-9)
+    assert z[200] < -5.0 * 40 ** 2 / (8 * 1000.0)
+
+
+def test_benchmark_droppers_match_closed_form_within_1mm():
+    case = warpcat.load_case("benchmark-55m")
+    st = warpcat.statics(case)
+    classical = st.classical.dropper_length_m.reshape(st.dropper_lengths_m.shape)
+    assert np.max(np.abs(st.dropper_lengths_m - classical)) < 1e-3
+    # the contact wire passes through its design height at every dropper
+    assert np.max(np.abs(st.contact_height_at_droppers_m - st.design_height_at_droppers_m)) < 1e-5
+    assert st.residual_N < 1e-3
+    # the restated benchmark dropper lengths (Bruni et al. 2015), middle span [m]
+    restated = [1.017, 0.896, 0.810, 0.758, 0.741, 0.758, 0.810, 0.896, 1.017]
+    assert np.allclose(st.dropper_lengths_m[4], restated, atol=3e-3)
+
+
+def test_stitched_statics_converges_to_the_design_heights():
+    case = warpcat.load_case("wuguang").with_overrides({"catenary.spans": 5, "evaluation.analysis_spans": [2, 3],
+                                                        "scenario.element_length_m": 0.5})
+    st = warpcat.statics(case)
+    assert np.max(np.abs(st.contact_height_at_droppers_m - st.design_height_at_droppers_m)) < 1e-5
+    classical = st.classical.dropper_length_m.reshape(st.dropper_lengths_m.shape)
+    assert np.max(np.abs(st.dropper_lengths_m - classical)) < 1e-3
+    assert (st.dropper_forces_N > 0).all()
+
+
+def test_wire_sag_against_catenary_formula():
+    (c,) = check_sag()
+    assert c.passed, c.as_dict()
+    assert c.rel_error < 1e-5

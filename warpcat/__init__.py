@@ -1,0 +1,34 @@
+"""warpcat: batched pantograph-catenary simulation on NVIDIA Warp.
+
+Public API: :func:`load_case`, :func:`statics`, :func:`simulate`, :func:`evaluate`.
+"""
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+from warpcat.spec.load import load_case, shipped_cases  # noqa: E402
+from warpcat.spec.case import Case  # noqa: E402
+
+
+def statics(case):
+    """Static equilibrium of a case: :class:`warpcat.model.statics.Statics` (dropper lengths etc.)."""
+    from warpcat.model.statics import solve_statics
+
+    return solve_statics(case)
+
+
+def simulate(cases_or_case, speed_kmh=None, device="cpu", progress=None):
+    """Simulate a case or a batch of cases; see :func:`warpcat.engine.simulate`."""
+    from warpcat.engine import simulate as _simulate
+
+    return _simulate(cases_or_case, speed_kmh=speed_kmh, device=device, progress=progress)
+
+
+def evaluate(result, window=None, lowpass_hz=None, filter_order=None, criteria=None):
+    """EN 50317/50318 statistics per variant and pantograph; see :func:`warpcat.analysis.evaluate`."""
+    from warpcat.analysis import evaluate as _evaluate
+
+    return _evaluate(result, window=window, lowpass_hz=lowpass_hz, filter_order=filter_order, criteria=criteria)
+
+
+__all__ = ["load_case", "shipped_cases", "Case", "statics", "simulate", "evaluate", "__version__"]

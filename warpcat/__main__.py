@@ -1,0 +1,5 @@
+import sys
+
+from warpcat.cli import main
+
+sys.exit(main())

@@ -1,0 +1,308 @@
+"""Contact-force quality criteria (EN 50367 / EN 50119, as quoted by the seed paper).
+
+The limits live in ``warpcat/cases/criteria.toml``::
+
+    target_mean_force = "0.00097*v_kmh**2 + 70"   # N, AC lines (EN 50367)
+    max_std_fraction_of_mean = 0.3                # sigma < 0.3 * Fm
+    max_stat_force_N = 350.0                      # Fm + 3 sigma < 350 N (v > 230 km/h)
+    min_stat_force_N = 0.0                        # Fm - 3 sigma > 0
+    max_uplift_at_locating_point_mm = 120.0       # d_up <= 120 mm
+    max_pantograph_vertical_range_mm = 80.0       # Delta z <= 80 mm
+    max_arcing_rate_percent = 0.2                 # NQ <= 0.2 % (loss of contact in simulation)
+
+The target-mean formula is parsed with :mod:`ast` and evaluated by a tiny
+interpreter that accepts only numbers, the name ``v_kmh``, ``+ - * / **`` and
+parentheses: nothing from the file is ever passed to ``eval``.
+"""
+from __future__ import annotations
+
+import ast
+import operator
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "load_criteria",
+    "parse_formula",
+    "evaluate_formula",
+    "target_mean_force_N",
+    "check_criteria",
+    "STAT_MAX_MIN_SPEED_KMH",
+]
+
+#: Speed above which the file's Fm + 3 sigma < 350 N limit is stated [km/h]
+#: (criteria.toml comment "v > 230 km/h"); overridable by the optional key
+#: ``max_stat_force_min_speed_kmh``.
+STAT_MAX_MIN_SPEED_KMH = 230.0
+
+REQUIRED_KEYS = (
+    "target_mean_force",
+    "max_std_fraction_of_mean",
+    "max_stat_force_N",
+    "min_stat_force_N",
+    "max_uplift_at_locating_point_mm",
+    "max_pantograph_vertical_range_mm",
+    "max_arcing_rate_percent",
+)
+
+_MAX_FORMULA_CHARS = 200
+_BINOPS = {
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+    ast.Pow: operator.pow,
+}
+_UNARYOPS = {ast.UAdd: operator.pos, ast.USub: operator.neg}
+_VARIABLE = "v_kmh"
+
+
+def parse_formula(text: str) -> ast.Expression:
+    """Parse and validate a formula in ``v_kmh`` [km/h].
+
+    Allowed: int/float literals, the name ``v_kmh``, binary ``+ - * / **``, unary
+    ``+ -`` and parentheses.  Anything else (calls, attributes, other names,
+    subscripts, strings, ...) is rejected.
+
+    Parameters
+    ----------
+    text : the formula, e.g. ``"0.00097*v_kmh**2 + 70"``
+
+    Returns
+    -------
+    ast.Expression: the validated tree (for :func:`evaluate_formula`)
+
+    Raises
+    ------
+    ValueError : syntax error or a disallowed construct
+    """
+    if not isinstance(text, str):
+        raise ValueError(f"formula {text!r}: must be a string")
+    if len(text) > _MAX_FORMULA_CHARS:
+        raise ValueError(f"formula: longer than {_MAX_FORMULA_CHARS} characters")
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as exc:
+        raise ValueError(f"formula {text!r}: syntax error ({exc.msg})") from None
+
+    def check(node: ast.AST) -> None:
+        if isinstance(node, ast.Expression):
+            check(node.body)
+        elif isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
+            check(node.left)
+            check(node.right)
+        elif isinstance(node, ast.UnaryOp) and type(node.op) in _UNARYOPS:
+            check(node.operand)
+        elif isinstance(node, ast.Constant) and type(node.value) in (int, float):
+            pass
+        elif isinstance(node, ast.Name) and node.id == _VARIABLE and isinstance(node.ctx, ast.Load):
+            pass
+        else:
+            raise ValueError(
+                f"formula {text!r}: {type(node).__name__} "
+                f"{ast.unparse(node) if not isinstance(node, ast.Expression) else ''!r} not allowed; "
+                f"only numbers, the name {_VARIABLE}, + - * / ** and parentheses"
+            )
+
+    check(tree)
+    return tree
+
+
+def evaluate_formula(formula: str | ast.Expression, v_kmh):
+    """Evaluate a validated formula for speed(s) ``v_kmh`` [km/h].
+
+    Parameters
+    ----------
+    formula : formula text or the tree from :func:`parse_formula`
+    v_kmh : speed [km/h], scalar or array
+
+    Returns
+    -------
+    float or ndarray (float64), the formula's value (unit as the formula's, e.g. [N])
+    """
+    tree = parse_formula(formula) if isinstance(formula, str) else formula
+    v = np.asarray(v_kmh, dtype=float)
+
+    def ev(node: ast.AST):
+        if isinstance(node, ast.Expression):
+            return ev(node.body)
+        if isinstance(node, ast.BinOp):
+            return _BINOPS[type(node.op)](ev(node.left), ev(node.right))
+        if isinstance(node, ast.UnaryOp):
+            return _UNARYOPS[type(node.op)](ev(node.operand))
+        if isinstance(node, ast.Constant):
+            return np.float64(node.value)  # floats: no unbounded integer powers
+        if isinstance(node, ast.Name):
+            return v
+        raise ValueError(f"formula: {type(node).__name__} not allowed")  # pragma: no cover
+
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        out = np.asarray(ev(tree), dtype=float) * np.ones_like(v)
+    return float(out) if out.ndim == 0 else out
+
+
+def load_criteria(path: str | Path | None = None) -> dict:
+    """Read the criteria file [TOML].
+
+    Parameters
+    ----------
+    path : a TOML file; None reads the packaged ``warpcat/cases/criteria.toml``
+        (through :mod:`importlib.resources`)
+
+    Returns
+    -------
+    dict: the file's keys (limits in the units of their names: N, mm, %, -);
+    ``target_mean_force`` stays a string, validated by :func:`parse_formula`.
+
+    Raises
+    ------
+    ValueError : missing keys, non-numeric limits or a disallowed formula
+    FileNotFoundError : the file does not exist
+    """
+    if path is None:
+        text, where = _read_packaged()
+    else:
+        where = str(path)
+        text = Path(path).read_text(encoding="utf-8")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{where}: not valid TOML ({exc})") from None
+    missing = [k for k in REQUIRED_KEYS if k not in data]
+    if missing:
+        raise ValueError(f"{where}: missing criteria key(s): {', '.join(missing)}")
+    numeric = [k for k in REQUIRED_KEYS[1:] + ("max_stat_force_min_speed_kmh",) if k in data]
+    for k in numeric:
+        if isinstance(data[k], bool) or not isinstance(data[k], (int, float)):
+            raise ValueError(f"{where}: {k} = {data[k]!r}: must be a number")
+        data[k] = float(data[k])
+    try:
+        parse_formula(data["target_mean_force"])
+    except ValueError as exc:
+        raise ValueError(f"{where}: target_mean_force: {exc}") from None
+    data.setdefault("max_stat_force_min_speed_kmh", STAT_MAX_MIN_SPEED_KMH)
+    return data
+
+
+def _read_packaged() -> tuple[str, str]:
+    """Text and a label of the packaged criteria.toml."""
+    try:
+        from importlib.resources import files
+
+        res = files("warpcat.cases").joinpath("criteria.toml")
+        return res.read_text(encoding="utf-8"), "warpcat/cases/criteria.toml"
+    except (ImportError, FileNotFoundError, ModuleNotFoundError, TypeError, AttributeError):
+        # warpcat/__init__ not importable (or namespace-package quirks): same file by path
+        p = Path(__file__).resolve().parent.parent / "cases" / "criteria.toml"
+        return p.read_text(encoding="utf-8"), str(p)
+
+
+def target_mean_force_N(speed_kmh, criteria: dict | None = None):
+    """Target mean contact force of EN 50367 for AC lines, Fm(v) = 0.00097 v**2 + 70 [N].
+
+    Parameters
+    ----------
+    speed_kmh : train speed [km/h], scalar or array
+    criteria : dict from :func:`load_criteria`; None loads the packaged file
+
+    Returns
+    -------
+    float or ndarray: target mean force [N]
+    """
+    crit = load_criteria() if criteria is None else criteria
+    return evaluate_formula(crit["target_mean_force"], speed_kmh)
+
+
+def _flag(margin: float, strict: bool) -> bool:
+    """Pass flag from a margin (positive = inside): strict ``> 0`` or inclusive ``>= 0``; NaN fails."""
+    return bool(margin > 0.0) if strict else bool(margin >= 0.0)
+
+
+def check_criteria(stats: dict, speed_kmh: float, criteria: dict | None = None) -> dict:
+    """Check the EN 50367 / EN 50119 criteria for one pantograph and one speed.
+
+    Each criterion gives a pass flag and a margin in the statistic's unit, with the
+    sign convention **positive margin = inside the limit**:
+
+    ================================ ============================== ==========
+    key (``crit_...``)               margin                         pass if
+    ================================ ============================== ==========
+    ``std`` [N]                      0.3 Fm - sigma                 > 0 (strict)
+    ``stat_max`` [N]                 350 - (Fm + 3 sigma)           > 0 (strict)
+    ``stat_min`` [N]                 (Fm - 3 sigma) - 0             > 0 (strict)
+    ``uplift`` [mm]                  120 - uplift                   >= 0
+    ``vertical_range`` [mm]          80 - Delta z                   >= 0
+    ``loss_of_contact`` [%]          0.2 - loss of contact          >= 0
+    ================================ ============================== ==========
+
+    (strict / inclusive as the limits are written: "<", ">" vs. "<=").  A NaN
+    statistic (e.g. no support inside the window for the uplift) gives a NaN
+    margin and a failed flag: compliance is not demonstrated.
+
+    The 350 N limit is stated for v > 230 km/h.  Below that speed it is **still
+    applied** (conservative: the file gives no other value), and
+    ``crit_stat_max_speed_in_scope`` = False tells that the limit is outside the
+    speed range it is quoted for.
+
+    The target mean force Fm(v) (EN 50367) is reported as ``target_mean_N`` and
+    ``mean_deviation_from_target_N`` = Fm - target, **informative only**: EN 50367
+    gives the target as the curve the pantograph's mean force should follow (it is
+    a property of the pantograph's static/aerodynamic setting, not of the
+    interaction quality), and the seed paper lists it among the criteria without a
+    tolerance, so no pass/fail can be derived from it.
+
+    Parameters
+    ----------
+    stats : dict with ``mean_N, std_N, stat_max_N, stat_min_N`` [N],
+        ``max_uplift_mm, vertical_range_mm`` [mm], ``loss_of_contact_percent`` [%]
+    speed_kmh : speed [km/h]
+    criteria : dict from :func:`load_criteria`; None loads the packaged file
+
+    Returns
+    -------
+    dict: ``target_mean_N, mean_deviation_from_target_N, crit_std_pass,
+    crit_std_margin_N, crit_stat_max_pass, crit_stat_max_margin_N,
+    crit_stat_max_speed_in_scope, crit_stat_min_pass, crit_stat_min_margin_N,
+    crit_uplift_pass, crit_uplift_margin_mm, crit_vertical_range_pass,
+    crit_vertical_range_margin_mm, crit_loss_of_contact_pass,
+    crit_loss_of_contact_margin_percent, crit_all_pass``
+    """
+    crit = load_criteria() if criteria is None else criteria
+    needed = ("mean_N", "std_N", "stat_max_N", "stat_min_N",
+              "max_uplift_mm", "vertical_range_mm", "loss_of_contact_percent")
+    missing = [k for k in needed if k not in stats]
+    if missing:
+        raise ValueError(f"stats: missing key(s) {', '.join(missing)}")
+    s = {k: float(stats[k]) for k in needed}
+    v = float(speed_kmh)
+    target = float(target_mean_force_N(v, crit))
+    min_speed = float(crit.get("max_stat_force_min_speed_kmh", STAT_MAX_MIN_SPEED_KMH))
+
+    m_std = float(crit["max_std_fraction_of_mean"]) * s["mean_N"] - s["std_N"]
+    m_max = float(crit["max_stat_force_N"]) - s["stat_max_N"]
+    m_min = s["stat_min_N"] - float(crit["min_stat_force_N"])
+    m_up = float(crit["max_uplift_at_locating_point_mm"]) - s["max_uplift_mm"]
+    m_dz = float(crit["max_pantograph_vertical_range_mm"]) - s["vertical_range_mm"]
+    m_loc = float(crit["max_arcing_rate_percent"]) - s["loss_of_contact_percent"]
+
+    out = {
+        "target_mean_N": target,
+        "mean_deviation_from_target_N": s["mean_N"] - target,
+        "crit_std_pass": _flag(m_std, strict=True),
+        "crit_std_margin_N": m_std,
+        "crit_stat_max_pass": _flag(m_max, strict=True),
+        "crit_stat_max_margin_N": m_max,
+        "crit_stat_max_speed_in_scope": bool(v > min_speed),
+        "crit_stat_min_pass": _flag(m_min, strict=True),
+        "crit_stat_min_margin_N": m_min,
+        "crit_uplift_pass": _flag(m_up, strict=False),
+        "crit_uplift_margin_mm": m_up,
+        "crit_vertical_range_pass": _flag(m_dz, strict=False),
+        "crit_vertical_range_margin_mm": m_dz,
+        "crit_loss_of_contact_pass": _flag(m_loc, strict=False),
+        "crit_loss_of_contact_margin_percent": m_loc,
+    }
+    out["crit_all_pass"] = all(out[k] for k in out if k.endswith("_pass"))
+    return out

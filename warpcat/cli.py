@@ -1,0 +1,198 @@
+"""Command line: ``warpcat statics | run | verify | cases``.
+
+Bad input exits with code 2 and one message naming the file, the field, the value and what is
+allowed; a failed verification exits with 1.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from warpcat.errors import InputError, WarpcatError
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def _atomic_parquet(df, path: Path, metadata: dict) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    meta = dict(table.schema.metadata or {})
+    meta.update({f"warpcat.{k}".encode(): str(v).encode() for k, v in metadata.items()})
+    table = table.replace_schema_metadata(meta)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+
+
+def cmd_statics(args) -> int:
+    import warpcat
+
+    case = warpcat.load_case(args.case)
+    if args.element_length:
+        case = case.with_overrides({"scenario.element_length_m": args.element_length})
+    st = warpcat.statics(case)
+    mid = case.catenary.spans // 2
+    print(f"{case.name}: static equilibrium, {st.mesh.n_nodes} nodes, residual {st.residual_N:.2e} N, "
+          f"{st.newton_iterations} Newton iterations")
+    print(f"span {mid + 1} (middle): dropper  x [m]   length [m]  force [N]  contact z [mm]  design z [mm]")
+    for k in range(st.dropper_lengths_m.shape[1]):
+        x = case.catenary.support_x_m[mid] + case.catenary.droppers.positions_m[k]
+        print(f"{k + 1:>27d} {x:7.2f} {st.dropper_lengths_m[mid, k]:11.4f} {st.dropper_forces_N[mid, k]:10.2f}"
+              f" {st.contact_height_at_droppers_m[mid, k] * 1e3:14.3f} {st.design_height_at_droppers_m[mid, k] * 1e3:14.3f}")
+    err = np.abs(st.contact_height_at_droppers_m - st.design_height_at_droppers_m).max()
+    print(f"largest contact-wire height error at the droppers: {err * 1e3:.4f} mm")
+    if args.json:
+        heights = {k: v for k, v in st.static_heights_m.items() if k != "stitch_wire"}
+        doc = dict(
+            case=case.name, element_length_m=st.mesh.element_length_m, residual_N=st.residual_N,
+            dropper_lengths_m=st.dropper_lengths_m.tolist(), dropper_unstretched_m=st.dropper_unstretched_m.tolist(),
+            dropper_forces_N=st.dropper_forces_N.tolist(),
+            contact_height_at_droppers_m=st.contact_height_at_droppers_m.tolist(),
+            design_height_at_droppers_m=st.design_height_at_droppers_m.tolist(),
+            classical_dropper_lengths_m=st.classical.dropper_length_m.reshape(st.dropper_lengths_m.shape).tolist(),
+            messenger_support_reaction_N=st.messenger_support_reaction_N.tolist(),
+            static_heights_m={k: {"x_m": v[0].tolist(), "z_m": v[1].tolist()} for k, v in heights.items()},
+        )
+        _atomic_write_text(Path(args.json), json.dumps(doc, indent=1))
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _progress_printer(label: str):
+    start = time.perf_counter()
+    last = [0.0]
+
+    def report(done: int, total: int) -> None:
+        now = time.perf_counter()
+        if now - last[0] < 1.0 and done < total:
+            return
+        last[0] = now
+        el = now - start
+        eta = el / done * (total - done) if done else float("nan")
+        print(f"\r{label}: {100 * done / total:5.1f} % of {total} steps, {el:6.1f} s, ETA {eta:6.1f} s",
+              end="" if done < total else "\n", file=sys.stderr, flush=True)
+
+    return report
+
+
+def cmd_run(args) -> int:
+    import warpcat
+
+    case = warpcat.load_case(args.case)
+    over = {}
+    if args.element_length:
+        over["scenario.element_length_m"] = args.element_length
+    if args.precision:
+        over["scenario.precision"] = args.precision
+    if args.pantographs:
+        over["scenario.pantographs"] = args.pantographs
+    if over:
+        case = case.with_overrides(over)
+    speed = args.speed if args.speed is not None else case.scenario.speed_kmh
+    t0 = time.perf_counter()
+    res = warpcat.simulate(case, speed, device=args.device, progress=_progress_printer(f"{case.name} {speed:g} km/h"))
+    wall = time.perf_counter() - t0
+    if res.status[0] != 0:
+        print(f"error: the simulation became unstable at t = {res.failure_time_s[0]:.4f} s", file=sys.stderr)
+        return 1
+    stats = warpcat.evaluate(res)
+    out = Path(args.out)
+    meta = dict(version=warpcat.__version__, case=case.name, speed_kmh=speed, device=args.device,
+                dt_s=res.dt_s, element_length_m=case.scenario.element_length_m,
+                created=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
+    _atomic_parquet(res.contact(), out / "contact.parquet", meta)
+    _atomic_parquet(res.uplift(), out / "uplift.parquet", meta)
+    _atomic_parquet(res.droppers(), out / "droppers.parquet", meta)
+    _atomic_parquet(stats, out / "statistics.parquet", meta)
+    cols = ["pantograph", "mean_N", "std_N", "stat_max_N", "stat_min_N", "actual_max_N", "actual_min_N",
+            "max_uplift_mm", "loss_of_contact_percent"]
+    print(stats[cols].to_string(index=False, float_format=lambda v: f"{v:.1f}"))
+    print(f"dt = {res.dt_s:.3g} s, element {case.scenario.element_length_m} m, "
+          f"wall {wall:.1f} s (statics {res.timings['statics_s']:.2f} s, dynamics {res.timings['dynamics_s']:.1f} s); "
+          f"wrote {out}/contact.parquet, uplift.parquet, droppers.parquet, statistics.parquet")
+    return 0
+
+
+def cmd_verify(args) -> int:
+    from warpcat.verification import run_all
+
+    checks = run_all()
+    print(f"{'case':38s} {'quantity':36s} {'analytic':>12s} {'simulated':>12s} {'rel.err':>9s} {'tol':>8s}  pass")
+    for c in checks:
+        print(f"{c.case:38s} {c.quantity:36s} {c.analytic:12.6g} {c.simulated:12.6g} {c.rel_error:9.2e}"
+              f" {c.tolerance:8.1e}  {'yes' if c.passed else 'NO'}")
+    ok = all(c.passed for c in checks)
+    print(f"{sum(c.passed for c in checks)} of {len(checks)} checks pass")
+    if args.json:
+        _atomic_write_text(Path(args.json), json.dumps([c.as_dict() for c in checks], indent=1))
+    return 0 if ok else 1
+
+
+def cmd_cases(args) -> int:
+    import warpcat
+
+    for name in warpcat.shipped_cases():
+        print(name)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="warpcat", description="Pantograph-catenary simulation on NVIDIA Warp.")
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("statics", help="static equilibrium and dropper lengths of a case")
+    s.add_argument("case", help="shipped case name or TOML file")
+    s.add_argument("--json", help="write dropper lengths and static heights to this JSON file")
+    s.add_argument("--element-length", type=float, help="wire element length [m]")
+    s.set_defaults(func=cmd_statics)
+    r = sub.add_parser("run", help="simulate a case and write the recorded channels to Parquet")
+    r.add_argument("case", help="shipped case name or TOML file")
+    r.add_argument("--speed", type=float, help="train speed [km/h] (default: the case's)")
+    r.add_argument("--out", required=True, help="output directory")
+    r.add_argument("--device", default="cpu", help='"cpu" or "cuda:N"')
+    r.add_argument("--element-length", type=float, help="wire element length [m]")
+    r.add_argument("--precision", choices=["float32", "float64"])
+    r.add_argument("--pantographs", type=int)
+    r.set_defaults(func=cmd_run)
+    v = sub.add_parser("verify", help="built-in verification against analytic solutions")
+    v.add_argument("--json", help="write the table to this JSON file")
+    v.set_defaults(func=cmd_verify)
+    c = sub.add_parser("cases", help="list the shipped cases")
+    c.set_defaults(func=cmd_cases)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "speed", None) is not None and not (np.isfinite(args.speed) and args.speed > 0):
+        print(f"error: --speed = {args.speed!r}: a speed > 0 km/h", file=sys.stderr)
+        return 2
+    try:
+        return args.func(args)
+    except InputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except WarpcatError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return e.exit_code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,157 @@
+"""Run batches of variants on a Warp device and collect the recorded channels.
+
+``simulate(cases, speed_kmh, device)``: statics of every variant, grouping by topology, one
+batch per topology advanced by :func:`warpcat.kernels.physics.make_kernels` in chunks of steps,
+and a :class:`warpcat.result.Result`.
+"""
+from __future__ import annotations
+
+import time
+from typing import Callable, Iterable, Optional, Sequence, Union
+
+import numpy as np
+import warp as wp
+
+from warpcat.errors import InputError
+from warpcat.kernels.physics import make_kernels
+from warpcat.model.system import System, build_system
+from warpcat.result import Result
+from warpcat.spec.case import Case
+
+_SHARED = ("alpha", "beta", "speed", "spacing", "kc", "head_z0", "line_x0", "line_x1", "p_vreg", "p_uplift", "dt")
+_PER_ITEM = ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca", "bend_abc", "bend_EIw", "spring_k",
+             "spring_c", "inv_mass", "mass", "f_static", "cw_x", "cw_z", "p_mass", "p_k", "p_c", "p_mu")
+
+
+def _init_warp():
+    wp.config.quiet = True
+    wp.init()
+
+
+def _as_cases(cases_or_case, speed_kmh) -> list[Case]:
+    cases = [cases_or_case] if isinstance(cases_or_case, Case) else list(cases_or_case)
+    if not cases:
+        raise InputError("<api>", "cases", cases, "at least one case")
+    if speed_kmh is None:
+        return cases
+    speeds = np.broadcast_to(np.asarray(speed_kmh, float), (len(cases),))
+    out = []
+    for c, v in zip(cases, speeds):
+        out.append(c.with_overrides({"scenario.speed_kmh": float(v)}) if v != c.scenario.speed_kmh else c)
+    return out
+
+
+class Batch:
+    """Device arrays of a batch of systems of equal topology, and its advance loop."""
+
+    def __init__(self, systems: Sequence[System], device: str):
+        self.systems = list(systems)
+        self.device = device
+        s0 = self.systems[0]
+        precision = s0.case.scenario.precision
+        self.kernel, self.scalar, self.vec3 = make_kernels(precision)
+        self.np_float = np.float32 if precision == "float32" else np.float64
+        V = len(self.systems)
+        # one time step for the batch: the smallest of its variants
+        self.steps_per_sample = max(s.steps_per_sample for s in self.systems)
+        self.sample_dt = 1.0 / s0.case.scenario.sample_rate_hz
+        self.dt = self.sample_dt / self.steps_per_sample
+        self.n_samples = max(s.n_steps // s.steps_per_sample for s in self.systems)
+        self.n_steps = self.n_samples * self.steps_per_sample
+        self.n_panto = s0.case.scenario.pantographs
+        self.n_stage = s0.case.pantograph.stages
+        n = s0.statics.mesh.n_nodes
+        f = self.np_float
+
+        def arr(a, dtype):
+            return wp.array(np.ascontiguousarray(a), dtype=dtype, device=device)
+
+        def stack(name):
+            return np.stack([np.asarray(s.arrays[name], float) for s in self.systems])
+
+        self.topo = {k: arr(v, int) for k, v in s0.topo.items() if k != "bar_kind"}
+        self.model = {}
+        for name in _PER_ITEM:
+            a = stack(name).astype(f)
+            dtype = self.vec3 if a.ndim == 3 and a.shape[-1] == 3 else self.scalar
+            self.model[name] = arr(a, dtype)
+        for name in _SHARED:
+            vals = [self.dt] * V if name == "dt" else [s.arrays[name] for s in self.systems]
+            self.model[name] = arr(np.asarray(vals, f), self.scalar)
+        P, S, N = self.n_panto, self.n_stage, len(s0.topo["support_node"])
+        nd = len(s0.topo["dropper_bar"])
+        zeros = lambda shape, dtype=None: wp.zeros(shape, dtype=dtype or self.scalar, device=device)
+        self.state = dict(
+            u=zeros((V, n), self.vec3), vel=zeros((V, n), self.vec3), force=zeros((V, n), self.vec3),
+            py=zeros((V, P, S)), pv=zeros((V, P, S)), p_elem=zeros((V, P), int),
+            acc_f=zeros((V, P)), acc_loss=zeros((V, P)), slack_prev=zeros((V, nd), int),
+            status=zeros(V, int), fail_step=zeros(V, int),
+        )
+        ns = self.n_samples
+        self.records = dict(
+            rec_force=zeros((V, P, ns)), rec_loss=zeros((V, P, ns)), rec_head_z=zeros((V, P, ns)),
+            rec_stage=zeros((V, P, S, ns)), rec_uplift=zeros((V, N, ns)), rec_slack=zeros((V, ns), int),
+            slack_time=zeros((V, nd)), slack_events=zeros((V, nd), int),
+        )
+
+    def advance(self, step0: int, n_steps: int):
+        """Advance every variant by ``n_steps`` steps from step ``step0``."""
+        t, m, s, r = self.topo, self.model, self.state, self.records
+        inputs = [
+            t["bar_i"], t["bar_j"], t["bar_tonly"], t["bend_i"], t["bend_j"], t["bend_k"], t["spring_node"],
+            t["cw_node"], t["support_node"], t["dropper_bar"],
+            m["bar_dX"], m["bar_L"], m["bar_T0"], m["bar_k"], m["bar_ct"], m["bar_ca"], m["bend_abc"],
+            m["bend_EIw"], m["spring_k"], m["spring_c"], m["inv_mass"], m["mass"], m["f_static"],
+            m["cw_x"], m["cw_z"], m["alpha"], m["beta"], m["dt"], m["speed"], m["spacing"], m["kc"],
+            m["head_z0"], m["line_x0"], m["line_x1"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"],
+            m["p_vreg"], m["p_uplift"],
+            self.n_panto, self.n_stage, int(step0), int(n_steps), self.steps_per_sample,
+            s["u"], s["vel"], s["force"], s["py"], s["pv"], s["p_elem"], s["acc_f"], s["acc_loss"],
+            s["slack_prev"], s["status"], s["fail_step"],
+            r["rec_force"], r["rec_loss"], r["rec_head_z"], r["rec_stage"], r["rec_uplift"], r["rec_slack"],
+            r["slack_time"], r["slack_events"],
+        ]
+        wp.launch(self.kernel, dim=len(self.systems), inputs=inputs, device=self.device)
+
+    def run(self, chunk_steps: int = 4000, progress: Optional[Callable[[int, int], None]] = None):
+        """Advance the batch to its end in chunks; ``progress(done, total)`` after each chunk."""
+        done = 0
+        while done < self.n_steps:
+            n = min(chunk_steps, self.n_steps - done)
+            self.advance(done, n)
+            done += n
+            if progress is not None:
+                wp.synchronize_device(self.device)
+                progress(done, self.n_steps)
+        wp.synchronize_device(self.device)
+
+
+def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device: str = "cpu",
+             progress: Optional[Callable[[int, int], None]] = None) -> Result:
+    """Simulate one case or a batch of cases; returns a :class:`Result`.
+
+    cases_or_case: a Case or a list of Cases (the variants)
+    speed_kmh: speed [km/h] for all variants (scalar) or per variant; None keeps each case's own
+    device: "cpu" or "cuda:N"
+    Variants of different topology run in separate batches; the Result keeps the input order.
+    """
+    _init_warp()
+    cases = _as_cases(cases_or_case, speed_kmh)
+    timings = {}
+    t0 = time.perf_counter()
+    systems = [build_system(c) for c in cases]
+    timings["statics_s"] = time.perf_counter() - t0
+    groups: dict = {}
+    for idx, s in enumerate(systems):
+        groups.setdefault(s.topology_key, []).append(idx)
+    if len(groups) > 1:
+        raise InputError("<api>", "cases", f"{len(groups)} topologies",
+                         "one topology per simulate() call (equal spans, droppers, element count); "
+                         "sweeps group variants by topology")
+    t0 = time.perf_counter()
+    batch = Batch(systems, device)
+    timings["setup_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    batch.run(progress=progress)
+    timings["dynamics_s"] = time.perf_counter() - t0
+    return Result.from_batch(batch, timings)

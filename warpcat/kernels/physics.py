@@ -1,0 +1,215 @@
+"""Warp kernels of the explicit engine.
+
+One kernel, :func:`make_kernels` (``advance``), advances every variant of a batch by a chunk of
+time steps, one thread per variant with the time loop inside the kernel: on the CPU that is a
+plain compiled loop per variant (the fastest layout there), on a GPU it runs V threads in parallel.
+The physics lives in ``@wp.func``s so that other layouts can share it.
+
+State is the displacement u from the static configuration X (and its velocity), never absolute
+coordinates: a bar's elongation is computed as (2 dX.du + du.du) / (l + L), so float32 keeps its
+relative precision on the small quantities (docs/engine.md, "precision").
+
+Time stepping: central differences with lagged (half-step) velocities, i.e. the leapfrog
+    v_{n+1/2} = v_{n-1/2} + dt M^-1 (f_ext + f_int(u_n) - C v_{n-1/2}),  u_{n+1} = u_n + dt v_{n+1/2}.
+"""
+
+import functools
+
+import warp as wp
+
+
+@functools.lru_cache(maxsize=None)
+def make_kernels(precision: str = "float32"):
+    """Kernels for state of ``precision`` ("float32" or "float64"); compiled once per precision."""
+    scalar = wp.float32 if precision == "float32" else wp.float64
+    vec3 = wp.types.vector(3, scalar)
+
+    @wp.func
+    def bar_force(dX: vec3, du: vec3, dv: vec3, L: scalar, T0: scalar, k: scalar, ct: scalar,
+                  ca: scalar, tension_only: int):
+        """Perturbation force on node i of a bar i->j [N], and its tension [N].
+
+        dX: static vector X_j - X_i [m]; du, dv: relative displacement and velocity [m], [m/s];
+        L: static length [m]; T0: static tension [N]; k: axial stiffness [N/m];
+        ct, ca: transverse and axial damping coefficients [N s/m].
+        Force on i is T d/l minus its static value T0 dX/L (which the static loads balance).
+        """
+        dl = (scalar(2.0) * wp.dot(dX, du) + wp.dot(du, du)) / (wp.length(dX + du) + L)
+        l = L + dl
+        T = T0 + k * dl
+        e0 = dX / L
+        taut = scalar(1.0)
+        if tension_only != 0 and T < scalar(0.0):
+            T = scalar(0.0)
+            taut = scalar(0.0)
+        d = dX + du
+        # T d/l - T0 dX/L = (T - T0) d/l + T0 (du/l - dX dl/(l L))
+        f = (T - T0) * d / l + T0 * (du / l - dX * (dl / (l * L)))
+        dva = wp.dot(dv, e0)
+        f = f + ct * (dv - dva * e0) + taut * ca * dva * e0
+        return f, T
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def advance(
+        # Model (topology, shared by the batch):
+        bar_i: wp.array(dtype=int), bar_j: wp.array(dtype=int), bar_tonly: wp.array(dtype=int),
+        bend_i: wp.array(dtype=int), bend_j: wp.array(dtype=int), bend_k: wp.array(dtype=int),
+        spring_node: wp.array(dtype=int), cw_node: wp.array(dtype=int),
+        support_node: wp.array(dtype=int), dropper_bar: wp.array(dtype=int),
+        # Model (per variant):
+        bar_dX: wp.array2d(dtype=vec3), bar_L: wp.array2d(dtype=scalar), bar_T0: wp.array2d(dtype=scalar),
+        bar_k: wp.array2d(dtype=scalar), bar_ct: wp.array2d(dtype=scalar), bar_ca: wp.array2d(dtype=scalar),
+        bend_abc: wp.array2d(dtype=vec3), bend_EIw: wp.array2d(dtype=scalar),
+        spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
+        inv_mass: wp.array2d(dtype=vec3), mass: wp.array2d(dtype=scalar), f_static: wp.array2d(dtype=vec3),
+        cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
+        alpha: wp.array(dtype=scalar), beta: wp.array(dtype=scalar), dt_arr: wp.array(dtype=scalar),
+        speed: wp.array(dtype=scalar), spacing: wp.array(dtype=scalar), kc: wp.array(dtype=scalar),
+        head_z0: wp.array(dtype=scalar), line_x0: wp.array(dtype=scalar), line_x1: wp.array(dtype=scalar),
+        p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
+        p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
+        n_panto: int, n_stage: int, step0: int, n_steps: int, steps_per_sample: int,
+        # Data in/out (state):
+        u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3), force: wp.array2d(dtype=vec3),
+        py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
+        acc_f: wp.array2d(dtype=scalar), acc_loss: wp.array2d(dtype=scalar),
+        slack_prev: wp.array2d(dtype=int), status: wp.array(dtype=int), fail_step: wp.array(dtype=int),
+        # Data out (records, per sample):
+        rec_force: wp.array3d(dtype=scalar), rec_loss: wp.array3d(dtype=scalar),
+        rec_head_z: wp.array3d(dtype=scalar), rec_stage: wp.array4d(dtype=scalar),
+        rec_uplift: wp.array3d(dtype=scalar), rec_slack: wp.array2d(dtype=int),
+        slack_time: wp.array2d(dtype=scalar), slack_events: wp.array2d(dtype=int),
+    ):
+        v = wp.tid()
+        if status[v] != 0:
+            return
+        dt = dt_arr[v]
+        n_nodes = u.shape[1]
+        n_bars = bar_i.shape[0]
+        n_bend = bend_i.shape[0]
+        n_cw = cw_node.shape[0]
+        zero = scalar(0.0)
+        one = scalar(1.0)
+        for step in range(step0, step0 + n_steps):
+            t = scalar(step) * dt
+            # --- constant loads (gravity, compensation, preloads) minus the static bar forces
+            for n in range(n_nodes):
+                force[v, n] = f_static[v, n] - alpha[v] * mass[v, n] * vel[v, n]
+            # --- wires, droppers, locators
+            for b in range(n_bars):
+                i = bar_i[b]
+                j = bar_j[b]
+                fb, T = bar_force(bar_dX[v, b], u[v, j] - u[v, i], vel[v, j] - vel[v, i], bar_L[v, b],
+                                  bar_T0[v, b], bar_k[v, b], bar_ct[v, b], bar_ca[v, b], bar_tonly[b])
+                force[v, i] = force[v, i] + fb
+                force[v, j] = force[v, j] - fb
+            # --- bending of the wires (transverse y, z), linear about the static shape
+            for q in range(n_bend):
+                a = bend_abc[v, q]
+                i = bend_i[q]
+                j = bend_j[q]
+                k = bend_k[q]
+                kap = a[0] * (u[v, i] + beta[v] * vel[v, i]) + a[1] * (u[v, j] + beta[v] * vel[v, j]) + a[2] * (u[v, k] + beta[v] * vel[v, k])
+                m = bend_EIw[v, q] * vec3(zero, kap[1], kap[2])
+                force[v, i] = force[v, i] - a[0] * m
+                force[v, j] = force[v, j] - a[1] * m
+                force[v, k] = force[v, k] - a[2] * m
+            # --- support springs (vertical)
+            for s in range(spring_node.shape[0]):
+                n = spring_node[s]
+                fz = -spring_k[v, s] * u[v, n][2] - spring_c[v, s] * vel[v, n][2]
+                force[v, n] = force[v, n] + vec3(zero, zero, fz)
+            # --- pantographs and penalty contact
+            for p in range(n_panto):
+                x = line_x0[v] + speed[v] * t - scalar(p) * spacing[v]
+                fc = zero
+                if x >= line_x0[v] and x <= line_x1[v]:
+                    e = p_elem[v, p]
+                    while e < n_cw - 2 and cw_x[v, e + 1] <= x:
+                        e += 1
+                    p_elem[v, p] = e
+                    xi = (x - cw_x[v, e]) / (cw_x[v, e + 1] - cw_x[v, e])
+                    na = cw_node[e]
+                    nb = cw_node[e + 1]
+                    zw = (one - xi) * (cw_z[v, e] + u[v, na][2]) + xi * (cw_z[v, e + 1] + u[v, nb][2])
+                    pen = head_z0[v] + py[v, p, 0] - zw
+                    if pen > zero:
+                        fc = kc[v] * pen
+                    force[v, na] = force[v, na] + vec3(zero, zero, (one - xi) * fc)
+                    force[v, nb] = force[v, nb] + vec3(zero, zero, xi * fc)
+                    # stages from the head down; spring/damper/friction s joins stage s to s+1 (or the roof)
+                    fup = -fc
+                    for s in range(n_stage):
+                        y_below = zero
+                        v_below = zero
+                        if s + 1 < n_stage:
+                            y_below = py[v, p, s + 1]
+                            v_below = pv[v, p, s + 1]
+                        rel = py[v, p, s] - y_below
+                        relv = pv[v, p, s] - v_below
+                        preload = p_uplift[v]
+                        if s + 1 == n_stage:
+                            preload = zero
+                        fs = preload - p_k[v, s] * rel - p_c[v, s] * relv - p_mu[v, s] * wp.clamp(relv / p_vreg[v], -one, one)
+                        ftot = fup + fs
+                        if s + 1 == n_stage:
+                            ftot = ftot + p_uplift[v]
+                        pv[v, p, s] = pv[v, p, s] + dt * ftot / p_mass[v, s]
+                        fup = -fs  # reaction on the stage below
+                    for s in range(n_stage):
+                        py[v, p, s] = py[v, p, s] + dt * pv[v, p, s]
+                else:
+                    if x < line_x0[v]:
+                        p_elem[v, p] = 0
+                acc_f[v, p] = acc_f[v, p] + fc
+                if fc <= zero:
+                    acc_loss[v, p] = acc_loss[v, p] + one
+            # --- update the catenary
+            for n in range(n_nodes):
+                vel[v, n] = vel[v, n] + dt * wp.cw_mul(inv_mass[v, n], force[v, n])
+                u[v, n] = u[v, n] + dt * vel[v, n]
+            # --- dropper slack bookkeeping
+            n_slack = int(0)
+            for d in range(dropper_bar.shape[0]):
+                b = dropper_bar[d]
+                i = bar_i[b]
+                j = bar_j[b]
+                du = u[v, j] - u[v, i]
+                dX = bar_dX[v, b]
+                dl = (scalar(2.0) * wp.dot(dX, du) + wp.dot(du, du)) / (wp.length(dX + du) + bar_L[v, b])
+                slack = int(0)
+                if bar_T0[v, b] + bar_k[v, b] * dl <= zero:
+                    slack = 1
+                    n_slack += 1
+                    slack_time[v, d] = slack_time[v, d] + dt
+                if slack == 1 and slack_prev[v, d] == 0:
+                    slack_events[v, d] = slack_events[v, d] + 1
+                slack_prev[v, d] = slack
+            # --- record one sample every steps_per_sample steps
+            if (step + 1) % steps_per_sample == 0:
+                smp = (step + 1) / steps_per_sample - 1
+                if smp < rec_force.shape[2]:
+                    inv_n = one / scalar(steps_per_sample)
+                    ok = int(1)
+                    for p in range(n_panto):
+                        rec_force[v, p, smp] = acc_f[v, p] * inv_n
+                        rec_loss[v, p, smp] = acc_loss[v, p] * inv_n
+                        rec_head_z[v, p, smp] = head_z0[v] + py[v, p, 0]
+                        if not wp.isfinite(acc_f[v, p]) or not wp.isfinite(py[v, p, 0]):
+                            ok = 0
+                        acc_f[v, p] = zero
+                        acc_loss[v, p] = zero
+                        for s in range(n_stage):
+                            rec_stage[v, p, s, smp] = py[v, p, s]
+                    for s in range(support_node.shape[0]):
+                        uz = u[v, support_node[s]][2]
+                        rec_uplift[v, s, smp] = uz
+                        if not wp.isfinite(uz) or wp.abs(uz) > scalar(10.0):
+                            ok = 0
+                    rec_slack[v, smp] = n_slack
+                    if ok == 0:
+                        status[v] = 1
+                        fail_step[v] = step
+                        return
+
+    return advance, scalar, vec3

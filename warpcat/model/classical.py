@@ -1,0 +1,186 @@
+"""Classical closed-form statics of a catenary (the design office's dropper-length calculation).
+
+Each wire is a cable of constant horizontal tension H under its weight w per length and
+concentrated loads, hanging between "held points" of known height. Between two held points a and
+b (a distance L apart), the cable's height is
+
+    z(x) = z_a + (z_b - z_a) (x - x_a) / L - M(x) / H                       (cable equation)
+
+with M(x) the bending moment of a simply supported beam of span L under the same loads, and the
+cable pulls its held points down by R_a - H (z_b - z_a)/L and R_b + H (z_b - z_a)/L, R the beam
+reactions. The calculation, in the vertical plane:
+
+1. contact wire: held at its design height (the pre-sag profile) at every dropper and at the line
+   ends; between the last dropper of one span and the first of the next it hangs freely (the steady
+   arm carries no static vertical load, the benchmark's convention) -> dropper forces;
+2. stitch wires (stitched catenary): held at their clamps on the messenger, loaded by their droppers;
+3. messenger wire: held at the supports at the encumbrance height, loaded by the droppers and the
+   stitch-wire clamps -> messenger height at every dropper;
+4. dropper length = upper wire height - contact wire height at the dropper. Dropper masses depend
+   on the lengths and the stitch-wire clamp loads on the messenger heights, so 2-4 are iterated.
+
+This is independent of the finite-element statics (:mod:`warpcat.model.statics`), which solves the
+full nonlinear 3-D equilibrium and is checked against it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from warpcat.model.mesh import CONTACT, MESSENGER, STITCH, Mesh
+from warpcat.spec.case import CatenarySpec
+
+G = 9.81  # gravitational acceleration [m/s^2]
+
+
+@dataclass
+class ClassicalStatics:
+    """Result of the closed-form calculation.
+
+    node_z_m: design height of every node [m] (pins: 0), shape (n_nodes,)
+    dropper_force_N: dropper tension at its lower (contact-wire) end [N], shape (n_droppers,)
+    dropper_length_m: vertical dropper length [m], shape (n_droppers,)
+    contact_design_z_m: contact-wire design height at every dropper [m], shape (n_droppers,)
+    """
+
+    node_z_m: np.ndarray
+    dropper_force_N: np.ndarray
+    dropper_length_m: np.ndarray
+    contact_design_z_m: np.ndarray
+
+
+def cable(held_x, held_z, w, H, load_x, load_P, x_eval, H_change_x=(), H_change=()):
+    """Heights of a cable between held points, and the loads it puts on them.
+
+    held_x, held_z: held points, sorted [m], shape (k,)
+    w: weight per length [N/m]; H: horizontal tension [N]
+    load_x, load_P: concentrated downward loads [m], [N]; points not strictly inside a segment
+        are ignored (a load on a held point goes to that point directly)
+    x_eval: where to evaluate the height [m]
+    H_change_x, H_change: optional piecewise-constant tension: on [H_change_x[2i], H_change_x[2i+1]]
+        the tension is H + H_change[i] [N] (a stitched messenger between its stitch-wire clamps)
+    Returns (z at x_eval [m], downward load on each held point [N]).
+
+    Between held points the vertical tension component V = H z' grows by w per metre and by P at
+    each load (H z'' = w); z follows by integrating V/H exactly (V is linear between break points),
+    and V at the segment's start is fixed by the height of its end. With constant H this is the
+    textbook z = z_a + (z_b - z_a)(x - x_a)/L - M(x)/H.
+    """
+    held_x = np.asarray(held_x, float)
+    held_z = np.asarray(held_z, float)
+    load_x = np.asarray(load_x, float)
+    load_P = np.asarray(load_P, float)
+    x_eval = np.asarray(x_eval, float)
+    hc_x = np.asarray(H_change_x, float).reshape(-1, 2)
+    hc = np.asarray(H_change, float)
+
+    def tension(xm):
+        out = np.full(len(xm), float(H))
+        for (a, b), dH in zip(hc_x, hc):
+            out[(xm > a) & (xm < b)] += dH
+        return out
+
+    z = np.full(len(x_eval), np.nan)
+    on_held = np.zeros(len(held_x))
+    for s in range(len(held_x) - 1):
+        xa, xb, za, zb = held_x[s], held_x[s + 1], held_z[s], held_z[s + 1]
+        inside = (load_x > xa + 1e-9) & (load_x < xb - 1e-9)
+        px, pP = load_x[inside], load_P[inside]
+        sel = (x_eval >= xa - 1e-9) & (x_eval <= xb + 1e-9)
+        pts = np.unique(np.concatenate([[xa, xb], px, np.clip(hc_x.ravel(), xa, xb), x_eval[sel]]))
+        left, right = pts[:-1], pts[1:]
+        Hm = tension((left + right) / 2)
+        # V with V(x_a+) = 0: w (x - x_a) + loads to the left (a load at p acts from p on)
+        V_l = w * (left - xa) + np.array([pP[px <= x + 1e-12].sum() for x in left])
+        V_r = V_l + w * (right - left)
+        I1 = np.concatenate([[0.0], np.cumsum((V_l + V_r) / 2 * (right - left) / Hm)])
+        I0 = np.concatenate([[0.0], np.cumsum((right - left) / Hm)])
+        Va = (zb - za - I1[-1]) / I0[-1]
+        Vb = Va + w * (xb - xa) + pP.sum()
+        on_held[s] += -Va
+        on_held[s + 1] += Vb
+        z[sel] = za + np.interp(x_eval[sel], pts, Va * I0 + I1)
+    return z, on_held
+
+
+def messenger_tension_changes(cat: CatenarySpec, mesh: Mesh):
+    """Intervals where a stitched messenger carries H_m - H_s, and the change [m], [N].
+
+    A stitch wire of tension H_s pulls its two clamps towards each other, so the messenger between
+    them carries H_m - H_s (equilibrium of the clamps along the line).
+    """
+    if cat.stitch_wire is None or not mesh.stitch_support:
+        return np.zeros((0, 2)), np.zeros(0)
+    half = cat.stitch_wire.length_m / 2
+    sx = mesh.support_x_m
+    xs = np.array([[sx[s] - half, sx[s] + half] for s in mesh.stitch_support])
+    return xs, np.full(len(xs), -cat.stitch_wire.tension_N)
+
+
+def presag_at_droppers(cat: CatenarySpec) -> np.ndarray:
+    """Design pre-sag of the contact wire at each dropper of a span, positive downwards [m]."""
+    p = np.asarray(cat.droppers.positions_m, float)
+    if cat.presag.at_droppers_m is not None:
+        return np.asarray(cat.presag.at_droppers_m, float)
+    if len(p) < 2:
+        return np.zeros(len(p))
+    a, b = p[0], p[-1]
+    return 4.0 * cat.presag.midspan_m * (p - a) * (b - p) / (b - a) ** 2
+
+
+def classical_statics(cat: CatenarySpec, mesh: Mesh, iterations: int = 8) -> ClassicalStatics:
+    """Closed-form dropper lengths and design geometry of ``cat`` on ``mesh`` (module docstring)."""
+    x = mesh.node_x_m
+    z = np.zeros(mesh.n_nodes)
+    dr = cat.droppers
+    d_lower_x = x[mesh.dropper_lower]
+    n_d = len(d_lower_x)
+    design = -np.tile(presag_at_droppers(cat), cat.spans)
+    line_end = mesh.support_x_m[-1]
+
+    # 1. contact wire: held at the droppers and the line ends
+    cw = mesh.chains[0]
+    held_x = np.concatenate([[0.0], d_lower_x, [line_end]])
+    held_z = np.concatenate([[0.0], design, [0.0]])
+    arm_x, arm_P = [], []
+    if cat.supports.steady_arm == "spring" and cat.supports.steady_arm_mass_kg > 0:
+        arm_x = mesh.support_x_m[1:-1]
+        arm_P = np.full(len(arm_x), cat.supports.steady_arm_mass_kg * G)
+    wc, Hc = cat.contact_wire.mass_per_length_kg_per_m * G, cat.contact_wire.tension_N
+    z[cw], on_held = cable(held_x, held_z, wc, Hc, arm_x, arm_P, x[cw])
+    clamp_c = dr.clamp_mass_contact_kg * G
+    clamp_m = dr.clamp_mass_messenger_kg * G
+    F_low_wire = on_held[1:-1]
+
+    length = np.full(n_d, cat.encumbrance_m)
+    wm, Hm = cat.messenger_wire.mass_per_length_kg_per_m * G, cat.messenger_wire.tension_N
+    mw = mesh.chains[1]
+    stitch_chains = list(zip(mesh.chains[2:], mesh.stitch_support))
+    stitch_end_load = {s: (0.0, 0.0) for s in mesh.stitch_support}
+    half = cat.stitch_wire.length_m / 2 if cat.stitch_wire is not None else 0.0
+    sx = mesh.support_x_m
+    dH_m = messenger_tension_changes(cat, mesh)
+    for _ in range(iterations):
+        m_d = dr.mass_per_length_kg_per_m * length
+        F_low = F_low_wire + clamp_c + m_d * G / 2
+        F_up = F_low + clamp_m + m_d * G / 2
+        # 3. messenger wire (uses the stitch clamp loads of the previous pass)
+        lx = list(x[mesh.dropper_upper][~mesh.dropper_on_stitch])
+        lP = list(F_up[~mesh.dropper_on_stitch])
+        for s in mesh.stitch_support:
+            lx += [sx[s] - half, sx[s] + half]
+            lP += list(stitch_end_load[s])
+        z[mw], _ = cable(sx, np.full(len(sx), cat.encumbrance_m), wm, Hm, lx, lP, x[mw], *dH_m)
+        # 2. stitch wires, held at their clamps on the messenger
+        for c, s in stitch_chains:
+            mine = mesh.dropper_on_stitch & np.isin(mesh.dropper_upper, c)
+            ws, Hs = cat.stitch_wire.mass_per_length_kg_per_m * G, cat.stitch_wire.tension_N
+            zc, on_ends = cable([x[c[0]], x[c[-1]]], [z[c[0]], z[c[-1]]], ws, Hs,
+                                x[mesh.dropper_upper[mine]], F_up[mine], x[c[1:-1]])
+            z[c[1:-1]] = zc
+            stitch_end_load[s] = (on_ends[0], on_ends[1])
+        length = z[mesh.dropper_upper] - z[mesh.dropper_lower]
+
+    return ClassicalStatics(node_z_m=z, dropper_force_N=F_low, dropper_length_m=length,
+                            contact_design_z_m=design)

@@ -1,0 +1,305 @@
+"""Static equilibrium of the full nonlinear 3-D catenary model.
+
+Recipe (docs/engine.md):
+1. the closed-form calculation (:mod:`warpcat.model.classical`) gives the design geometry and
+   first dropper lengths;
+2. every bar gets its unstretched length so that it carries the classical force in the design
+   geometry (wires: tension H / cos of its slope; droppers: their force; locators: the pull-off);
+3. Newton's method solves the nonlinear equilibrium of all nodes (wire elements as geometrically
+   nonlinear bars, tension-only droppers, hinged locators, gravity, constant tension at
+   compensated wire ends), with the exact tangent stiffness, in float64;
+4. the dropper lengths are corrected by the remaining contact-wire height error at the droppers
+   and 3 is repeated, until the contact wire passes through its design height at every dropper.
+
+During statics the messenger supports are fixed at their design height and spring steady arms
+carry nothing (their springs act about the static position in the dynamics); the support
+reactions become the springs' preloads.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from warpcat.errors import SimulationError
+from warpcat.model.classical import G, ClassicalStatics, classical_statics, messenger_tension_changes
+from warpcat.model.mesh import CONTACT, MESSENGER, STITCH, Mesh, build_mesh
+from warpcat.spec.case import Case, CatenarySpec
+
+BAR_WIRE, BAR_DROPPER, BAR_LOCATOR = 0, 1, 2
+
+
+@dataclass
+class Bars:
+    """All two-node bars of the model: wire elements, droppers, locators.
+
+    i, j: end nodes, shape (n_bars,); kind: BAR_WIRE / BAR_DROPPER / BAR_LOCATOR
+    k_N_per_m: axial stiffness EA/L0 (or the given dropper stiffness) [N/m]
+    L0_m: unstretched length [m]; tension_only: True for droppers
+    wire: CONTACT / MESSENGER / STITCH for wire elements, -1 otherwise
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    kind: np.ndarray
+    k_N_per_m: np.ndarray
+    L0_m: np.ndarray
+    tension_only: np.ndarray
+    wire: np.ndarray
+
+
+@dataclass
+class Statics:
+    """Static state of one catenary.
+
+    X_m: static node positions [m], shape (n_nodes, 3)
+    mass_kg: lumped node masses [kg], shape (n_nodes,)
+    gravity_N: static gravity load of every node [N], shape (n_nodes, 3)
+    external_N: constant external loads in the dynamics (gravity, compensation, spring preloads) [N]
+    fixed_static, fixed_dynamic: fixed degrees of freedom, shape (n_nodes, 3)
+    bars: the bars, with tension_N their static tension [N]
+    dropper_lengths_m: static dropper length (clamp to clamp) [m], shape (spans, droppers per span)
+    dropper_unstretched_m: unstretched dropper length [m], same shape
+    dropper_forces_N: static dropper tension [N], same shape
+    contact_height_at_droppers_m, design_height_at_droppers_m: achieved and design height [m]
+    messenger_height_at_droppers_m: height of the dropper's upper clamp [m]
+    messenger_support_reaction_N: vertical reaction at each messenger support [N], shape (spans+1,)
+    classical: the closed-form result the statics started from
+    residual_N: largest out-of-balance force at the free degrees of freedom [N]
+    """
+
+    mesh: Mesh
+    X_m: np.ndarray
+    mass_kg: np.ndarray
+    gravity_N: np.ndarray
+    external_N: np.ndarray
+    fixed_static: np.ndarray
+    fixed_dynamic: np.ndarray
+    bars: Bars
+    tension_N: np.ndarray
+    dropper_lengths_m: np.ndarray
+    dropper_unstretched_m: np.ndarray
+    dropper_forces_N: np.ndarray
+    contact_height_at_droppers_m: np.ndarray
+    design_height_at_droppers_m: np.ndarray
+    messenger_height_at_droppers_m: np.ndarray
+    messenger_support_reaction_N: np.ndarray
+    classical: ClassicalStatics
+    residual_N: float
+    newton_iterations: int
+
+    @property
+    def static_heights_m(self) -> dict:
+        """Static height z [m] along x [m] of each wire: {"contact_wire": (x, z), ...}."""
+        out = {}
+        for c, kind in zip(self.mesh.chains, self.mesh.chain_kind):
+            name = {CONTACT: "contact_wire", MESSENGER: "messenger_wire", STITCH: "stitch_wire"}[kind]
+            if kind == STITCH:
+                out.setdefault(name, []).append((self.X_m[c, 0], self.X_m[c, 2]))
+            else:
+                out[name] = (self.X_m[c, 0], self.X_m[c, 2])
+        return out
+
+
+def bar_forces(X: np.ndarray, bars: Bars, tangent: bool = False):
+    """Nodal forces of all bars at positions X [m]; optionally the tangent stiffness (sparse).
+
+    Returns (force [N] shape (n,3), tension [N] shape (n_bars,), K or None).
+    Tension T = k (l - L0), clipped at 0 for tension-only bars; force on i: +T e, on j: -T e.
+    """
+    d = X[bars.j] - X[bars.i]
+    l = np.linalg.norm(d, axis=1)
+    e = d / l[:, None]
+    T = bars.k_N_per_m * (l - bars.L0_m)
+    taut = ~(bars.tension_only & (T < 0))
+    T = np.where(taut, T, 0.0)
+    f = np.zeros_like(X)
+    np.add.at(f, bars.i, T[:, None] * e)
+    np.add.at(f, bars.j, -T[:, None] * e)
+    if not tangent:
+        return f, T, None
+    n = len(X)
+    ee = e[:, :, None] * e[:, None, :]
+    Ke = (bars.k_N_per_m * taut)[:, None, None] * ee + (T / l)[:, None, None] * (np.eye(3)[None] - ee)
+    rows, cols, vals = [], [], []
+    for a, b, s in ((bars.i, bars.i, 1.0), (bars.j, bars.j, 1.0), (bars.i, bars.j, -1.0), (bars.j, bars.i, -1.0)):
+        for p in range(3):
+            for q in range(3):
+                rows.append(3 * a + p)
+                cols.append(3 * b + q)
+                vals.append(s * Ke[:, p, q])
+    K = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(3 * n, 3 * n))
+    return f, T, K
+
+
+def _newton(X, bars, f_ext, fixed, tol_N=1e-4, max_iter=50):
+    """Solve f_ext + f_bars(X) = 0 at the free DOFs by Newton's method with a backtracking line search.
+
+    The tolerance [N] is set by float64 rounding of absolute coordinates: at x = 600 m a position
+    is resolved to 1e-13 m, which an axial stiffness EA/l ~ 6e7 N/m turns into ~1e-5 N.
+    """
+    free = ~fixed.reshape(-1)
+    X = X.copy()
+    for it in range(max_iter):
+        f, _, K = bar_forces(X, bars, tangent=True)
+        r = (f_ext + f).reshape(-1)[free]
+        res = np.max(np.abs(r))
+        if res < tol_N:
+            return X, res, it
+        Kff = K[free][:, free]
+        dx = spla.spsolve(Kff.tocsc(), r)
+        step = 1.0
+        for _ in range(20):
+            Xn = X.copy()
+            Xn.reshape(-1)[free] += step * dx
+            rn = (f_ext + bar_forces(Xn, bars)[0]).reshape(-1)[free]
+            if np.max(np.abs(rn)) < res or step < 1e-3:
+                break
+            step *= 0.5
+        X = Xn
+    raise SimulationError(f"static equilibrium did not converge: residual {res:.3g} N after {max_iter} Newton steps")
+
+
+def solve_statics(case_or_catenary, element_length_m: float | None = None,
+                  height_tol_m: float = 1e-5, max_corrections: int = 20) -> Statics:
+    """Static state of a case's catenary (module docstring). Units SI."""
+    if isinstance(case_or_catenary, Case):
+        cat = case_or_catenary.catenary
+        h = element_length_m or case_or_catenary.scenario.element_length_m
+    else:
+        cat = case_or_catenary
+        h = element_length_m or 0.25
+    mesh = build_mesh(cat, h)
+    cls = classical_statics(cat, mesh)
+    n = mesh.n_nodes
+    X = np.stack([mesh.node_x_m, mesh.node_y_m, cls.node_z_m], axis=1)
+    dr = cat.droppers
+    wires = {CONTACT: cat.contact_wire, MESSENGER: cat.messenger_wire, STITCH: cat.stitch_wire}
+
+    # --- masses and gravity
+    mass = np.zeros(n)
+    grav_mass = np.zeros(n)  # mass whose weight acts on the node in the statics
+    d = X[mesh.elem_j] - X[mesh.elem_i]
+    l_el = np.linalg.norm(d, axis=1)
+    rho = np.array([wires[k].mass_per_length_kg_per_m for k in mesh.elem_kind])
+    np.add.at(mass, mesh.elem_i, rho * l_el / 2)
+    np.add.at(mass, mesh.elem_j, rho * l_el / 2)
+    L_d = np.linalg.norm(X[mesh.dropper_upper] - X[mesh.dropper_lower], axis=1)
+    np.add.at(mass, mesh.dropper_lower, dr.mass_per_length_kg_per_m * L_d / 2 + dr.clamp_mass_contact_kg)
+    np.add.at(mass, mesh.dropper_upper, dr.mass_per_length_kg_per_m * L_d / 2 + dr.clamp_mass_messenger_kg)
+    grav_mass[:] = mass
+    interior = mesh.support_contact_node[1:-1]
+    if cat.supports.steady_arm == "spring":
+        mass[interior] += cat.supports.steady_arm_mass_kg
+        grav_mass[interior] += cat.supports.steady_arm_mass_kg
+
+    # --- bars: wire elements
+    H = np.array([wires[k].tension_N for k in mesh.elem_kind])
+    xs_change, dH = messenger_tension_changes(cat, mesh)
+    x_mid = (X[mesh.elem_i, 0] + X[mesh.elem_j, 0]) / 2
+    for (a, b), change in zip(xs_change, dH):
+        H[(mesh.elem_kind == MESSENGER) & (x_mid > a) & (x_mid < b)] += change
+    EA = np.array([wires[k].EA_N for k in mesh.elem_kind])
+    l_plan = np.linalg.norm(d[:, :2], axis=1)
+    T_ax = H * l_el / l_plan
+    L0_w = l_el / (1.0 + T_ax / EA)
+    bi, bj, kind, k_ax, L0, t_only, wire = ([mesh.elem_i], [mesh.elem_j], [np.full(len(l_el), BAR_WIRE)],
+                                            [EA / L0_w], [L0_w], [np.zeros(len(l_el), bool)], [mesh.elem_kind])
+    # droppers: carry the classical force in the design geometry
+    dd = X[mesh.dropper_upper] - X[mesh.dropper_lower]
+    F_ax = cls.dropper_force_N * L_d / dd[:, 2]
+    if dr.EA_N is not None:
+        L0_d = L_d / (1.0 + F_ax / dr.EA_N)
+        k_d = dr.EA_N / L0_d
+    else:
+        k_d = np.full(len(L_d), dr.stiffness_N_per_m)
+        L0_d = L_d - F_ax / k_d
+    nd = len(L_d)
+    bi.append(mesh.dropper_lower); bj.append(mesh.dropper_upper); kind.append(np.full(nd, BAR_DROPPER))
+    k_ax.append(k_d); L0.append(L0_d); t_only.append(np.ones(nd, bool)); wire.append(np.full(nd, -1))
+
+    # --- boundary conditions and external loads
+    f_ext = np.zeros((n, 3))
+    f_ext[:, 2] = -grav_mass * G
+    fixed = np.zeros((n, 3), bool)
+    ends = []
+    for c in mesh.chains[:2]:
+        ends += [(c[0], c[1]), (c[-1], c[-2])]
+    comp = np.zeros((n, 3))
+    for node, nb in ends:
+        fixed[node, 1:] = True
+        if cat.wire_ends == "anchored":
+            fixed[node, 0] = True
+        else:
+            dvec = X[nb] - X[node]
+            Hw = wires[mesh.node_kind[node]].tension_N
+            comp[node, 0] = -Hw * dvec[0] / np.linalg.norm(dvec[:2])  # pulls the end away from the line
+    fixed[mesh.support_messenger_node] = True
+    if cat.supports.steady_arm == "spring":
+        fixed[interior, 1] = True  # laterally rigid steady arm
+    # hinged locators: a bar from a fixed pin, oriented to carry the pull-off and half its own weight
+    if len(mesh.locator_pin):
+        loc = cat.locator
+        m_arm = loc.mass_per_length_kg_per_m * loc.length_m
+        f_wire, _, _ = bar_forces(X, Bars(np.concatenate(bi), np.concatenate(bj), np.concatenate(kind),
+                                          np.concatenate(k_ax), np.concatenate(L0), np.concatenate(t_only),
+                                          np.concatenate(wire)))
+        tips, pins = mesh.locator_tip, mesh.locator_pin
+        F_arm = np.zeros((len(tips), 3))
+        F_arm[:, 1] = -f_wire[tips, 1]
+        F_arm[:, 2] = m_arm * G / 2
+        N_arm = np.linalg.norm(F_arm, axis=1)
+        e = F_arm / N_arm[:, None]
+        X[pins] = X[tips] + loc.length_m * e
+        fixed[pins] = True
+        mass[pins] = 1.0
+        mass[tips] += m_arm / 3.0          # rigid arm pinned at one end: equivalent tip mass m/3
+        f_ext[tips, 2] -= m_arm * G / 2    # and half its weight at the tip
+        L0_l = loc.length_m / (1.0 + N_arm / loc.EA_N)
+        nl = len(tips)
+        bi.append(tips); bj.append(pins); kind.append(np.full(nl, BAR_LOCATOR))
+        k_ax.append(loc.EA_N / L0_l); L0.append(L0_l); t_only.append(np.zeros(nl, bool)); wire.append(np.full(nl, -1))
+    bars = Bars(*(np.concatenate(a) for a in (bi, bj, kind, k_ax, L0, t_only, wire)))
+    f_static = f_ext + comp
+
+    # --- Newton, then dropper-length corrections
+    is_dropper = bars.kind == BAR_DROPPER
+    design = cls.contact_design_z_m
+    iters = 0
+    for correction in range(max_corrections + 1):
+        X, res, it = _newton(X, bars, f_static, fixed)
+        iters += it
+        err = X[mesh.dropper_lower, 2] - design
+        if np.max(np.abs(err)) < height_tol_m or correction == max_corrections:
+            break
+        # contact wire too low (err < 0) -> shorten the dropper by the error
+        bars.L0_m[is_dropper] += err
+        if dr.EA_N is not None:
+            bars.k_N_per_m[is_dropper] = dr.EA_N / bars.L0_m[is_dropper]
+
+    f_bar, T, _ = bar_forces(X, bars)
+    reaction = -(f_static + f_bar)
+    # dynamics: messenger supports become springs about the static position (preload = reaction)
+    external = f_static.copy()
+    fixed_dyn = fixed.copy()
+    sup_m = mesh.support_messenger_node
+    if cat.supports.messenger_support == "spring":
+        fixed_dyn[sup_m, 2] = False
+        external[sup_m, 2] += reaction[sup_m, 2]
+    shape = (cat.spans, len(dr.positions_m))
+    lengths = np.linalg.norm(X[mesh.dropper_upper] - X[mesh.dropper_lower], axis=1)
+    return Statics(
+        mesh=mesh, X_m=X, mass_kg=mass, gravity_N=f_ext, external_N=external,
+        fixed_static=fixed, fixed_dynamic=fixed_dyn, bars=bars, tension_N=T,
+        dropper_lengths_m=lengths.reshape(shape),
+        dropper_unstretched_m=bars.L0_m[is_dropper].reshape(shape),
+        dropper_forces_N=T[is_dropper].reshape(shape),
+        contact_height_at_droppers_m=X[mesh.dropper_lower, 2].reshape(shape),
+        design_height_at_droppers_m=design.reshape(shape),
+        messenger_height_at_droppers_m=X[mesh.dropper_upper, 2].reshape(shape),
+        messenger_support_reaction_N=reaction[sup_m, 2],
+        classical=cls, residual_N=float(np.max(np.abs((f_static + f_bar)[~fixed]))),
+        newton_iterations=iters,
+    )

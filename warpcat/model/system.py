@@ -1,0 +1,194 @@
+"""The discrete model the engine advances: arrays of one variant, and batches of them.
+
+:func:`build_system` turns a case and its statics into plain NumPy arrays (float64, SI units);
+:func:`stack_systems` stacks variants of equal topology into a batch (leading axis V).
+Stiffness-proportional (beta) damping is applied to the transverse (tension) stiffness of the
+wires, their bending, the droppers and the support springs, not to the wires' axial stiffness: the
+axial modes reach ~2.6e4 rad/s at 0.25 m elements, where beta = 1e-4 s would over-damp them
+(zeta = beta omega / 2 > 1) and cut the explicit stable step about three-fold; the vertical
+dynamics that the data's damping describes is the transverse one (docs/engine.md).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from warpcat.errors import InputError
+from warpcat.model.mesh import CONTACT, MESSENGER, STITCH
+from warpcat.model.statics import BAR_DROPPER, BAR_LOCATOR, BAR_WIRE, Statics, solve_statics
+from warpcat.spec.case import Case
+
+KMH = 1.0 / 3.6  # m/s per km/h
+
+
+@dataclass
+class System:
+    """Everything the engine needs for one variant (see :mod:`warpcat.kernels.physics`)."""
+
+    case: Case
+    statics: Statics
+    topo: dict      # integer arrays shared by variants of the same topology
+    arrays: dict    # float arrays of this variant
+    dt_stable_s: float
+    dt_s: float
+    steps_per_sample: int
+    n_steps: int
+    topology_key: tuple
+
+
+def _bending(statics: Statics, case: Case):
+    """Bending triplets (i, j, k), coefficients (a, b, c) and EI*w [N m^3] of every wire.
+
+    Linearised curvature at node j of a chain: kappa = a u_i + b u_j + c u_k with
+    a = 2/((h1+h2) h1), c = 2/((h1+h2) h2), b = -(a+c); energy EI/2 kappa^2 w, w = (h1+h2)/2.
+    """
+    cat = case.catenary
+    EI = {CONTACT: cat.contact_wire.EI_N_m2, MESSENGER: cat.messenger_wire.EI_N_m2,
+          STITCH: cat.stitch_wire.EI_N_m2 if cat.stitch_wire else 0.0}
+    X = statics.X_m
+    I, J, K, abc, EIw = [], [], [], [], []
+    for c, kind in zip(statics.mesh.chains, statics.mesh.chain_kind):
+        if EI[kind] <= 0 or len(c) < 3:
+            continue
+        h1 = np.linalg.norm(X[c[1:-1]] - X[c[:-2]], axis=1)
+        h2 = np.linalg.norm(X[c[2:]] - X[c[1:-1]], axis=1)
+        a = 2 / ((h1 + h2) * h1)
+        cc = 2 / ((h1 + h2) * h2)
+        I.append(c[:-2]); J.append(c[1:-1]); K.append(c[2:])
+        abc.append(np.stack([a, -(a + cc), cc], axis=1))
+        EIw.append(EI[kind] * (h1 + h2) / 2)
+    if not I:
+        z = np.zeros(0, int)
+        return z, z, z, np.zeros((0, 3)), np.zeros(0)
+    return (np.concatenate(I), np.concatenate(J), np.concatenate(K), np.concatenate(abc), np.concatenate(EIw))
+
+
+def stable_time_step(statics: Statics, arrays: dict, topo: dict, case: Case) -> float:
+    """Upper bound of the explicit stable time step [s], damping included.
+
+    Gershgorin: every eigenvalue of M^-1 K is below max_i sum_j |K_ij| / m_i, so
+    omega_max^2 <= max_i (row sum_i / m_i). With damping ratio zeta of the same row the
+    central-difference limit is dt <= 2/omega (sqrt(1 + zeta^2) - zeta).
+    """
+    n = statics.mesh.n_nodes
+    row = np.zeros(n)      # all stiffness
+    row_d = np.zeros(n)    # beta-damped stiffness
+    k = arrays["bar_k"]
+    T_over_L = np.abs(arrays["bar_T0"]) / arrays["bar_L"]
+    stiff = 2 * (k + T_over_L)
+    damped = np.where(topo["bar_kind"] == BAR_WIRE, 2 * T_over_L, np.where(topo["bar_kind"] == BAR_DROPPER, 2 * k, 0.0))
+    for ends in (topo["bar_i"], topo["bar_j"]):
+        np.add.at(row, ends, stiff)
+        np.add.at(row_d, ends, damped)
+    if len(topo["bend_i"]):
+        abc = np.abs(arrays["bend_abc"])
+        s = abc.sum(axis=1) * arrays["bend_EIw"]
+        for col, ends in enumerate((topo["bend_i"], topo["bend_j"], topo["bend_k"])):
+            np.add.at(row, ends, abc[:, col] * s)
+            np.add.at(row_d, ends, abc[:, col] * s)
+    np.add.at(row, topo["spring_node"], arrays["spring_k"])
+    np.add.at(row_d, topo["spring_node"], arrays["spring_k"])
+    row[topo["cw_node"]] += 2 * case.scenario.contact_stiffness_N_per_m
+    free = ~np.all(statics.fixed_dynamic, axis=1)
+    m = statics.mass_kg[free]
+    omega = np.sqrt(row[free] / m)
+    zeta = case.catenary.damping.rayleigh_beta_s * np.sqrt(row_d[free] / m) / 2 + \
+        case.catenary.damping.rayleigh_alpha_per_s / (2 * np.maximum(omega, 1e-12))
+    dt_cat = np.min(2 / omega * (np.sqrt(1 + zeta ** 2) - zeta))
+    # pantograph stages: springs above/below plus contact on the head; dampers and friction
+    pan = case.pantograph
+    mk = np.asarray(pan.masses_kg)
+    kk = np.asarray(pan.stiffness_N_per_m)
+    cc = np.asarray(pan.damping_N_s_per_m) + np.asarray(pan.friction_N or [0.0] * pan.stages) / pan.friction_velocity_m_per_s
+    k_row = kk + np.concatenate([[case.scenario.contact_stiffness_N_per_m], kk[:-1]])
+    c_row = cc + np.concatenate([[0.0], cc[:-1]])
+    w_p = np.sqrt(2 * k_row / mk)
+    z_p = c_row / (2 * mk * w_p)
+    dt_pan = np.min(2 / w_p * (np.sqrt(1 + z_p ** 2) - z_p))
+    return float(min(dt_cat, dt_pan))
+
+
+def build_system(case: Case, statics: Statics | None = None) -> System:
+    """Engine arrays of one variant (float64, SI). Raises InputError for a too large time step."""
+    sc = case.scenario
+    st = statics if statics is not None else solve_statics(case)
+    mesh = st.mesh
+    bars = st.bars
+    X = st.X_m
+    beta = case.catenary.damping.rayleigh_beta_s
+    dX = X[bars.j] - X[bars.i]
+    L = np.linalg.norm(dX, axis=1)
+    T0 = st.tension_N
+    ct = np.where(bars.kind == BAR_WIRE, beta * T0 / L, 0.0)
+    ca = np.where(bars.kind == BAR_DROPPER, beta * bars.k_N_per_m, 0.0)
+    bi, bj, bk, abc, EIw = _bending(st, case)
+
+    # static loads minus the static bar forces: ~0 at free DOFs (the statics residual)
+    f_static = st.external_N.copy()
+    e0T = (T0 / L)[:, None] * dX
+    np.add.at(f_static, bars.i, e0T)
+    np.add.at(f_static, bars.j, -e0T)
+    f_static[st.fixed_dynamic] = 0.0
+
+    springs, spring_k = [], []
+    sup = case.catenary.supports
+    if sup.messenger_support == "spring":
+        springs.append(mesh.support_messenger_node)
+        spring_k.append(np.full(len(mesh.support_messenger_node), sup.messenger_support_stiffness_N_per_m))
+    if sup.steady_arm == "spring" and sup.steady_arm_stiffness_N_per_m > 0:
+        inner = mesh.support_contact_node[1:-1]
+        springs.append(inner)
+        spring_k.append(np.full(len(inner), sup.steady_arm_stiffness_N_per_m))
+    spring_node = np.concatenate(springs).astype(int) if springs else np.zeros(0, int)
+    spring_k = np.concatenate(spring_k) if spring_k else np.zeros(0)
+
+    inv_mass = np.where(st.fixed_dynamic, 0.0, 1.0 / st.mass_kg[:, None])
+    cw = mesh.contact_nodes
+    pan = case.pantograph
+    uplift = pan.uplift_force_N(sc.speed_kmh)
+    kc = sc.contact_stiffness_N_per_m
+    line_x0, line_x1 = float(X[cw[0], 0]), float(X[cw[-1], 0])
+    # the head starts on the line's first contact-wire node, in static contact (penetration F/kc)
+    head_z0 = float(X[cw[0], 2]) + uplift / kc
+
+    topo = dict(
+        bar_i=bars.i.astype(np.int32), bar_j=bars.j.astype(np.int32),
+        bar_tonly=bars.tension_only.astype(np.int32), bar_kind=bars.kind,
+        bend_i=bi.astype(np.int32), bend_j=bj.astype(np.int32), bend_k=bk.astype(np.int32),
+        spring_node=spring_node.astype(np.int32), cw_node=cw.astype(np.int32),
+        support_node=mesh.support_contact_node.astype(np.int32),
+        dropper_bar=np.nonzero(bars.kind == BAR_DROPPER)[0].astype(np.int32),
+    )
+    fr = pan.friction_N or (0.0,) * pan.stages
+    arrays = dict(
+        bar_dX=dX, bar_L=L, bar_T0=T0, bar_k=bars.k_N_per_m, bar_ct=ct, bar_ca=ca,
+        bend_abc=abc, bend_EIw=EIw, spring_k=spring_k, spring_c=beta * spring_k,
+        inv_mass=inv_mass, mass=st.mass_kg, f_static=f_static,
+        cw_x=X[cw, 0], cw_z=X[cw, 2],
+        alpha=case.catenary.damping.rayleigh_alpha_per_s, beta=beta,
+        speed=sc.speed_kmh * KMH, spacing=sc.pantograph_spacing_m, kc=kc, head_z0=head_z0,
+        line_x0=line_x0, line_x1=line_x1,
+        p_mass=np.asarray(pan.masses_kg, float), p_k=np.asarray(pan.stiffness_N_per_m, float),
+        p_c=np.asarray(pan.damping_N_s_per_m, float), p_mu=np.asarray(fr, float),
+        p_vreg=pan.friction_velocity_m_per_s, p_uplift=uplift,
+    )
+    dt_stable = stable_time_step(st, arrays, topo, case)
+    sample_dt = 1.0 / sc.sample_rate_hz
+    if sc.time_step_s > 0:
+        if sc.time_step_s > dt_stable:
+            raise InputError(case.source, "scenario.time_step_s", sc.time_step_s,
+                             f"above the stable limit of the explicit scheme, {dt_stable:.4g} s for this mesh "
+                             f"(use 0 for the automatic step, or at most {dt_stable:.4g})")
+        dt_target = sc.time_step_s
+    else:
+        dt_target = sc.time_step_safety * dt_stable
+    steps_per_sample = int(np.ceil(sample_dt / dt_target - 1e-9))
+    dt = sample_dt / steps_per_sample  # an integer number of steps per recorded sample
+    arrays["dt"] = dt
+    # run until the last pantograph leaves the line
+    duration = (line_x1 - line_x0 + (sc.pantographs - 1) * sc.pantograph_spacing_m) / (sc.speed_kmh * KMH)
+    n_samples = int(np.floor(duration / sample_dt))
+    key = mesh.topology_key() + (sc.pantographs, pan.stages, len(spring_node), len(bi))
+    return System(case=case, statics=st, topo=topo, arrays=arrays, dt_stable_s=dt_stable, dt_s=dt,
+                  steps_per_sample=steps_per_sample, n_steps=n_samples * steps_per_sample, topology_key=key)

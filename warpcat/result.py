@@ -1,0 +1,134 @@
+"""Recorded channels of a simulated batch, as arrays and as pandas DataFrames.
+
+Shapes lead with the variant axis V; P pantographs (0 = front), S stages (0 = head), N supports,
+D droppers, n samples at ``sample_rate_hz``. Samples after a variant's run ended (variants of a
+batch with different speeds) and samples while a pantograph is off the line are NaN in head_x_m.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+
+@dataclass
+class Result:
+    """Recorded channels of V variants.
+
+    time_s: sample times [s], shape (n,) (end of each sample interval)
+    sample_rate_hz: recording rate [Hz]
+    head_x_m: head position along the line [m], (V, P, n), NaN when off the line
+    contact_force_N: contact force, mean over each sample interval [N], (V, P, n)
+    contact_loss_fraction: share of steps of each sample interval without contact [-], (V, P, n)
+    head_z_m: head height [m], (V, P, n)
+    stage_z_m: stage displacements from the static position [m], (V, P, S, n)
+    uplift_m: contact-wire vertical displacement at each support from its static position [m], (V, N, n)
+    support_x_m: support positions [m], (N,)
+    slack_droppers: number of slack droppers at each sample [-], (V, n)
+    dropper_slack_time_s: time each dropper spent slack [s], (V, D)
+    dropper_slack_events: number of times each dropper went slack [-], (V, D)
+    speed_kmh: speed of each variant [km/h], (V,)
+    status: 0 = ok, 1 = non-finite or runaway state (see failure_time_s), (V,)
+    failure_time_s: time of the failure [s], NaN when ok, (V,)
+    dt_s: time step [s]; timings: wall times of the phases [s]
+    """
+
+    time_s: np.ndarray
+    sample_rate_hz: float
+    head_x_m: np.ndarray
+    contact_force_N: np.ndarray
+    contact_loss_fraction: np.ndarray
+    head_z_m: np.ndarray
+    stage_z_m: np.ndarray
+    uplift_m: np.ndarray
+    support_x_m: np.ndarray
+    slack_droppers: np.ndarray
+    dropper_slack_time_s: np.ndarray
+    dropper_slack_events: np.ndarray
+    speed_kmh: np.ndarray
+    status: np.ndarray
+    failure_time_s: np.ndarray
+    dt_s: float
+    cases: list
+    statics: list
+    variant_ids: np.ndarray
+    timings: dict = field(default_factory=dict)
+    device: str = "cpu"
+
+    @classmethod
+    def from_batch(cls, batch, timings: dict) -> "Result":
+        rec = {k: v.numpy().astype(np.float64) for k, v in batch.records.items()}
+        st = batch.state
+        V, P = len(batch.systems), batch.n_panto
+        n = batch.n_samples
+        t = (np.arange(n) + 1) * batch.sample_dt
+        # head position at the middle of each sample interval (the force is its interval mean)
+        tm = t - batch.sample_dt / 2
+        head_x = np.full((V, P, n), np.nan)
+        for v, s in enumerate(batch.systems):
+            a = s.arrays
+            for p in range(P):
+                x = a["line_x0"] + a["speed"] * tm - p * a["spacing"]
+                on = (x >= a["line_x0"]) & (x <= a["line_x1"])
+                head_x[v, p, on] = x[on]
+        status = st["status"].numpy().copy()
+        fail = np.where(status != 0, (st["fail_step"].numpy() + 1) * batch.dt, np.nan)
+        return cls(
+            time_s=t, sample_rate_hz=1.0 / batch.sample_dt, head_x_m=head_x,
+            contact_force_N=rec["rec_force"], contact_loss_fraction=rec["rec_loss"],
+            head_z_m=rec["rec_head_z"], stage_z_m=rec["rec_stage"], uplift_m=rec["rec_uplift"],
+            support_x_m=np.asarray(batch.systems[0].statics.mesh.support_x_m),
+            slack_droppers=rec["rec_slack"].astype(int), dropper_slack_time_s=rec["slack_time"],
+            dropper_slack_events=rec["slack_events"].astype(int),
+            speed_kmh=np.array([s.case.scenario.speed_kmh for s in batch.systems]),
+            status=status, failure_time_s=fail, dt_s=batch.dt,
+            cases=[s.case for s in batch.systems], statics=[s.statics for s in batch.systems],
+            variant_ids=np.arange(V), timings=timings, device=batch.device,
+        )
+
+    @property
+    def n_variants(self) -> int:
+        return len(self.cases)
+
+    def contact(self) -> pd.DataFrame:
+        """Long table per variant, pantograph and sample: time_s, x_m, contact_force_N,
+        contact_loss_fraction, head_z_m and stage_<s>_z_m (only samples on the line)."""
+        V, P, n = self.contact_force_N.shape
+        frames = []
+        for v in range(V):
+            for p in range(P):
+                on = np.isfinite(self.head_x_m[v, p])
+                d = {"variant": self.variant_ids[v], "pantograph": p, "time_s": self.time_s[on],
+                     "x_m": self.head_x_m[v, p, on], "contact_force_N": self.contact_force_N[v, p, on],
+                     "contact_loss_fraction": self.contact_loss_fraction[v, p, on],
+                     "head_z_m": self.head_z_m[v, p, on]}
+                for s in range(self.stage_z_m.shape[2]):
+                    d[f"stage_{s}_z_m"] = self.stage_z_m[v, p, s, on]
+                frames.append(pd.DataFrame(d))
+        return pd.concat(frames, ignore_index=True)
+
+    def uplift(self) -> pd.DataFrame:
+        """Long table per variant, support and sample: time_s, support_x_m, uplift_m."""
+        V, N, n = self.uplift_m.shape
+        return pd.DataFrame({
+            "variant": np.repeat(self.variant_ids, N * n),
+            "support": np.tile(np.repeat(np.arange(N), n), V),
+            "support_x_m": np.tile(np.repeat(self.support_x_m, n), V),
+            "time_s": np.tile(self.time_s, V * N),
+            "uplift_m": self.uplift_m.reshape(-1),
+        })
+
+    def droppers(self) -> pd.DataFrame:
+        """Per variant and dropper: span, index, static length and force, slack time and events."""
+        rows = []
+        for v, st in enumerate(self.statics):
+            m = st.mesh
+            rows.append(pd.DataFrame({
+                "variant": self.variant_ids[v], "span": m.dropper_span + 1, "dropper": m.dropper_index + 1,
+                "x_m": m.node_x_m[m.dropper_lower],
+                "static_length_m": st.dropper_lengths_m.reshape(-1),
+                "static_force_N": st.dropper_forces_N.reshape(-1),
+                "slack_time_s": self.dropper_slack_time_s[v], "slack_events": self.dropper_slack_events[v],
+            }))
+        return pd.concat(rows, ignore_index=True)
