@@ -1,0 +1,23 @@
+"""CPU against CUDA: the same physics on both devices (skipped without a GPU)."""
+import numpy as np
+import pytest
+import warp as wp
+
+import warpcat
+
+wp.config.quiet = True
+wp.init()
+HAS_CUDA = wp.get_cuda_device_count() > 0
+
+
+@pytest.mark.skipif(not HAS_CUDA, reason="no CUDA device")
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_cpu_and_cuda_agree(small_case, precision):
+    case = small_case.with_overrides({"scenario.precision": precision})
+    cpu = warpcat.simulate(case, 300.0, device="cpu")
+    gpu = warpcat.simulate(case, 300.0, device="cuda:0")
+    on = np.isfinite(cpu.head_x_m[0, 0])
+    # different compilers (fused multiply-add, operation order): agreement to rounding, not bitwise
+    tol = 1e-2 if precision == "float32" else 1e-8
+    assert np.max(np.abs(cpu.contact_force_N[0, 0, on] - gpu.contact_force_N[0, 0, on])) < tol
+    assert np.max(np.abs(cpu.uplift_m - gpu.uplift_m)) < tol * 1e-3
