@@ -46,3 +46,16 @@ def test_bad_input_exits_2_with_one_message(tmp_path, capsys):
 def test_speed_above_wave_speed_exits_2(tmp_path, capsys):
     assert main(["run", "benchmark-55m", "--speed", "600", "--out", str(tmp_path / "o")]) == 2
     assert "speed_kmh" in capsys.readouterr().err
+
+
+def test_unknown_device_exits_2(tmp_path, capsys):
+    assert main(["run", "en50318-2002", "--device", "cuda:7", "--element-length", "1.0", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "device" in err and "cuda:7" in err and "cpu" in err
+
+
+def test_verify_passes_and_writes_json(tmp_path, capsys):
+    out = tmp_path / "v.json"
+    assert main(["verify", "--json", str(out)]) == 0
+    rows = json.loads(out.read_text())
+    assert len(rows) >= 12 and all(r["passed"] for r in rows)

@@ -90,3 +90,23 @@ def test_two_pantographs_both_record(small_case):
         assert r.contact_force_N[0, p, on].mean() > 50
     # the run lasts until the rear pantograph leaves the line
     assert r.time_s[-1] * 250 / 3.6 > 165.0 + 60.0 - 1.0
+
+
+def test_stitched_catenary_with_hinged_locators_runs(tmp_path):
+    case = warpcat.load_case("wuguang").with_overrides({
+        "catenary.spans": 4, "evaluation.analysis_spans": [2, 3], "scenario.element_length_m": 0.5,
+        "scenario.pantographs": 1})
+    r = warpcat.simulate(case, 350.0)
+    assert r.status[0] == 0
+    stats = warpcat.evaluate(r)
+    # the contact wire rises at the inner supports when the pantograph passes (tens of mm)
+    assert 5.0 < stats["max_uplift_mm"].iloc[0] < 200.0
+    assert 100.0 < stats["mean_N"].iloc[0] < 260.0
+
+
+def test_anchored_wire_ends(small_case):
+    anchored = small_case.with_overrides({"catenary.wire_ends": "anchored"})
+    st = warpcat.statics(anchored)
+    assert np.max(np.abs(st.contact_height_at_droppers_m - st.design_height_at_droppers_m)) < 1e-5
+    r = warpcat.simulate(anchored, 300.0)
+    assert r.status[0] == 0

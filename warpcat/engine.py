@@ -28,6 +28,15 @@ def _init_warp():
     wp.init()
 
 
+def _check_device(device: str) -> str:
+    """The Warp device name, or an InputError naming the allowed devices."""
+    try:
+        return str(wp.get_device(device))
+    except Exception:
+        allowed = ["cpu"] + [f"cuda:{i}" for i in range(wp.get_cuda_device_count())]
+        raise InputError("<command line>", "device", device, f"one of {', '.join(allowed)}") from None
+
+
 def _as_cases(cases_or_case, speed_kmh) -> list[Case]:
     cases = [cases_or_case] if isinstance(cases_or_case, Case) else list(cases_or_case)
     if not cases:
@@ -136,6 +145,7 @@ def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device:
     Variants of different topology run in separate batches; the Result keeps the input order.
     """
     _init_warp()
+    device = _check_device(device)
     cases = _as_cases(cases_or_case, speed_kmh)
     timings = {}
     t0 = time.perf_counter()
