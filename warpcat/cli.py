@@ -1,4 +1,4 @@
-"""Command line: ``warpcat statics | run | verify | cases``.
+"""Command line: ``warpcat statics | run | verify | validate | cases``.
 
 Bad input exits with code 2 and one message naming the file, the field, the value and what is
 allowed; a failed verification exits with 1.
@@ -145,6 +145,17 @@ def cmd_verify(args) -> int:
     return 0 if ok else 1
 
 
+def cmd_validate(args) -> int:
+    from warpcat.validate import format_rows, rows_as_json, validate
+
+    rows = validate(args.case, device=args.device, progress=_progress_printer(args.case))
+    print(format_rows(rows))
+    if args.json:
+        _atomic_write_text(Path(args.json), json.dumps(rows_as_json(rows), indent=1))
+        print(f"wrote {args.json}")
+    return 0 if all(r.passed is not False for r in rows) else 1
+
+
 def cmd_cases(args) -> int:
     import warpcat
 
@@ -173,6 +184,11 @@ def build_parser() -> argparse.ArgumentParser:
     v = sub.add_parser("verify", help="built-in verification against analytic solutions")
     v.add_argument("--json", help="write the table to this JSON file")
     v.set_defaults(func=cmd_verify)
+    va = sub.add_parser("validate", help="the seed paper's comparisons: EN 50318 ranges, CATMOS, measurements")
+    va.add_argument("case", help="en50318-2002, wuguang or benchmark-55m")
+    va.add_argument("--device", default="cpu", help='"cpu" or "cuda:N"')
+    va.add_argument("--json", help="write every compared statistic to this JSON file")
+    va.set_defaults(func=cmd_validate)
     c = sub.add_parser("cases", help="list the shipped cases")
     c.set_defaults(func=cmd_cases)
     return p
