@@ -21,3 +21,18 @@ def test_cpu_and_cuda_agree(small_case, precision):
     tol = 1e-2 if precision == "float32" else 1e-8
     assert np.max(np.abs(cpu.contact_force_N[0, 0, on] - gpu.contact_force_N[0, 0, on])) < tol
     assert np.max(np.abs(cpu.uplift_m - gpu.uplift_m)) < tol * 1e-3
+
+
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_kernel_compiles_for_cuda(tmp_path, precision):
+    """The engine kernel compiles to CUDA (sm_90) through NVRTC, also on a machine without a GPU."""
+    from warpcat.kernels.physics import make_kernels
+
+    kernel, _, _ = make_kernels(precision)
+    try:
+        wp.compile_aot_module(kernel.module, arch=90, module_dir=str(tmp_path))
+    except Exception as e:  # no CUDA toolchain in this Warp build
+        if "CUDA" in str(e) and ("not" in str(e) or "unavailable" in str(e)):
+            pytest.skip(f"no CUDA compiler: {e}")
+        raise
+    assert any(tmp_path.rglob("*.cubin")) or any(tmp_path.rglob("*.ptx"))

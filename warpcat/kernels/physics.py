@@ -187,7 +187,7 @@ def make_kernels(precision: str = "float32"):
                 slack_prev[v, d] = slack
             # --- record one sample every steps_per_sample steps
             if (step + 1) % steps_per_sample == 0:
-                smp = (step + 1) / steps_per_sample - 1
+                smp = (step + 1) // steps_per_sample - 1
                 if smp < rec_force.shape[2]:
                     inv_n = one / scalar(steps_per_sample)
                     ok = int(1)
