@@ -13,8 +13,6 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Optional
 
-import numpy as np
-
 STATS = [  # (reference key, evaluate() column, unit, label)
     ("mean_N", "mean_N", "N", "mean contact force"),
     ("std_N", "std_N", "N", "standard deviation"),

@@ -20,7 +20,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from warpcat.model.statics import BAR_WIRE, Bars, _newton, bar_forces
+from warpcat.model.statics import BAR_WIRE, Bars, _newton
 from warpcat.model.system import KMH, System
 
 FORCE_N = 100.0
@@ -213,8 +213,8 @@ def check_energy(L=100.0, T=20000.0, rho=1.35, h=0.25, tol=1e-3) -> list[Check]:
 
     E0 = energy(np.stack([0 * x, 0 * x, u0], 1), np.zeros((n, 3)))
     u1 = batch.state["u"].numpy()[0].astype(float)
-    # the stored velocity is at the half step: average with the next half step's estimate is not
-    # needed at this tolerance (the leapfrog's energy error is O(dt^2))
+    # the stored velocity is the leapfrog's half-step velocity: its energy differs from the exact
+    # one by O((omega dt)^2), far below the tolerance here
     v1 = batch.state["vel"].numpy()[0].astype(float)
     E1 = energy(u1, v1)
     return [Check("string, free vibration, undamped", "total energy [J]", E0, E1, tol)]
@@ -275,7 +275,7 @@ def check_dropper_statics(tol=1e-3) -> list[Check]:
     return out
 
 
-def run_all(quick: bool = False) -> list[Check]:
+def run_all() -> list[Check]:
     """Every built-in check, in the order of the module docstring."""
     checks = []
     checks += check_moving_force(0.5)

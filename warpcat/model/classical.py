@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from warpcat.model.mesh import CONTACT, MESSENGER, STITCH, Mesh
+from warpcat.model.mesh import Mesh
 from warpcat.spec.case import CatenarySpec
 
 G = 9.81  # gravitational acceleration [m/s^2]
