@@ -15,7 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
+from warpcat.engine import SOLVERS
 from warpcat.errors import InputError, WarpcatError
+from warpcat.plotting import add_parser as add_plot_parser
+from warpcat.sweep.cli import add_parser as add_sweep_parser
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
@@ -107,14 +110,15 @@ def cmd_run(args) -> int:
         case = case.with_overrides(over)
     speed = args.speed if args.speed is not None else case.scenario.speed_kmh
     t0 = time.perf_counter()
-    res = warpcat.simulate(case, speed, device=args.device, progress=_progress_printer(f"{case.name} {speed:g} km/h"))
+    res = warpcat.simulate(case, speed, device=args.device, solver=args.solver,
+                           progress=_progress_printer(f"{case.name} {speed:g} km/h ({args.solver})"))
     wall = time.perf_counter() - t0
     if res.status[0] != 0:
         print(f"error: the simulation became unstable at t = {res.failure_time_s[0]:.4f} s", file=sys.stderr)
         return 1
     stats = warpcat.evaluate(res)
     out = Path(args.out)
-    meta = dict(version=warpcat.__version__, case=case.name, speed_kmh=speed, device=args.device,
+    meta = dict(version=warpcat.__version__, case=case.name, speed_kmh=speed, device=args.device, solver=args.solver,
                 dt_s=res.dt_s, element_length_m=case.scenario.element_length_m,
                 created=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
     _atomic_parquet(res.contact(), out / "contact.parquet", meta)
@@ -148,7 +152,7 @@ def cmd_verify(args) -> int:
 def cmd_validate(args) -> int:
     from warpcat.validate import format_rows, rows_as_json, validate
 
-    rows = validate(args.case, device=args.device, progress=_progress_printer(args.case))
+    rows = validate(args.case, device=args.device, solver=args.solver, progress=_progress_printer(args.case))
     print(format_rows(rows))
     if args.json:
         _atomic_write_text(Path(args.json), json.dumps(rows_as_json(rows), indent=1))
@@ -180,6 +184,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--element-length", type=float, help="wire element length [m]")
     r.add_argument("--precision", choices=["float32", "float64"])
     r.add_argument("--pantographs", type=int)
+    r.add_argument("--solver", choices=SOLVERS, default="explicit",
+                   help="explicit (the Warp engine, default) or newmark (implicit reference solver, CPU)")
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("verify", help="built-in verification against analytic solutions")
     v.add_argument("--json", help="write the table to this JSON file")
@@ -188,9 +194,13 @@ def build_parser() -> argparse.ArgumentParser:
     va.add_argument("case", help="en50318-2002, wuguang or benchmark-55m")
     va.add_argument("--device", default="cpu", help='"cpu" or "cuda:N"')
     va.add_argument("--json", help="write every compared statistic to this JSON file")
+    va.add_argument("--solver", choices=SOLVERS, default="explicit",
+                    help="explicit (the Warp engine, default) or newmark (implicit reference solver, CPU)")
     va.set_defaults(func=cmd_validate)
     c = sub.add_parser("cases", help="list the shipped cases")
     c.set_defaults(func=cmd_cases)
+    add_plot_parser(sub)
+    add_sweep_parser(sub)
     return p
 
 

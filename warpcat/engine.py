@@ -135,15 +135,28 @@ class Batch:
         wp.synchronize_device(self.device)
 
 
+SOLVERS = ("explicit", "newmark")
+
+
 def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device: str = "cpu",
-             progress: Optional[Callable[[int, int], None]] = None) -> Result:
+             progress: Optional[Callable[[int, int], None]] = None, solver: str = "explicit") -> Result:
     """Simulate one case or a batch of cases; returns a :class:`Result`.
 
     cases_or_case: a Case or a list of Cases (the variants)
     speed_kmh: speed [km/h] for all variants (scalar) or per variant; None keeps each case's own
     device: "cpu" or "cuda:N"
+    solver: "explicit" (this engine, Warp) or "newmark" (the implicit reference solver of
+    :mod:`warpcat.reference`, SciPy on the CPU; ``device`` must then be "cpu")
     Variants of different topology run in separate batches; the Result keeps the input order.
     """
+    if solver not in SOLVERS:
+        raise InputError("<api>", "solver", solver, f"one of {', '.join(SOLVERS)}")
+    if solver == "newmark":
+        from warpcat.reference.newmark import simulate_newmark
+
+        if device != "cpu":
+            raise InputError("<command line>", "device", device, '"cpu" (the Newmark reference solver runs on the CPU)')
+        return simulate_newmark(_as_cases(cases_or_case, speed_kmh), progress=progress)
     _init_warp()
     device = _check_device(device)
     cases = _as_cases(cases_or_case, speed_kmh)

@@ -54,20 +54,20 @@ def _miss(v, lo, hi):
     return ""
 
 
-def _simulate(case, speed, device, progress):
+def _simulate(case, speed, device, progress, solver="explicit"):
     import warpcat
 
-    res = warpcat.simulate(case, speed, device=device, progress=progress)
+    res = warpcat.simulate(case, speed, device=device, progress=progress, solver=solver)
     if res.status[0] != 0:
         raise RuntimeError(f"{case.name} at {speed} km/h became unstable at t = {res.failure_time_s[0]:.3f} s")
     return warpcat.evaluate(res)
 
 
-def validate_en50318(case, device="cpu", progress=None) -> list[Row]:
+def validate_en50318(case, device="cpu", progress=None, solver="explicit") -> list[Row]:
     rows = []
     for speed in case.speeds_kmh:
         key = f"{speed:g}"
-        stats = _simulate(case, speed, device, progress).iloc[0]
+        stats = _simulate(case, speed, device, progress, solver).iloc[0]
         ranges, paper = case.reference["ranges"][key], case.reference["seed_results"][key]
         for ref_key, col, unit, label in STATS:
             lo, hi = ranges[ref_key]
@@ -78,12 +78,12 @@ def validate_en50318(case, device="cpu", progress=None) -> list[Row]:
     return rows
 
 
-def validate_wuguang(case, device="cpu", progress=None) -> list[Row]:
+def validate_wuguang(case, device="cpu", progress=None, solver="explicit") -> list[Row]:
     rows = []
     ref = case.reference
     tol = float(ref["measured"].get("agreement_tolerance", 0.2))
     speed = case.speeds_kmh[0]
-    stats = _simulate(case, speed, device, progress)
+    stats = _simulate(case, speed, device, progress, solver)
     for p, name in enumerate(("front", "rear")):
         s = stats[stats["pantograph"] == p].iloc[0]
         for ref_key, col, unit, label in STATS:
@@ -104,16 +104,16 @@ def validate_wuguang(case, device="cpu", progress=None) -> list[Row]:
     return rows
 
 
-def validate_benchmark(case, device="cpu", progress=None) -> list[Row]:
+def validate_benchmark(case, device="cpu", progress=None, solver="explicit") -> list[Row]:
     rows = []
     for speed in case.speeds_kmh:
-        s = _simulate(case, speed, device, progress).iloc[0]
+        s = _simulate(case, speed, device, progress, solver).iloc[0]
         for _, col, unit, label in STATS:
             rows.append(Row(case.name, speed, "single", label, unit, float(s[col]), None, "info", None))
     return rows
 
 
-def validate(name: str, device="cpu", progress=None) -> list[Row]:
+def validate(name: str, device="cpu", progress=None, solver="explicit") -> list[Row]:
     """Run the comparisons of one shipped case (module docstring)."""
     import warpcat
 
@@ -123,7 +123,7 @@ def validate(name: str, device="cpu", progress=None) -> list[Row]:
         from warpcat.errors import InputError
 
         raise InputError("<command line>", "CASE", name, "one of en50318-2002, wuguang, benchmark-55m")
-    return fn[case.name](case, device, progress)
+    return fn[case.name](case, device, progress, solver)
 
 
 def format_rows(rows: list[Row]) -> str:

@@ -1,0 +1,1 @@
+"""Parametric sweeps (being written)."""
