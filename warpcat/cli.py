@@ -137,6 +137,8 @@ def cmd_run(args) -> int:
 def cmd_verify(args) -> int:
     from warpcat.verification import run_all
 
+    if args.convergence:
+        return _verify_convergence(args)
     checks = run_all()
     print(f"{'case':38s} {'quantity':36s} {'analytic':>12s} {'simulated':>12s} {'rel.err':>9s} {'tol':>8s}  pass")
     for c in checks:
@@ -149,15 +151,55 @@ def cmd_verify(args) -> int:
     return 0 if ok else 1
 
 
+def _verify_convergence(args) -> int:
+    import warpcat
+    from warpcat.convergence import format_levels, mesh_convergence, time_step_convergence
+
+    case = warpcat.load_case(args.convergence)
+    if args.spans:
+        n = int(args.spans)
+        case = case.with_overrides({"catenary.spans": n, "evaluation.analysis_spans": [(n + 1) // 2, (n + 1) // 2]})
+    speed = args.speed if args.speed is not None else case.scenario.speed_kmh
+    progress = _progress_printer(f"{case.name} {speed:g} km/h convergence")
+    mesh = mesh_convergence(case, speed, progress=progress)
+    print(format_levels(mesh))
+    steps = time_step_convergence(case.with_overrides({"scenario.element_length_m": 0.25}), speed, progress=progress)
+    print(format_levels(steps))
+    if args.json:
+        doc = [dict(study=lv.study, setting=lv.setting, dt_s=lv.dt_s, nodes=lv.nodes, values=lv.values)
+               for lv in mesh + steps]
+        _atomic_write_text(Path(args.json), json.dumps(doc, indent=1))
+        print(f"wrote {args.json}")
+    return 0
+
+
 def cmd_validate(args) -> int:
     from warpcat.validate import format_rows, rows_as_json, validate
 
+    if args.sensitivity:
+        return _validate_sensitivity(args)
     rows = validate(args.case, device=args.device, solver=args.solver, progress=_progress_printer(args.case))
     print(format_rows(rows))
     if args.json:
         _atomic_write_text(Path(args.json), json.dumps(rows_as_json(rows), indent=1))
         print(f"wrote {args.json}")
     return 0 if all(r.passed is not False for r in rows) else 1
+
+
+def _validate_sensitivity(args) -> int:
+    import warpcat
+    from warpcat.sensitivity import format_sensitivity, sensitivity, sensitivity_as_json
+
+    if not 0 < args.rel_change < 1:
+        raise InputError("<command line>", "--rel-change", args.rel_change, "a fraction between 0 and 1, e.g. 0.2")
+    case = warpcat.load_case(args.case)
+    base, effects, params = sensitivity(case, rel_change=args.rel_change, device=args.device,
+                                        progress=_progress_printer(f"{case.name} sensitivity"))
+    print(format_sensitivity(base, effects, params, args.rel_change))
+    if args.json:
+        _atomic_write_text(Path(args.json), json.dumps(sensitivity_as_json(base, effects, params), indent=1))
+        print(f"wrote {args.json}")
+    return 0 if all(e.status == "ok" for e in effects) else 1
 
 
 def cmd_cases(args) -> int:
@@ -189,6 +231,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("verify", help="built-in verification against analytic solutions")
     v.add_argument("--json", help="write the table to this JSON file")
+    v.add_argument("--convergence", metavar="CASE",
+                   help="instead: mesh (0.5/0.25/0.125 m) and time-step convergence of CASE's statistics")
+    v.add_argument("--speed", type=float, help="speed for --convergence [km/h] (default: the case's)")
+    v.add_argument("--spans", type=int, help="for --convergence: shorten the line to this many spans")
     v.set_defaults(func=cmd_verify)
     va = sub.add_parser("validate", help="the seed paper's comparisons: EN 50318 ranges, CATMOS, measurements")
     va.add_argument("case", help="en50318-2002, wuguang or benchmark-55m")
@@ -196,6 +242,9 @@ def build_parser() -> argparse.ArgumentParser:
     va.add_argument("--json", help="write every compared statistic to this JSON file")
     va.add_argument("--solver", choices=SOLVERS, default="explicit",
                     help="explicit (the Warp engine, default) or newmark (implicit reference solver, CPU)")
+    va.add_argument("--sensitivity", action="store_true",
+                    help="vary each uncertain (tag S, S/M, A) parameter by -/+ --rel-change and print the effects")
+    va.add_argument("--rel-change", type=float, default=0.2, help="relative change for --sensitivity (default 0.2)")
     va.set_defaults(func=cmd_validate)
     c = sub.add_parser("cases", help="list the shipped cases")
     c.set_defaults(func=cmd_cases)

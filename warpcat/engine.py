@@ -24,7 +24,11 @@ _PER_ITEM = ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca", "bend_abc
 
 
 def _init_warp():
-    wp.config.quiet = True
+    # no start-up banner or module-load lines on stdout (Warp >= 1.19: log_level; older: quiet)
+    if hasattr(wp, "LOG_WARNING"):
+        wp.config.log_level = wp.LOG_WARNING
+    else:
+        wp.config.quiet = True
     wp.init()
 
 
