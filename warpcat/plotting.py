@@ -376,7 +376,7 @@ def contact_force_figure(data: ContactForceData):
     ax.set_ylim(lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo))
     ax.set_xlabel("position x [m]")
     ax.set_ylabel("contact force [N]")
-    ax.set_title(f"{data.case_name}, {data.speed_kmh:g} km/h: contact force\n" + "; ".join(notes), fontsize=10)
+    ax.set_title(f"{data.case_name}, {data.speed_kmh:g} km/h: contact force\n" + "\n".join(notes), fontsize=10)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
     return fig
 
@@ -423,8 +423,8 @@ def head_trajectory_figure(data: HeadTrajectoryData):
         xa = x1 - (0.04 + 0.06 * k) * (x1 - x0)
         ax.annotate("", xy=(xa, h.max_mm), xytext=(xa, h.min_mm),
                     arrowprops=dict(arrowstyle="<->", color=c, lw=1.0, shrinkA=0, shrinkB=0))
-        ax.annotate(f"Δz = {h.range_mm:.1f} mm", xy=(xa, 0.5 * (h.min_mm + h.max_mm)), xytext=(-6, 0),
-                    textcoords="offset points", ha="right", va="center", fontsize=8, color=c,
+        ax.annotate(f"Δz = {h.range_mm:.1f} mm", xy=(xa, h.max_mm), xytext=(-4, 2),
+                    textcoords="offset points", ha="right", va="bottom", fontsize=8, color=c,
                     bbox=dict(fc="white", ec="none", alpha=0.8, pad=1.0))
         notes.append(f"{lab}: Δz = {h.range_mm:.1f} mm")
     ax.axhline(0.0, color="0.6", lw=0.6, zorder=0)
@@ -433,7 +433,7 @@ def head_trajectory_figure(data: HeadTrajectoryData):
     ax.set_xlabel("position x [m]")
     ax.set_ylabel("head height − static height [mm]")
     ax.set_title(f"{data.case_name}, {data.speed_kmh:g} km/h: pantograph head trajectory\n"
-                 f"vertical range over the window: " + "; ".join(notes), fontsize=10)
+                 f"vertical range over the window: " + ", ".join(notes), fontsize=10)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
     return fig
 
