@@ -202,6 +202,19 @@ def _validate_sensitivity(args) -> int:
     return 0 if all(e.status == "ok" for e in effects) else 1
 
 
+def cmd_bench(args) -> int:
+    from warpcat.bench.run import run_bench, to_markdown, write_report
+
+    report = run_bench(device=args.device, quick=args.quick, steps=args.steps,
+                       progress=lambda line: print(line, file=sys.stderr, flush=True))
+    print(to_markdown(report))
+    write_report(report, args.json, args.markdown)
+    for path in (args.json, args.markdown):
+        if path:
+            print(f"wrote {path}")
+    return 0
+
+
 def cmd_cases(args) -> int:
     import warpcat
 
@@ -248,6 +261,13 @@ def build_parser() -> argparse.ArgumentParser:
     va.set_defaults(func=cmd_validate)
     c = sub.add_parser("cases", help="list the shipped cases")
     c.set_defaults(func=cmd_cases)
+    b = sub.add_parser("bench", help="throughput of the engine and its baselines (JSON and markdown)")
+    b.add_argument("--device", default="cpu", help='"cpu" or "cuda:N"')
+    b.add_argument("--quick", action="store_true", help="small workloads (seconds; proves the path, for CI)")
+    b.add_argument("--steps", type=int, help="time steps timed per step-rate workload (default 2000, quick 200)")
+    b.add_argument("--json", help="write the report to this JSON file")
+    b.add_argument("--markdown", help="write the table to this markdown file")
+    b.set_defaults(func=cmd_bench)
     add_plot_parser(sub)
     add_sweep_parser(sub)
     return p

@@ -1,0 +1,43 @@
+"""``warpcat bench``: the NumPy baseline is the same computation as the kernel; the report is complete.
+
+No timing is asserted (performance is measured by the benchmark, not by tests)."""
+import json
+import math
+
+import numpy as np
+
+from tests.conftest import small_benchmark
+from warpcat.bench.numpy_step import NumpyStepper
+from warpcat.cli import main
+from warpcat.engine import Batch, _init_warp
+from warpcat.model.system import build_system
+
+
+def test_numpy_step_follows_the_kernel_trajectory():
+    system = build_system(small_benchmark(**{"scenario.precision": "float64"}))
+    _init_warp()
+    batch = Batch([system], "cpu")
+    steps = 1500
+    batch.advance(0, steps)
+    stepper = NumpyStepper(system)
+    for _ in range(steps):
+        stepper.step()
+    u = batch.state["u"].numpy()[0]
+    assert np.abs(u).max() > 1e-3          # the wire has moved (contact and gravity waves)
+    assert np.abs(u - stepper.u).max() < 1e-12
+    assert np.allclose(batch.state["py"].numpy()[0], stepper.py, rtol=0, atol=1e-12)
+
+
+def test_bench_quick_report(tmp_path, capsys):
+    out, md = tmp_path / "bench.json", tmp_path / "bench.md"
+    assert main(["bench", "--quick", "--json", str(out), "--markdown", str(md)]) == 0
+    report = json.loads(out.read_text())
+    workloads = {r["workload"] for r in report["rows"]}
+    assert {"full run", "batch", "spans", "mesh", "numpy step", "newmark run"} <= workloads
+    for r in report["rows"]:
+        assert r["runs_per_s"] > 0 and math.isfinite(r["node_steps_per_s"]) and r["peak_host_mib"] > 0
+        assert r["extrapolated"] == (r["steps_timed"] < r["steps_full_run"])
+    full = next(r for r in report["rows"] if r["workload"] == "full run")
+    assert set(full["phases_s"]) == {"statics_s", "compile_s", "dynamics_s", "evaluation_s", "output_s"}
+    assert report["warp_version"] and report["device"] == "cpu"
+    assert md.read_text().count("\n| ") == len(report["rows"]) + 1

@@ -1,0 +1,1 @@
+"""Performance measurement: ``warpcat bench`` (:mod:`warpcat.bench.run`) and its baselines."""

@@ -1,0 +1,272 @@
+"""``warpcat bench``: throughput of the engine and of its baselines, as JSON and a markdown table.
+
+Workloads (issue 6): one full ``benchmark-55m`` run at 320 km/h; batches of variants; lines of
+more spans; finer meshes; and, on the same machine in the same invocation, the NumPy step and the
+Newmark reference solver as baselines.
+
+How each number is measured:
+
+- ``full``: a complete run, split into compile (kernel load/compile), statics, dynamics,
+  evaluation and output (Parquet of the contact force and statistics) [s].
+- ``step-rate`` workloads (batches, spans, meshes, baselines): the cost of a time step does not
+  depend on where the pantograph is, so the dynamics of ``steps`` steps are timed after one warm-up
+  launch and the full-run time is extrapolated as time_per_step x steps_of_a_full_run. The JSON
+  marks every extrapolated number (``extrapolated: true``).
+- node-steps per second = variants x nodes x steps / dynamics time; runs per second = variants /
+  full-run dynamics time.
+- peak host memory: the process's maximum resident set [MiB]; device memory: total minus free
+  memory of the device after the allocation of the batch [MiB] (CUDA only).
+
+Nothing here asserts timings; tests only check that the report is complete.
+"""
+from __future__ import annotations
+
+import json
+import platform
+import resource
+import subprocess
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+FULL = dict(case="benchmark-55m", speed_kmh=320.0)
+QUICK_OVERRIDES = {"catenary.spans": 3, "evaluation.analysis_spans": [2, 2], "scenario.element_length_m": 0.5}
+
+
+@dataclass
+class Measurement:
+    """One benchmark row (times in s, memory in MiB)."""
+
+    workload: str
+    solver: str
+    device: str
+    variants: int
+    spans: int
+    element_length_m: float
+    nodes: int
+    steps_timed: int
+    steps_full_run: int
+    dynamics_s: float             # measured, for steps_timed steps
+    full_run_dynamics_s: float    # = dynamics_s for full runs, else extrapolated
+    extrapolated: bool
+    runs_per_s: float
+    node_steps_per_s: float
+    phases_s: dict = field(default_factory=dict)
+    peak_host_mib: float = 0.0
+    device_mib: Optional[float] = None
+    note: str = ""
+
+
+def _peak_host_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _device_mib(device: str) -> Optional[float]:
+    import warp as wp
+
+    d = wp.get_device(device)
+    if d.is_cpu:
+        return None
+    return (d.total_memory - d.free_memory) / 2 ** 20
+
+
+def _case(overrides: dict):
+    import warpcat
+
+    return warpcat.load_case(FULL["case"]).with_overrides({"scenario.speed_kmh": FULL["speed_kmh"], **overrides})
+
+
+def _variants(case, n: int):
+    """n variants differing in contact-wire tension (one topology): +-10 % around the case's."""
+    T = case.catenary.contact_wire.tension_N
+    if n == 1:
+        return [case]
+    return [case.with_overrides({"catenary.contact_wire.tension_N": float(t)}) for t in np.linspace(0.9 * T, 1.1 * T, n)]
+
+
+def measure_full(overrides: dict, device: str) -> Measurement:
+    """One complete run with the phases timed (compile, statics, dynamics, evaluation, output)."""
+    import warp as wp
+
+    import warpcat
+    from warpcat.engine import Batch, _init_warp
+    from warpcat.model.system import build_system
+    from warpcat.result import Result
+
+    _init_warp()
+    case = _case(overrides)
+    phases = {}
+    t = time.perf_counter()
+    system = build_system(case)
+    phases["statics_s"] = time.perf_counter() - t
+    batch = Batch([system], device)
+    t = time.perf_counter()
+    wp.load_module(batch.kernel.module, device=device)
+    phases["compile_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    batch.run()
+    phases["dynamics_s"] = time.perf_counter() - t
+    dev_mib = _device_mib(device)
+    result = Result.from_batch(batch, dict(phases))
+    t = time.perf_counter()
+    stats = warpcat.evaluate(result)
+    phases["evaluation_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        result.contact().to_parquet(Path(tmp) / "contact.parquet")
+        stats.to_parquet(Path(tmp) / "statistics.parquet")
+    phases["output_s"] = time.perf_counter() - t
+    n = system.statics.mesh.n_nodes
+    dyn = phases["dynamics_s"]
+    return Measurement("full run", "explicit", device, 1, case.catenary.spans, case.scenario.element_length_m, n,
+                       batch.n_steps, batch.n_steps, dyn, dyn, False, 1.0 / dyn, n * batch.n_steps / dyn,
+                       phases, _peak_host_mib(), dev_mib)
+
+
+def measure_steps(workload: str, overrides: dict, variants: int, steps: int, device: str) -> Measurement:
+    """Dynamics of ``steps`` steps of a batch of ``variants`` (after a warm-up launch), extrapolated."""
+    import warp as wp
+
+    from warpcat.engine import Batch, _init_warp
+    from warpcat.model.system import build_system
+
+    _init_warp()
+    case = _case(overrides)
+    t = time.perf_counter()
+    s0 = build_system(case)
+    # variants of one topology: statics once per distinct case would dominate large batches; the
+    # dynamics cost does not depend on the values, so the batch repeats the case's arrays
+    systems = [s0] * variants
+    statics_s = time.perf_counter() - t
+    batch = Batch(systems, device)
+    batch.advance(0, 1)
+    wp.synchronize_device(device)
+    t = time.perf_counter()
+    batch.advance(1, steps)
+    wp.synchronize_device(device)
+    dyn = time.perf_counter() - t
+    n = s0.statics.mesh.n_nodes
+    full = dyn / steps * batch.n_steps
+    return Measurement(workload, "explicit", device, variants, case.catenary.spans, case.scenario.element_length_m, n,
+                       steps, batch.n_steps, dyn, full, True, variants / full, variants * n * steps / dyn,
+                       {"statics_s": statics_s}, _peak_host_mib(), _device_mib(device))
+
+
+def measure_numpy(overrides: dict, steps: int) -> Measurement:
+    """The NumPy step (:mod:`warpcat.bench.numpy_step`) on the same model, one variant, float64."""
+    from warpcat.bench.numpy_step import NumpyStepper
+    from warpcat.model.system import build_system
+
+    case = _case(overrides)
+    system = build_system(case)
+    stepper = NumpyStepper(system)
+    stepper.step()
+    t = time.perf_counter()
+    for _ in range(steps):
+        stepper.step()
+    dyn = time.perf_counter() - t
+    n = system.statics.mesh.n_nodes
+    full = dyn / steps * system.n_steps
+    return Measurement("numpy step", "numpy", "cpu", 1, case.catenary.spans, case.scenario.element_length_m, n,
+                       steps, system.n_steps, dyn, full, True, 1.0 / full, n * steps / dyn, {}, _peak_host_mib())
+
+
+def measure_newmark(overrides: dict, quick: bool) -> Optional[Measurement]:
+    """One run of the Newmark reference solver (a full run unless ``quick``); None if unavailable."""
+    try:
+        from warpcat.reference.newmark import simulate_newmark
+    except ImportError:
+        return None
+    case = _case(overrides)
+    t = time.perf_counter()
+    if quick:  # a shorter line: the quick bench only proves the path
+        case = case.with_overrides({"catenary.spans": 2, "evaluation.analysis_spans": [1, 1]})
+    res = simulate_newmark([case])
+    wall = time.perf_counter() - t
+    dyn = res.timings.get("dynamics_s", wall)
+    n = res.statics[0].mesh.n_nodes
+    steps = int(round(res.time_s[-1] / res.dt_s))
+    return Measurement("newmark run", "newmark", "cpu", 1, case.catenary.spans, case.scenario.element_length_m, n,
+                       steps, steps, dyn, dyn, False, 1.0 / dyn, n * steps / dyn, dict(res.timings), _peak_host_mib(),
+                       note=f"implicit, dt = {res.dt_s:.3g} s")
+
+
+def _git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              cwd=Path(__file__).resolve().parent, timeout=5).stdout.strip() or "unknown"
+    except Exception:
+        return "unknown"
+
+
+def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = None,
+              batches=None, spans=None, meshes=None, baselines: bool = True, progress=print) -> dict:
+    """Every workload on ``device``; returns the report (see :func:`to_markdown`)."""
+    import warp as wp
+
+    from warpcat.engine import _check_device, _init_warp
+
+    _init_warp()
+    device = _check_device(device)
+    base = dict(QUICK_OVERRIDES) if quick else {}
+    steps = steps or (200 if quick else 2000)
+    batches = batches or ([1, 4] if quick else ([1, 16, 256, 4096, 16384] if device != "cpu" else [1, 2, 8]))
+    spans = spans or ([3, 6] if quick else [10, 20, 50, 100])
+    meshes = meshes or ([1.0, 0.5] if quick else [0.5, 0.25, 0.125])
+    rows: list[Measurement] = []
+
+    def add(m):
+        if m is not None:
+            rows.append(m)
+            progress(f"{m.workload:12s} {m.solver:8s} V={m.variants:<6d} spans={m.spans:<4d} h={m.element_length_m:<6g} "
+                     f"{m.runs_per_s:10.4g} runs/s {m.node_steps_per_s:10.4g} node-steps/s")
+
+    add(measure_full(base, device))
+    for v in batches:
+        add(measure_steps("batch", base, v, steps, device))
+    for n in spans:
+        add(measure_steps("spans", {**base, "catenary.spans": n}, 1, steps, device))
+    for h in meshes:
+        add(measure_steps("mesh", {**base, "scenario.element_length_m": h}, 1, steps, device))
+    if baselines:
+        if device != "cpu":
+            add(measure_steps("engine cpu", base, 1, steps, "cpu"))
+        add(measure_numpy(base, max(20, steps // 4)))
+        add(measure_newmark(base, quick))
+    dev = wp.get_device(device)
+    return dict(
+        device=device, device_name=dev.name, host=platform.processor() or platform.machine(),
+        warp_version=wp.config.version, commit=_git_commit(), quick=quick, steps_timed=steps,
+        created=time.strftime("%Y-%m-%dT%H:%M:%S%z"), rows=[asdict(r) for r in rows],
+    )
+
+
+def to_markdown(report: dict) -> str:
+    lines = [f"device: {report['device']} ({report['device_name']}), Warp {report['warp_version']}, "
+             f"commit {report['commit']}, {report['created']}" + (", quick" if report["quick"] else ""), "",
+             "| workload | solver | device | variants | spans | element [m] | nodes | steps timed | "
+             "full-run dynamics [s] | runs/s | node-steps/s | peak host [MiB] | note |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in report["rows"]:
+        full = f"{r['full_run_dynamics_s']:.4g}" + (" (extrap.)" if r["extrapolated"] else "")
+        lines.append(f"| {r['workload']} | {r['solver']} | {r['device']} | {r['variants']} | {r['spans']} | "
+                     f"{r['element_length_m']:g} | {r['nodes']} | {r['steps_timed']} | {full} | {r['runs_per_s']:.4g} | "
+                     f"{r['node_steps_per_s']:.4g} | {r['peak_host_mib']:.0f} | {r['note']} |")
+    full = [r for r in report["rows"] if r["workload"] == "full run"]
+    if full:
+        ph = full[0]["phases_s"]
+        lines += ["", "full run phases [s]: " + ", ".join(f"{k[:-2]} {v:.3f}" for k, v in ph.items())]
+    return "\n".join(lines)
+
+
+def write_report(report: dict, json_path: Optional[str], md_path: Optional[str]) -> None:
+    from warpcat.cli import _atomic_write_text
+
+    if json_path:
+        _atomic_write_text(Path(json_path), json.dumps(report, indent=1))
+    if md_path:
+        _atomic_write_text(Path(md_path), to_markdown(report) + "\n")
