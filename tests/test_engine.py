@@ -110,3 +110,15 @@ def test_anchored_wire_ends(small_case):
     assert np.max(np.abs(st.contact_height_at_droppers_m - st.design_height_at_droppers_m)) < 1e-5
     r = warpcat.simulate(anchored, 300.0)
     assert r.status[0] == 0
+
+
+def test_cpu_threads_split_variants_without_changing_results():
+    """Variants advanced from two CPU threads give bit-identical records to one thread."""
+    from tests.conftest import small_benchmark
+
+    case = small_benchmark()
+    cases = [case.with_overrides({"catenary.contact_wire.tension_N": t}) for t in (19000.0, 20000.0, 21000.0)]
+    one = warpcat.simulate(cases, 300.0, threads=1)
+    two = warpcat.simulate(cases, 300.0, threads=2)
+    assert np.array_equal(one.contact_force_N, two.contact_force_N)
+    assert np.array_equal(one.uplift_m, two.uplift_m)

@@ -6,7 +6,9 @@ and a :class:`warpcat.result.Result`.
 """
 from __future__ import annotations
 
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, Iterable, Optional, Sequence, Union
 
 import numpy as np
@@ -21,6 +23,23 @@ from warpcat.spec.case import Case
 _SHARED = ("alpha", "beta", "speed", "spacing", "kc", "head_z0", "line_x0", "line_x1", "p_vreg", "p_uplift", "dt")
 _PER_ITEM = ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca", "bend_abc", "bend_EIw", "spring_k",
              "spring_c", "inv_mass", "mass", "f_static", "cw_x", "cw_z", "p_mass", "p_k", "p_c", "p_mu")
+
+
+def cpu_threads() -> int:
+    """CPU threads for a batch: $WARPCAT_CPU_THREADS, else the cores this process may use."""
+    env = os.environ.get("WARPCAT_CPU_THREADS")
+    if env:
+        try:
+            n = int(env)
+        except ValueError:
+            n = 0
+        if n < 1:
+            raise InputError("<environment>", "WARPCAT_CPU_THREADS", env, "an integer >= 1")
+        return n
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:
+        return max(1, os.cpu_count() or 1)
 
 
 def _init_warp():
@@ -107,8 +126,9 @@ class Batch:
             slack_time=zeros((V, nd)), slack_events=zeros((V, nd), int),
         )
 
-    def advance(self, step0: int, n_steps: int):
-        """Advance every variant by ``n_steps`` steps from step ``step0``."""
+    def advance(self, step0: int, n_steps: int, v0: int = 0, count: Optional[int] = None):
+        """Advance variants v0 .. v0+count-1 (default: all) by ``n_steps`` steps from step ``step0``."""
+        count = len(self.systems) - v0 if count is None else count
         t, m, s, r = self.topo, self.model, self.state, self.records
         inputs = [
             t["bar_i"], t["bar_j"], t["bar_tonly"], t["bend_i"], t["bend_j"], t["bend_k"], t["spring_node"],
@@ -118,20 +138,42 @@ class Batch:
             m["cw_x"], m["cw_z"], m["alpha"], m["beta"], m["dt"], m["speed"], m["spacing"], m["kc"],
             m["head_z0"], m["line_x0"], m["line_x1"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"],
             m["p_vreg"], m["p_uplift"],
-            self.n_panto, self.n_stage, int(step0), int(n_steps), self.steps_per_sample,
+            self.n_panto, self.n_stage, int(step0), int(n_steps), self.steps_per_sample, int(v0),
             s["u"], s["vel"], s["force"], s["py"], s["pv"], s["p_elem"], s["acc_f"], s["acc_loss"],
             s["slack_prev"], s["status"], s["fail_step"],
             r["rec_force"], r["rec_loss"], r["rec_head_z"], r["rec_stage"], r["rec_uplift"], r["rec_slack"],
             r["slack_time"], r["slack_events"],
         ]
-        wp.launch(self.kernel, dim=len(self.systems), inputs=inputs, device=self.device)
+        wp.launch(self.kernel, dim=count, inputs=inputs, device=self.device)
 
-    def run(self, chunk_steps: int = 4000, progress: Optional[Callable[[int, int], None]] = None):
-        """Advance the batch to its end in chunks; ``progress(done, total)`` after each chunk."""
+    def _advance_all(self, step0: int, n_steps: int, threads: int):
+        """All variants; on the CPU split into ``threads`` ranges launched from Python threads.
+
+        A Warp CPU launch runs one thread per variant in sequence, inside a ctypes call that
+        releases the GIL: launches of disjoint variant ranges from several Python threads run on
+        several cores at once. Variants are independent, so the split changes no result."""
+        V = len(self.systems)
+        threads = max(1, min(threads, V))
+        if threads == 1 or not wp.get_device(self.device).is_cpu:
+            self.advance(step0, n_steps)
+            return
+        bounds = np.linspace(0, V, threads + 1).round().astype(int)
+        with ThreadPoolExecutor(max_workers=threads) as pool:
+            futures = [pool.submit(self.advance, step0, n_steps, int(a), int(b - a))
+                       for a, b in zip(bounds[:-1], bounds[1:])]
+            for f in futures:
+                f.result()
+
+    def run(self, chunk_steps: int = 4000, progress: Optional[Callable[[int, int], None]] = None,
+            threads: Optional[int] = None):
+        """Advance the batch to its end in chunks; ``progress(done, total)`` after each chunk.
+
+        threads: CPU threads (default: the usable cores, at most one per variant); ignored on GPUs."""
+        threads = cpu_threads() if threads is None else threads
         done = 0
         while done < self.n_steps:
             n = min(chunk_steps, self.n_steps - done)
-            self.advance(done, n)
+            self._advance_all(done, n, threads)
             done += n
             if progress is not None:
                 wp.synchronize_device(self.device)
@@ -143,7 +185,8 @@ SOLVERS = ("explicit", "newmark")
 
 
 def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device: str = "cpu",
-             progress: Optional[Callable[[int, int], None]] = None, solver: str = "explicit") -> Result:
+             progress: Optional[Callable[[int, int], None]] = None, solver: str = "explicit",
+             threads: Optional[int] = None) -> Result:
     """Simulate one case or a batch of cases; returns a :class:`Result`.
 
     cases_or_case: a Case or a list of Cases (the variants)
@@ -151,6 +194,7 @@ def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device:
     device: "cpu" or "cuda:N"
     solver: "explicit" (this engine, Warp) or "newmark" (the implicit reference solver of
     :mod:`warpcat.reference`, SciPy on the CPU; ``device`` must then be "cpu")
+    threads: CPU threads over the variants (default :func:`cpu_threads`); results do not depend on it
     Variants of different topology run in separate batches; the Result keeps the input order.
     """
     if solver not in SOLVERS:
@@ -179,6 +223,6 @@ def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device:
     batch = Batch(systems, device)
     timings["setup_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    batch.run(progress=progress)
+    batch.run(progress=progress, threads=threads)
     timings["dynamics_s"] = time.perf_counter() - t0
     return Result.from_batch(batch, timings)

@@ -127,8 +127,10 @@ def measure_full(overrides: dict, device: str) -> Measurement:
                        phases, _peak_host_mib(), dev_mib)
 
 
-def measure_steps(workload: str, overrides: dict, variants: int, steps: int, device: str) -> Measurement:
-    """Dynamics of ``steps`` steps of a batch of ``variants`` (after a warm-up launch), extrapolated."""
+def measure_steps(workload: str, overrides: dict, variants: int, steps: int, device: str,
+                  threads: int = 1) -> Measurement:
+    """Dynamics of ``steps`` steps of a batch of ``variants`` (after a warm-up launch), extrapolated.
+    threads: CPU threads over the variants (1: one core)."""
     import warp as wp
 
     from warpcat.engine import Batch, _init_warp
@@ -146,14 +148,15 @@ def measure_steps(workload: str, overrides: dict, variants: int, steps: int, dev
     batch.advance(0, 1)
     wp.synchronize_device(device)
     t = time.perf_counter()
-    batch.advance(1, steps)
+    batch._advance_all(1, steps, threads)
     wp.synchronize_device(device)
     dyn = time.perf_counter() - t
     n = s0.statics.mesh.n_nodes
     full = dyn / steps * batch.n_steps
     return Measurement(workload, "explicit", device, variants, case.catenary.spans, case.scenario.element_length_m, n,
                        steps, batch.n_steps, dyn, full, True, variants / full, variants * n * steps / dyn,
-                       {"statics_s": statics_s}, _peak_host_mib(), _device_mib(device))
+                       {"statics_s": statics_s}, _peak_host_mib(), _device_mib(device),
+                       note=f"{threads} CPU threads" if wp.get_device(device).is_cpu else "")
 
 
 def measure_numpy(overrides: dict, steps: int) -> Measurement:
@@ -228,6 +231,13 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
     add(measure_full(base, device))
     for v in batches:
         add(measure_steps("batch", base, v, steps, device))
+    if wp.get_device(device).is_cpu:
+        from warpcat.engine import cpu_threads
+
+        n_thr = cpu_threads()
+        v = max(batches[-1], 2 * n_thr)
+        add(measure_steps("cpu cores", base, v, steps, device, threads=1))
+        add(measure_steps("cpu cores", base, v, steps, device, threads=n_thr))
     for n in spans:
         add(measure_steps("spans", {**base, "catenary.spans": n}, 1, steps, device))
     for h in meshes:

@@ -68,7 +68,7 @@ def make_kernels(precision: str = "float32"):
         head_z0: wp.array(dtype=scalar), line_x0: wp.array(dtype=scalar), line_x1: wp.array(dtype=scalar),
         p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
         p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
-        n_panto: int, n_stage: int, step0: int, n_steps: int, steps_per_sample: int,
+        n_panto: int, n_stage: int, step0: int, n_steps: int, steps_per_sample: int, v0: int,
         # Data in/out (state):
         u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3), force: wp.array2d(dtype=vec3),
         py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
@@ -80,7 +80,7 @@ def make_kernels(precision: str = "float32"):
         rec_uplift: wp.array3d(dtype=scalar), rec_slack: wp.array2d(dtype=int),
         slack_time: wp.array2d(dtype=scalar), slack_events: wp.array2d(dtype=int),
     ):
-        v = wp.tid()
+        v = wp.tid() + v0  # v0: first variant of this launch (CPU threads advance disjoint ranges)
         if status[v] != 0:
             return
         dt = dt_arr[v]
