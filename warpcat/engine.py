@@ -76,9 +76,12 @@ def _as_cases(cases_or_case, speed_kmh) -> list[Case]:
 class Batch:
     """Device arrays of a batch of systems of equal topology, and its advance loop."""
 
-    def __init__(self, systems: Sequence[System], device: str):
+    def __init__(self, systems: Sequence[System], device: str, layout: Optional[str] = None):
         self.systems = list(systems)
         self.device = device
+        self.layout = layout or ("variant" if wp.get_device(device).is_cpu else "gather")
+        if self.layout not in LAYOUTS:
+            raise InputError("<api>", "layout", self.layout, f"one of {', '.join(LAYOUTS)}")
         s0 = self.systems[0]
         precision = s0.case.scenario.precision
         self.kernel, self.scalar, self.vec3 = make_kernels(precision)
@@ -125,14 +128,78 @@ class Batch:
             rec_stage=zeros((V, P, S, ns)), rec_uplift=zeros((V, N, ns)), rec_slack=zeros((V, ns), int),
             slack_time=zeros((V, nd)), slack_events=zeros((V, nd), int),
         )
+        if self.layout == "gather":
+            self._init_gather(n)
+
+    def _init_gather(self, n_nodes: int):
+        """Arrays of the node layout (warpcat.kernels.gather): incidence lists, second state buffer."""
+        from warpcat.kernels.gather import gather_topology, make_gather_kernels
+
+        V, P = len(self.systems), self.n_panto
+        self.k_panto, self.k_node = make_gather_kernels(self.systems[0].case.scenario.precision)
+        topo = gather_topology(self.systems[0].topo, n_nodes)
+        self.gtopo = {k: wp.array(v, dtype=int, device=self.device) for k, v in topo.items()}
+        zeros = lambda shape, dtype=None: wp.zeros(shape, dtype=dtype or self.scalar, device=self.device)
+        self.gstate = dict(u2=zeros((V, n_nodes), self.vec3), vel2=zeros((V, n_nodes), self.vec3),
+                           step_ctr=zeros(V, int), active=zeros(V, int), c_na=zeros((V, P), int),
+                           c_nb=zeros((V, P), int), c_xi=zeros((V, P)), c_f=zeros((V, P)))
+        self._graph = None
+        self._steps_done = 0
+
+    def _gather_launches(self, u, vel, u_out, vel_out):
+        t, m, s, r, g, gt = self.topo, self.model, self.state, self.records, self.gstate, self.gtopo
+        V, n = len(self.systems), u.shape[1]
+        wp.launch(self.k_panto, dim=V, device=self.device, inputs=[
+            t["cw_node"], m["cw_x"], m["cw_z"], m["dt"], m["line_x0"], m["line_x1"], m["speed"], m["spacing"],
+            m["kc"], m["head_z0"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"], m["p_vreg"], m["p_uplift"],
+            self.n_panto, self.n_stage, self.steps_per_sample, self.n_steps,
+            u, s["py"], s["pv"], s["p_elem"], s["acc_f"], s["acc_loss"], g["step_ctr"], s["status"],
+            s["fail_step"], g["active"], g["c_na"], g["c_nb"], g["c_xi"], g["c_f"],
+            r["rec_force"], r["rec_loss"], r["rec_head_z"], r["rec_stage"]])
+        wp.launch(self.k_node, dim=(V, n), device=self.device, inputs=[
+            t["bar_i"], t["bar_j"], t["bar_tonly"], t["bar_dropper"], t["bend_i"], t["bend_j"], t["bend_k"],
+            gt["node_bar_ptr"], gt["node_bar"], gt["node_bar_end"], gt["node_bend_ptr"], gt["node_bend"],
+            gt["node_bend_col"], gt["node_spring"], gt["node_support"],
+            m["bar_dX"], m["bar_L"], m["bar_T0"], m["bar_k"], m["bar_ct"], m["bar_ca"], m["bend_abc"],
+            m["bend_EIw"], m["spring_k"], m["spring_c"], m["inv_mass"], m["mass"], m["f_static"],
+            m["alpha"], m["beta"], m["dt"], self.n_panto, self.steps_per_sample,
+            u, vel, u_out, vel_out, g["step_ctr"], s["status"], s["fail_step"], g["active"], s["slack_prev"],
+            g["c_na"], g["c_nb"], g["c_xi"], g["c_f"],
+            r["rec_uplift"], r["rec_slack"], r["slack_time"], r["slack_events"]])
+
+    def _gather_pair(self):
+        """Two steps, there and back between the state buffers (a CUDA graph on GPUs)."""
+        s, g = self.state, self.gstate
+        pair = lambda: (self._gather_launches(s["u"], s["vel"], g["u2"], g["vel2"]),
+                        self._gather_launches(g["u2"], g["vel2"], s["u"], s["vel"]))
+        if wp.get_device(self.device).is_cpu:
+            pair()
+            return
+        if self._graph is None:
+            wp.load_module(self.k_panto.module, device=self.device)
+            wp.load_module(self.k_node.module, device=self.device)
+            with wp.ScopedCapture(device=self.device) as capture:
+                pair()
+            self._graph = capture.graph
+        wp.capture_launch(self._graph)
+
+    def _advance_gather(self, step0: int, n_steps: int):
+        if step0 != self._steps_done:
+            raise ValueError(f"the node layout advances in sequence: at step {self._steps_done}, asked {step0}")
+        for _ in range((n_steps + 1) // 2):
+            self._gather_pair()
+        self._steps_done += 2 * ((n_steps + 1) // 2)
 
     def advance(self, step0: int, n_steps: int, v0: int = 0, count: Optional[int] = None):
         """Advance variants v0 .. v0+count-1 (default: all) by ``n_steps`` steps from step ``step0``."""
         count = len(self.systems) - v0 if count is None else count
+        if self.layout == "gather":
+            self._advance_gather(step0, n_steps)
+            return
         t, m, s, r = self.topo, self.model, self.state, self.records
         inputs = [
             t["bar_i"], t["bar_j"], t["bar_tonly"], t["bend_i"], t["bend_j"], t["bend_k"], t["spring_node"],
-            t["cw_node"], t["support_node"], t["dropper_bar"],
+            t["cw_node"], t["support_node"], t["bar_dropper"],
             m["bar_dX"], m["bar_L"], m["bar_T0"], m["bar_k"], m["bar_ct"], m["bar_ca"], m["bend_abc"],
             m["bend_EIw"], m["spring_k"], m["spring_c"], m["inv_mass"], m["mass"], m["f_static"],
             m["cw_x"], m["cw_z"], m["alpha"], m["beta"], m["dt"], m["speed"], m["spacing"], m["kc"],
@@ -154,7 +221,7 @@ class Batch:
         several cores at once. Variants are independent, so the split changes no result."""
         V = len(self.systems)
         threads = max(1, min(threads, V))
-        if threads == 1 or not wp.get_device(self.device).is_cpu:
+        if threads == 1 or self.layout == "gather" or not wp.get_device(self.device).is_cpu:
             self.advance(step0, n_steps)
             return
         bounds = np.linspace(0, V, threads + 1).round().astype(int)
@@ -171,6 +238,7 @@ class Batch:
         threads: CPU threads (default: the usable cores, at most one per variant); ignored on GPUs."""
         threads = cpu_threads() if threads is None else threads
         done = 0
+        chunk_steps += chunk_steps % 2  # the node layout advances in pairs of steps
         while done < self.n_steps:
             n = min(chunk_steps, self.n_steps - done)
             self._advance_all(done, n, threads)
@@ -182,11 +250,12 @@ class Batch:
 
 
 SOLVERS = ("explicit", "newmark")
+LAYOUTS = ("variant", "gather")  # one thread per variant (CPU) / per variant and node (GPU)
 
 
 def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device: str = "cpu",
              progress: Optional[Callable[[int, int], None]] = None, solver: str = "explicit",
-             threads: Optional[int] = None) -> Result:
+             threads: Optional[int] = None, layout: Optional[str] = None) -> Result:
     """Simulate one case or a batch of cases; returns a :class:`Result`.
 
     cases_or_case: a Case or a list of Cases (the variants)
@@ -195,6 +264,7 @@ def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device:
     solver: "explicit" (this engine, Warp) or "newmark" (the implicit reference solver of
     :mod:`warpcat.reference`, SciPy on the CPU; ``device`` must then be "cpu")
     threads: CPU threads over the variants (default :func:`cpu_threads`); results do not depend on it
+    layout: "variant" (default on the CPU) or "gather" (default on GPUs), see warpcat.kernels
     Variants of different topology run in separate batches; the Result keeps the input order.
     """
     if solver not in SOLVERS:
@@ -220,7 +290,7 @@ def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device:
                          "one topology per simulate() call (equal spans, droppers, element count); "
                          "sweeps group variants by topology")
     t0 = time.perf_counter()
-    batch = Batch(systems, device)
+    batch = Batch(systems, device, layout=layout)
     timings["setup_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     batch.run(progress=progress, threads=threads)

@@ -98,6 +98,7 @@ def string_system(L=100.0, T=20000.0, rho=1.35, EA=1.44e7, EI=0.0, h=0.25, speed
         bend_i=(i[:-1] if bend else i[:0]).astype(np.int32), bend_j=(i[1:] if bend else i[:0]).astype(np.int32),
         bend_k=(j[1:] if bend else i[:0]).astype(np.int32), spring_node=np.zeros(0, np.int32),
         cw_node=np.arange(n, dtype=np.int32), support_node=rec, dropper_bar=np.zeros(0, np.int32),
+        bar_dropper=np.full(n - 1, -1, np.int32),
     )
     arrays = dict(
         bar_dX=dX, bar_L=Lr, bar_T0=EA / L0 * (Lr - L0), bar_k=EA / L0, bar_ct=np.zeros(n - 1),

@@ -14,13 +14,14 @@ Time stepping: central differences with lagged (half-step) velocities, i.e. the 
 """
 
 import functools
+from types import SimpleNamespace
 
 import warp as wp
 
 
 @functools.lru_cache(maxsize=None)
-def make_kernels(precision: str = "float32"):
-    """Kernels for state of ``precision`` ("float32" or "float64"); compiled once per precision."""
+def make_funcs(precision: str = "float32"):
+    """The physics as ``@wp.func``s for state of ``precision``, shared by every kernel layout."""
     scalar = wp.float32 if precision == "float32" else wp.float64
     vec3 = wp.types.vector(3, scalar)
 
@@ -49,13 +50,84 @@ def make_kernels(precision: str = "float32"):
         f = f + ct * (dv - dva * e0) + taut * ca * dva * e0
         return f, T
 
+    @wp.func
+    def pantograph_contact(
+        v: int, p: int, t: scalar, dt: scalar, n_stage: int,
+        cw_node: wp.array(dtype=int), cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
+        u: wp.array2d(dtype=vec3), line_x0: wp.array(dtype=scalar), line_x1: wp.array(dtype=scalar),
+        speed: wp.array(dtype=scalar), spacing: wp.array(dtype=scalar), kc: wp.array(dtype=scalar),
+        head_z0: wp.array(dtype=scalar), p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar),
+        p_c: wp.array2d(dtype=scalar), p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar),
+        p_uplift: wp.array(dtype=scalar), py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar),
+        p_elem: wp.array2d(dtype=int),
+    ):
+        """Contact force of pantograph p at time t [N], its two contact-wire nodes and the weight of
+        the second; advances the pantograph's stages by dt. Node -1: the head is off the line.
+
+        Penalty contact on the contact wire interpolated linearly between its nodes; the stages
+        from the head down, spring/damper/regularised friction s joining stage s to s+1 (or the
+        roof); the uplift force (static + aerodynamic) acts on the lowest stage."""
+        zero = scalar(0.0)
+        one = scalar(1.0)
+        n_cw = cw_node.shape[0]
+        x = line_x0[v] + speed[v] * t - scalar(p) * spacing[v]
+        fc = zero
+        na = int(-1)
+        nb = int(-1)
+        xi = zero
+        if x >= line_x0[v] and x <= line_x1[v]:
+            e = p_elem[v, p]
+            while e < n_cw - 2 and cw_x[v, e + 1] <= x:
+                e += 1
+            p_elem[v, p] = e
+            xi = (x - cw_x[v, e]) / (cw_x[v, e + 1] - cw_x[v, e])
+            na = cw_node[e]
+            nb = cw_node[e + 1]
+            zw = (one - xi) * (cw_z[v, e] + u[v, na][2]) + xi * (cw_z[v, e + 1] + u[v, nb][2])
+            pen = head_z0[v] + py[v, p, 0] - zw
+            if pen > zero:
+                fc = kc[v] * pen
+            fup = -fc
+            for s in range(n_stage):
+                y_below = zero
+                v_below = zero
+                if s + 1 < n_stage:
+                    y_below = py[v, p, s + 1]
+                    v_below = pv[v, p, s + 1]
+                rel = py[v, p, s] - y_below
+                relv = pv[v, p, s] - v_below
+                preload = p_uplift[v]
+                if s + 1 == n_stage:
+                    preload = zero
+                fs = preload - p_k[v, s] * rel - p_c[v, s] * relv - p_mu[v, s] * wp.clamp(relv / p_vreg[v], -one, one)
+                ftot = fup + fs
+                if s + 1 == n_stage:
+                    ftot = ftot + p_uplift[v]
+                pv[v, p, s] = pv[v, p, s] + dt * ftot / p_mass[v, s]
+                fup = -fs  # reaction on the stage below
+            for s in range(n_stage):
+                py[v, p, s] = py[v, p, s] + dt * pv[v, p, s]
+        else:
+            if x < line_x0[v]:
+                p_elem[v, p] = 0
+        return fc, na, nb, xi
+
+    return SimpleNamespace(scalar=scalar, vec3=vec3, bar_force=bar_force, pantograph_contact=pantograph_contact)
+
+
+@functools.lru_cache(maxsize=None)
+def make_kernels(precision: str = "float32"):
+    """The variant-loop kernel for state of ``precision`` ("float32" or "float64"); compiled once."""
+    fn = make_funcs(precision)
+    scalar, vec3, bar_force, pantograph_contact = fn.scalar, fn.vec3, fn.bar_force, fn.pantograph_contact
+
     @wp.kernel(enable_backward=False, module="unique")
     def advance(
         # Model (topology, shared by the batch):
         bar_i: wp.array(dtype=int), bar_j: wp.array(dtype=int), bar_tonly: wp.array(dtype=int),
         bend_i: wp.array(dtype=int), bend_j: wp.array(dtype=int), bend_k: wp.array(dtype=int),
         spring_node: wp.array(dtype=int), cw_node: wp.array(dtype=int),
-        support_node: wp.array(dtype=int), dropper_bar: wp.array(dtype=int),
+        support_node: wp.array(dtype=int), bar_dropper: wp.array(dtype=int),
         # Model (per variant):
         bar_dX: wp.array2d(dtype=vec3), bar_L: wp.array2d(dtype=scalar), bar_T0: wp.array2d(dtype=scalar),
         bar_k: wp.array2d(dtype=scalar), bar_ct: wp.array2d(dtype=scalar), bar_ca: wp.array2d(dtype=scalar),
@@ -87,7 +159,6 @@ def make_kernels(precision: str = "float32"):
         n_nodes = u.shape[1]
         n_bars = bar_i.shape[0]
         n_bend = bend_i.shape[0]
-        n_cw = cw_node.shape[0]
         zero = scalar(0.0)
         one = scalar(1.0)
         for step in range(step0, step0 + n_steps):
@@ -95,7 +166,8 @@ def make_kernels(precision: str = "float32"):
             # --- constant loads (gravity, compensation, preloads) minus the static bar forces
             for n in range(n_nodes):
                 force[v, n] = f_static[v, n] - alpha[v] * mass[v, n] * vel[v, n]
-            # --- wires, droppers, locators
+            # --- wires, droppers, locators (a dropper is slack in a step when its force from u_n is 0)
+            n_slack = int(0)
             for b in range(n_bars):
                 i = bar_i[b]
                 j = bar_j[b]
@@ -103,6 +175,16 @@ def make_kernels(precision: str = "float32"):
                                   bar_T0[v, b], bar_k[v, b], bar_ct[v, b], bar_ca[v, b], bar_tonly[b])
                 force[v, i] = force[v, i] + fb
                 force[v, j] = force[v, j] - fb
+                d = bar_dropper[b]
+                if d >= 0:
+                    slack = int(0)
+                    if T <= zero:
+                        slack = 1
+                        n_slack += 1
+                        slack_time[v, d] = slack_time[v, d] + dt
+                    if slack == 1 and slack_prev[v, d] == 0:
+                        slack_events[v, d] = slack_events[v, d] + 1
+                    slack_prev[v, d] = slack
             # --- bending of the wires (transverse y, z), linear about the static shape
             for q in range(n_bend):
                 a = bend_abc[v, q]
@@ -121,46 +203,12 @@ def make_kernels(precision: str = "float32"):
                 force[v, n] = force[v, n] + vec3(zero, zero, fz)
             # --- pantographs and penalty contact
             for p in range(n_panto):
-                x = line_x0[v] + speed[v] * t - scalar(p) * spacing[v]
-                fc = zero
-                if x >= line_x0[v] and x <= line_x1[v]:
-                    e = p_elem[v, p]
-                    while e < n_cw - 2 and cw_x[v, e + 1] <= x:
-                        e += 1
-                    p_elem[v, p] = e
-                    xi = (x - cw_x[v, e]) / (cw_x[v, e + 1] - cw_x[v, e])
-                    na = cw_node[e]
-                    nb = cw_node[e + 1]
-                    zw = (one - xi) * (cw_z[v, e] + u[v, na][2]) + xi * (cw_z[v, e + 1] + u[v, nb][2])
-                    pen = head_z0[v] + py[v, p, 0] - zw
-                    if pen > zero:
-                        fc = kc[v] * pen
+                fc, na, nb, xi = pantograph_contact(v, p, t, dt, n_stage, cw_node, cw_x, cw_z, u, line_x0, line_x1,
+                                                    speed, spacing, kc, head_z0, p_mass, p_k, p_c, p_mu, p_vreg,
+                                                    p_uplift, py, pv, p_elem)
+                if na >= 0:
                     force[v, na] = force[v, na] + vec3(zero, zero, (one - xi) * fc)
                     force[v, nb] = force[v, nb] + vec3(zero, zero, xi * fc)
-                    # stages from the head down; spring/damper/friction s joins stage s to s+1 (or the roof)
-                    fup = -fc
-                    for s in range(n_stage):
-                        y_below = zero
-                        v_below = zero
-                        if s + 1 < n_stage:
-                            y_below = py[v, p, s + 1]
-                            v_below = pv[v, p, s + 1]
-                        rel = py[v, p, s] - y_below
-                        relv = pv[v, p, s] - v_below
-                        preload = p_uplift[v]
-                        if s + 1 == n_stage:
-                            preload = zero
-                        fs = preload - p_k[v, s] * rel - p_c[v, s] * relv - p_mu[v, s] * wp.clamp(relv / p_vreg[v], -one, one)
-                        ftot = fup + fs
-                        if s + 1 == n_stage:
-                            ftot = ftot + p_uplift[v]
-                        pv[v, p, s] = pv[v, p, s] + dt * ftot / p_mass[v, s]
-                        fup = -fs  # reaction on the stage below
-                    for s in range(n_stage):
-                        py[v, p, s] = py[v, p, s] + dt * pv[v, p, s]
-                else:
-                    if x < line_x0[v]:
-                        p_elem[v, p] = 0
                 acc_f[v, p] = acc_f[v, p] + fc
                 if fc <= zero:
                     acc_loss[v, p] = acc_loss[v, p] + one
@@ -168,23 +216,6 @@ def make_kernels(precision: str = "float32"):
             for n in range(n_nodes):
                 vel[v, n] = vel[v, n] + dt * wp.cw_mul(inv_mass[v, n], force[v, n])
                 u[v, n] = u[v, n] + dt * vel[v, n]
-            # --- dropper slack bookkeeping
-            n_slack = int(0)
-            for d in range(dropper_bar.shape[0]):
-                b = dropper_bar[d]
-                i = bar_i[b]
-                j = bar_j[b]
-                du = u[v, j] - u[v, i]
-                dX = bar_dX[v, b]
-                dl = (scalar(2.0) * wp.dot(dX, du) + wp.dot(du, du)) / (wp.length(dX + du) + bar_L[v, b])
-                slack = int(0)
-                if bar_T0[v, b] + bar_k[v, b] * dl <= zero:
-                    slack = 1
-                    n_slack += 1
-                    slack_time[v, d] = slack_time[v, d] + dt
-                if slack == 1 and slack_prev[v, d] == 0:
-                    slack_events[v, d] = slack_events[v, d] + 1
-                slack_prev[v, d] = slack
             # --- record one sample every steps_per_sample steps
             if (step + 1) % steps_per_sample == 0:
                 smp = (step + 1) // steps_per_sample - 1

@@ -109,6 +109,13 @@ def stable_time_step(statics: Statics, arrays: dict, topo: dict, case: Case) -> 
     return float(min(dt_cat, dt_pan))
 
 
+def dropper_index_of_bars(dropper_bar: np.ndarray, n_bars: int) -> np.ndarray:
+    """For every bar its dropper number (position in ``dropper_bar``), -1 for other bars."""
+    out = np.full(n_bars, -1, np.int32)
+    out[dropper_bar] = np.arange(len(dropper_bar), dtype=np.int32)
+    return out
+
+
 def build_system(case: Case, statics: Statics | None = None) -> System:
     """Engine arrays of one variant (float64, SI). Raises InputError for a too large time step."""
     sc = case.scenario
@@ -160,6 +167,7 @@ def build_system(case: Case, statics: Statics | None = None) -> System:
         support_node=mesh.support_contact_node.astype(np.int32),
         dropper_bar=np.nonzero(bars.kind == BAR_DROPPER)[0].astype(np.int32),
     )
+    topo["bar_dropper"] = dropper_index_of_bars(topo["dropper_bar"], len(bars.i))
     fr = pan.friction_N or (0.0,) * pan.stages
     arrays = dict(
         bar_dX=dX, bar_L=L, bar_T0=T0, bar_k=bars.k_N_per_m, bar_ct=ct, bar_ca=ca,
