@@ -9,7 +9,7 @@ def test_gather_layout_equals_variant_layout_bit_for_bit():
     """Same sums in the same order: the records agree exactly on the CPU (float64), with two
     variants of different tension so that per-variant arrays are indexed correctly."""
     case = small_benchmark(**{"scenario.precision": "float64"})
-    cases = [case, case.with_overrides({"catenary.contact_wire.tension_N": 22000.0})]
+    cases = [case, case.with_overrides({"catenary.contact_wire.tension_N": 20000.0})]
     a = warpcat.simulate(cases, 300.0, layout="variant")
     b = warpcat.simulate(cases, 300.0, layout="gather")
     assert not np.array_equal(a.contact_force_N[0], a.contact_force_N[1])
