@@ -79,17 +79,22 @@ def cmd_statics(args) -> int:
 
 
 def _progress_printer(label: str):
-    start = time.perf_counter()
-    last = [0.0]
+    """A progress callback ``report(done, total)`` printing one line on stderr at most once a second.
+    A new run (done falling back) restarts the clock, so that the ETA is that of the current run."""
+    state = dict(start=time.perf_counter(), last=0.0, done=0, run=1)
 
     def report(done: int, total: int) -> None:
         now = time.perf_counter()
-        if now - last[0] < 1.0 and done < total:
+        if done < state["done"]:
+            state.update(start=now, run=state["run"] + 1)
+        state["done"] = done
+        if now - state["last"] < 1.0 and done < total:
             return
-        last[0] = now
-        el = now - start
+        state["last"] = now
+        el = now - state["start"]
         eta = el / done * (total - done) if done else float("nan")
-        print(f"\r{label}: {100 * done / total:5.1f} % of {total} steps, {el:6.1f} s, ETA {eta:6.1f} s",
+        run = f" (run {state['run']})" if state["run"] > 1 else ""
+        print(f"\r{label}{run}: {100 * done / total:5.1f} % of {total} steps, {el:6.1f} s, ETA {eta:6.1f} s",
               end="" if done < total else "\n", file=sys.stderr, flush=True)
 
     return report
