@@ -1,0 +1,148 @@
+"""Expansion of a sweep into its variants table.
+
+The grid's factors are, in order of first appearance in ``[[axes]]``: every plain axis, every zip
+group (its axes vary together) and the random design of all distribution axes (``[sampling]``:
+``random`` = independent draws of ``numpy.random.default_rng(seed)``, ``lhs`` = Latin hypercube,
+``sobol`` = scrambled Sobol' sequence, both of :mod:`scipy.stats.qmc` seeded with ``seed``; the unit
+samples are mapped through the inverse CDF of each axis' distribution). The variants are the
+cartesian product of the factors, the first factor varying slowest; then the derived parameters are
+evaluated, in file order, for every variant. The same spec always gives the same table.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from typing import Optional
+
+import numpy as np
+import pandas as pd
+
+from warpcat.sweep.formula import FormulaError
+from warpcat.sweep.spec import Axis, Sampling, SweepSpec, load_sweep
+
+__all__ = ["expand", "unit_samples", "derived_values"]
+
+
+def unit_samples(sampling: Sampling, d: int) -> np.ndarray:
+    """``sampling.samples`` points in [0, 1)^d of the sampling method, shape (samples, d)."""
+    n, seed = sampling.samples, sampling.seed
+    if sampling.method == "random":
+        return np.random.default_rng(seed).random((n, d))
+    from scipy.stats import qmc
+
+    def engine(cls, **kw):
+        try:
+            return cls(d, rng=np.random.default_rng(seed), **kw)
+        except TypeError:  # scipy < 1.15
+            return cls(d, seed=np.random.default_rng(seed), **kw)
+
+    if sampling.method == "lhs":
+        return engine(qmc.LatinHypercube).random(n)
+    sobol = engine(qmc.Sobol, scramble=sampling.scramble)
+    return sobol.random_base2(int(round(math.log2(n))))
+
+
+def _map_distribution(axis: Axis, u: np.ndarray) -> np.ndarray:
+    """Values of ``axis``'s distribution at the unit samples ``u`` (inverse CDF)."""
+    p = axis.params
+    if axis.distribution == "uniform":
+        return p["low"] + u * (p["high"] - p["low"])
+    if axis.distribution == "loguniform":
+        lo, hi = math.log(p["low"]), math.log(p["high"])
+        return np.exp(lo + u * (hi - lo))
+    from scipy import stats
+
+    u = np.clip(u, 1e-12, 1 - 1e-12)  # an unscrambled Sobol' point at 0 would map to -inf
+    mean, std = p["mean"], p["std"]
+    if "low" in p or "high" in p:
+        a = (p.get("low", -np.inf) - mean) / std
+        b = (p.get("high", np.inf) - mean) / std
+        return stats.truncnorm.ppf(u, a, b, loc=mean, scale=std)
+    return stats.norm.ppf(u, loc=mean, scale=std)
+
+
+def _factors(spec: SweepSpec) -> list[list[dict]]:
+    """The factors of the grid: each a list of {path: value} rows."""
+    factors: list[list[dict]] = []
+    index: dict[str, int] = {}
+    random_axes = [a for a in spec.axes if a.kind == "distribution"]
+    for a in spec.axes:
+        if a.kind == "distribution":
+            label = "<sampling>"
+        elif a.zip is not None:
+            label = f"zip:{a.zip}"
+        else:
+            label = f"axis:{a.index}"
+        if label in index:
+            if label != "<sampling>":
+                for row, v in zip(factors[index[label]], a.values):
+                    row[a.path] = v
+            continue
+        index[label] = len(factors)
+        if label == "<sampling>":
+            u = unit_samples(spec.sampling, len(random_axes))
+            cols = {r.path: _map_distribution(r, u[:, j]) for j, r in enumerate(random_axes)}
+            factors.append([{p: float(c[k]) for p, c in cols.items()} for k in range(spec.sampling.samples)])
+        else:
+            factors.append([{a.path: v} for v in a.values])
+    return factors
+
+
+def derived_values(spec: SweepSpec, row: dict) -> tuple[dict, Optional[str]]:
+    """The derived parameters of one variant (path -> value, NaN after a failure) and the first error."""
+    values = dict(spec.constants)
+    values.update(row)
+    out: dict = {}
+    error = None
+    for d in spec.derived:
+        if error is not None:
+            out[d.path] = math.nan
+            continue
+        try:
+            v = d.formula.evaluate(values)
+            if d.dtype == "int":
+                if v != round(v):
+                    raise FormulaError(f"formula {d.formula.text!r}: {v!r} is not an integer ({d.path} is one)")
+                v = int(round(v))
+        except FormulaError as e:
+            error = f"{d.field} {d.path}: {e}"
+            v = math.nan
+        out[d.path] = v
+        values[d.path] = v
+    return out, error
+
+
+def expand(spec) -> pd.DataFrame:
+    """The variants table: one row per variant, ``variant`` (0, 1, ...) and every varied parameter.
+
+    ``spec`` is a :class:`SweepSpec` or a sweep name/path. Columns are the axes' dotted paths in file
+    order, then the derived parameters' (NaN where a formula failed for that variant: the run reports
+    it as an invalid variant). Float parameters are float64, integer ones int64.
+    """
+    spec = load_sweep(spec)
+    factors = _factors(spec)
+    rows: list[dict] = []
+    for combo in itertools.product(*factors):
+        row: dict = {}
+        for part in combo:
+            row.update(part)
+        rows.append(row)
+    if not factors:
+        rows = [{}]
+    for row in rows:
+        row.update(derived_values(spec, row)[0])
+    cols = spec.parameters
+    data = {"variant": np.arange(len(rows), dtype=np.int64)}
+    for c in cols:
+        vals = [r[c] for r in rows]
+        dtype = spec.dtype_of(c)
+        if dtype == "float":
+            data[c] = np.asarray(vals, dtype=np.float64)
+        elif dtype == "int":
+            if any(isinstance(v, float) and math.isnan(v) for v in vals):
+                data[c] = pd.array([None if isinstance(v, float) else v for v in vals], dtype="Int64")
+            else:
+                data[c] = np.asarray(vals, dtype=np.int64)
+        else:
+            data[c] = pd.Series(vals, dtype=object)
+    return pd.DataFrame(data)
