@@ -122,3 +122,30 @@ def test_cpu_threads_split_variants_without_changing_results():
     two = warpcat.simulate(cases, 300.0, threads=2)
     assert np.array_equal(one.contact_force_N, two.contact_force_N)
     assert np.array_equal(one.uplift_m, two.uplift_m)
+
+
+@pytest.mark.parametrize("layout", ["variant", "gather"])
+def test_unstable_variant_is_stopped_with_time_and_place_others_untouched(layout):
+    """A variant stepped at three times its time step blows up; it is stopped at the first step
+    where a displacement exceeds 10 m (or is not finite), with the node, and its neighbours in
+    the batch give the records of a clean run."""
+    from warpcat.engine import Batch, _init_warp
+    from warpcat.model.system import build_system
+    from warpcat.result import Result
+
+    _init_warp()
+    system = build_system(small_benchmark())
+    batch = Batch([system] * 3, "cpu", layout=layout)
+    dt = batch.model["dt"].numpy()
+    dt[1] *= 3.0
+    batch.model["dt"].assign(dt)
+    batch.run()
+    res = Result.from_batch(batch, {})
+    clean = warpcat.simulate(system.case, layout=layout)
+    assert list(res.status) == [0, 1, 0]
+    assert np.isnan(res.failure_time_s[[0, 2]]).all() and 0 < res.failure_time_s[1] < 0.1
+    node = res.failure_node[1]
+    assert 0 <= node < system.statics.mesh.n_nodes
+    assert res.failure_where[1].endswith(f"node {node} at x = {system.statics.mesh.node_x_m[node]:.2f} m")
+    for v in (0, 2):
+        assert np.array_equal(res.contact_force_N[v], clean.contact_force_N[0])

@@ -119,7 +119,9 @@ def cmd_run(args) -> int:
                            progress=_progress_printer(f"{case.name} {speed:g} km/h ({args.solver})"))
     wall = time.perf_counter() - t0
     if res.status[0] != 0:
-        print(f"error: the simulation became unstable at t = {res.failure_time_s[0]:.4f} s", file=sys.stderr)
+        where = res.failure_where[0] if res.failure_where else ""
+        print(f"error: the simulation became unstable at t = {res.failure_time_s[0]:.4f} s"
+              f"{', ' + where if where else ''}", file=sys.stderr)
         return 1
     stats = warpcat.evaluate(res)
     out = Path(args.out)

@@ -121,6 +121,7 @@ class Batch:
             py=zeros((V, P, S)), pv=zeros((V, P, S)), p_elem=zeros((V, P), int),
             acc_f=zeros((V, P)), acc_loss=zeros((V, P)), slack_prev=zeros((V, nd), int),
             status=zeros(V, int), fail_step=zeros(V, int),
+            fail_node=wp.full(V, 2 ** 31 - 1, dtype=int, device=device),
         )
         ns = self.n_samples
         self.records = dict(
@@ -154,7 +155,7 @@ class Batch:
             m["kc"], m["head_z0"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"], m["p_vreg"], m["p_uplift"],
             self.n_panto, self.n_stage, self.steps_per_sample, self.n_steps,
             u, s["py"], s["pv"], s["p_elem"], s["acc_f"], s["acc_loss"], g["step_ctr"], s["status"],
-            s["fail_step"], g["active"], g["c_na"], g["c_nb"], g["c_xi"], g["c_f"],
+            s["fail_step"], s["fail_node"], g["active"], g["c_na"], g["c_nb"], g["c_xi"], g["c_f"],
             r["rec_force"], r["rec_loss"], r["rec_head_z"], r["rec_stage"]])
         wp.launch(self.k_node, dim=(V, n), device=self.device, inputs=[
             t["bar_i"], t["bar_j"], t["bar_tonly"], t["bar_dropper"], t["bend_i"], t["bend_j"], t["bend_k"],
@@ -163,7 +164,8 @@ class Batch:
             m["bar_dX"], m["bar_L"], m["bar_T0"], m["bar_k"], m["bar_ct"], m["bar_ca"], m["bend_abc"],
             m["bend_EIw"], m["spring_k"], m["spring_c"], m["inv_mass"], m["mass"], m["f_static"],
             m["alpha"], m["beta"], m["dt"], self.n_panto, self.steps_per_sample,
-            u, vel, u_out, vel_out, g["step_ctr"], s["status"], s["fail_step"], g["active"], s["slack_prev"],
+            u, vel, u_out, vel_out, g["step_ctr"], s["status"], s["fail_step"], s["fail_node"], g["active"],
+            s["slack_prev"],
             g["c_na"], g["c_nb"], g["c_xi"], g["c_f"],
             r["rec_uplift"], r["rec_slack"], r["slack_time"], r["slack_events"]])
 
@@ -207,7 +209,7 @@ class Batch:
             m["p_vreg"], m["p_uplift"],
             self.n_panto, self.n_stage, int(step0), int(n_steps), self.steps_per_sample, int(v0),
             s["u"], s["vel"], s["force"], s["py"], s["pv"], s["p_elem"], s["acc_f"], s["acc_loss"],
-            s["slack_prev"], s["status"], s["fail_step"],
+            s["slack_prev"], s["status"], s["fail_step"], s["fail_node"],
             r["rec_force"], r["rec_loss"], r["rec_head_z"], r["rec_stage"], r["rec_uplift"], r["rec_slack"],
             r["slack_time"], r["slack_events"],
         ]

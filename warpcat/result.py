@@ -12,6 +12,25 @@ import numpy as np
 import pandas as pd
 
 
+NO_NODE = 2 ** 31 - 1
+_KIND_NAMES = {0: "contact wire", 1: "messenger wire", 2: "stitch wire", 3: "steady-arm pin"}
+
+
+def failure_place(mesh, node: int, time_s: float, system=None) -> str:
+    """Where a variant failed, in words: a catenary node with its wire and position, or a pantograph."""
+    if node < 0:
+        p = -1 - node
+        text = f"pantograph {p} (non-finite head state)"
+        if system is not None and np.isfinite(time_s):
+            a = system.arrays
+            text += f" at x = {a['line_x0'] + a['speed'] * time_s - p * a['spacing']:.2f} m"
+        return text
+    if node == NO_NODE or mesh is None or node >= len(mesh.node_x_m):
+        return "unknown place"
+    kind = _KIND_NAMES.get(int(mesh.node_kind[node]), "node")
+    return f"{kind} node {node} at x = {mesh.node_x_m[node]:.2f} m"
+
+
 @dataclass
 class Result:
     """Recorded channels of V variants.
@@ -31,6 +50,9 @@ class Result:
     speed_kmh: speed of each variant [km/h], (V,)
     status: 0 = ok, 1 = non-finite or runaway state (see failure_time_s), (V,)
     failure_time_s: time of the failure [s], NaN when ok, (V,)
+    failure_node: the first node whose displacement exceeded 10 m or became non-finite; -1 - p for
+        pantograph p (non-finite head); NO_NODE when ok, (V,)
+    failure_where: the place in words ("contact wire node 812 at x = 203.00 m"), "" when ok
     dt_s: time step [s]; timings: wall times of the phases [s]
     """
 
@@ -55,6 +77,8 @@ class Result:
     variant_ids: np.ndarray
     timings: dict = field(default_factory=dict)
     device: str = "cpu"
+    failure_node: np.ndarray = None
+    failure_where: list = field(default_factory=list)
 
     @classmethod
     def from_batch(cls, batch, timings: dict) -> "Result":
@@ -74,6 +98,9 @@ class Result:
                 head_x[v, p, on] = x[on]
         status = st["status"].numpy().copy()
         fail = np.where(status != 0, (st["fail_step"].numpy() + 1) * batch.dt, np.nan)
+        fail_node = np.where(status != 0, st["fail_node"].numpy(), NO_NODE)
+        where = [failure_place(s.statics.mesh, int(k), float(tf), s) if st_ != 0 else ""
+                 for s, k, tf, st_ in zip(batch.systems, fail_node, fail, status)]
         return cls(
             time_s=t, sample_rate_hz=1.0 / batch.sample_dt, head_x_m=head_x,
             contact_force_N=rec["rec_force"], contact_loss_fraction=rec["rec_loss"],
@@ -82,7 +109,7 @@ class Result:
             slack_droppers=rec["rec_slack"].astype(int), dropper_slack_time_s=rec["slack_time"],
             dropper_slack_events=rec["slack_events"].astype(int),
             speed_kmh=np.array([s.case.scenario.speed_kmh for s in batch.systems]),
-            status=status, failure_time_s=fail, dt_s=batch.dt,
+            status=status, failure_time_s=fail, failure_node=fail_node, failure_where=where, dt_s=batch.dt,
             cases=[s.case for s in batch.systems], statics=[s.statics for s in batch.systems],
             variant_ids=np.arange(V), timings=timings, device=batch.device,
         )

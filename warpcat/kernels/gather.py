@@ -68,7 +68,7 @@ def make_gather_kernels(precision: str = "float32"):
         u: wp.array2d(dtype=vec3), py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar),
         p_elem: wp.array2d(dtype=int), acc_f: wp.array2d(dtype=scalar), acc_loss: wp.array2d(dtype=scalar),
         step_ctr: wp.array(dtype=int), status: wp.array(dtype=int), fail_step: wp.array(dtype=int),
-        active: wp.array(dtype=int),
+        fail_node: wp.array(dtype=int), active: wp.array(dtype=int),
         c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int), c_xi: wp.array2d(dtype=scalar),
         c_f: wp.array2d(dtype=scalar),
         rec_force: wp.array3d(dtype=scalar), rec_loss: wp.array3d(dtype=scalar),
@@ -106,6 +106,7 @@ def make_gather_kernels(precision: str = "float32"):
                     if not wp.isfinite(acc_f[v, p]) or not wp.isfinite(py[v, p, 0]):
                         status[v] = 1
                         fail_step[v] = step
+                        fail_node[v] = -1 - p  # pantograph p
                     acc_f[v, p] = zero
                     acc_loss[v, p] = zero
                     for s in range(n_stage):
@@ -129,7 +130,8 @@ def make_gather_kernels(precision: str = "float32"):
         n_panto: int, steps_per_sample: int,
         u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3), u_out: wp.array2d(dtype=vec3),
         vel_out: wp.array2d(dtype=vec3), step_ctr: wp.array(dtype=int), status: wp.array(dtype=int),
-        fail_step: wp.array(dtype=int), active: wp.array(dtype=int), slack_prev: wp.array2d(dtype=int),
+        fail_step: wp.array(dtype=int), fail_node: wp.array(dtype=int), active: wp.array(dtype=int),
+        slack_prev: wp.array2d(dtype=int),
         c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int), c_xi: wp.array2d(dtype=scalar),
         c_f: wp.array2d(dtype=scalar),
         rec_uplift: wp.array3d(dtype=scalar), rec_slack: wp.array2d(dtype=int),
@@ -195,10 +197,12 @@ def make_gather_kernels(precision: str = "float32"):
         u_out[v, n] = u_new
         sup = node_support[n]
         if sup >= 0 and record and smp < rec_uplift.shape[2]:
-            uz = u_new[2]
-            rec_uplift[v, sup, smp] = uz
-            if not wp.isfinite(uz) or wp.abs(uz) > scalar(10.0):
-                status[v] = 1
-                fail_step[v] = step
+            rec_uplift[v, sup, smp] = u_new[2]
+        # a displacement above 10 m or not finite stops the variant; the lowest such node is the
+        # place (atomic min: deterministic whichever thread comes first)
+        if not (wp.dot(u_new, u_new) <= scalar(100.0)):
+            status[v] = 1
+            fail_step[v] = step
+            wp.atomic_min(fail_node, v, n)
 
     return pantograph_step, node_step

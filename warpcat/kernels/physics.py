@@ -146,6 +146,7 @@ def make_kernels(precision: str = "float32"):
         py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
         acc_f: wp.array2d(dtype=scalar), acc_loss: wp.array2d(dtype=scalar),
         slack_prev: wp.array2d(dtype=int), status: wp.array(dtype=int), fail_step: wp.array(dtype=int),
+        fail_node: wp.array(dtype=int),
         # Data out (records, per sample):
         rec_force: wp.array3d(dtype=scalar), rec_loss: wp.array3d(dtype=scalar),
         rec_head_z: wp.array3d(dtype=scalar), rec_stage: wp.array4d(dtype=scalar),
@@ -212,10 +213,20 @@ def make_kernels(precision: str = "float32"):
                 acc_f[v, p] = acc_f[v, p] + fc
                 if fc <= zero:
                     acc_loss[v, p] = acc_loss[v, p] + one
-            # --- update the catenary
+            # --- update the catenary; a displacement above 10 m or not finite stops the variant
+            # ("not <=" is also true for NaN), with the first such node as the place
+            bad = int(-1)
             for n in range(n_nodes):
                 vel[v, n] = vel[v, n] + dt * wp.cw_mul(inv_mass[v, n], force[v, n])
-                u[v, n] = u[v, n] + dt * vel[v, n]
+                un = u[v, n] + dt * vel[v, n]
+                u[v, n] = un
+                if bad < 0 and not (wp.dot(un, un) <= scalar(100.0)):
+                    bad = n
+            if bad >= 0:
+                status[v] = 1
+                fail_step[v] = step
+                fail_node[v] = bad
+                return
             # --- record one sample every steps_per_sample steps
             if (step + 1) % steps_per_sample == 0:
                 smp = (step + 1) // steps_per_sample - 1
@@ -228,15 +239,13 @@ def make_kernels(precision: str = "float32"):
                         rec_head_z[v, p, smp] = head_z0[v] + py[v, p, 0]
                         if not wp.isfinite(acc_f[v, p]) or not wp.isfinite(py[v, p, 0]):
                             ok = 0
+                            fail_node[v] = -1 - p  # pantograph p
                         acc_f[v, p] = zero
                         acc_loss[v, p] = zero
                         for s in range(n_stage):
                             rec_stage[v, p, s, smp] = py[v, p, s]
                     for s in range(support_node.shape[0]):
-                        uz = u[v, support_node[s]][2]
-                        rec_uplift[v, s, smp] = uz
-                        if not wp.isfinite(uz) or wp.abs(uz) > scalar(10.0):
-                            ok = 0
+                        rec_uplift[v, s, smp] = u[v, support_node[s]][2]
                     rec_slack[v, smp] = n_slack
                     if ok == 0:
                         status[v] = 1

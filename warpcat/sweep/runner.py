@@ -381,8 +381,9 @@ def run_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = None)
             if result.status[i] != 0:
                 fail_t[v] = float(result.failure_time_s[i])
                 status[v] = "unstable"
-                message[v] = (f"the engine stopped the variant: non-finite or runaway state at t = {fail_t[v]:.4f} s "
-                              f"(dt = {result.dt_s:.4g} s)")
+                where = result.failure_where[i] if result.failure_where else ""
+                message[v] = (f"the engine stopped the variant: non-finite or runaway state at t = {fail_t[v]:.4f} s"
+                              f"{', ' + where if where else ''} (dt = {result.dt_s:.4g} s)")
                 continue
             on = np.isfinite(result.head_x_m[i])
             if not np.isfinite(result.contact_force_N[i][on]).all():
