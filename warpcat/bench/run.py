@@ -145,10 +145,10 @@ def measure_steps(workload: str, overrides: dict, variants: int, steps: int, dev
     systems = [s0] * variants
     statics_s = time.perf_counter() - t
     batch = Batch(systems, device)
-    batch.advance(0, 1)
+    batch.advance(0, 2)  # warm-up (and the CUDA graph capture of the node layout, which steps in pairs)
     wp.synchronize_device(device)
     t = time.perf_counter()
-    batch._advance_all(1, steps, threads)
+    batch._advance_all(2, steps, threads)
     wp.synchronize_device(device)
     dyn = time.perf_counter() - t
     n = s0.statics.mesh.n_nodes
