@@ -131,7 +131,7 @@ def format_rows(rows: list[Row]) -> str:
              f"{'unit':>4s}  verdict"]
     for r in rows:
         if isinstance(r.reference, list):
-            ref = f"{r.reference[0]:g}-{r.reference[1]:g}"
+            ref = f"[{r.reference[0]:g}, {r.reference[1]:g}]"
         elif r.reference is None:
             ref = "-"
         else:
