@@ -141,7 +141,10 @@ def format_rows(rows: list[Row]) -> str:
         lines.append(f"{r.statistic:36s} {r.speed_kmh:6g} {r.pantograph:>6s} {ref:>15s} {paper:>8s} {r.value:9.1f} "
                      f"{r.unit:>4s}  {verdict} {r.note}")
     checked = [r for r in rows if r.passed is not None]
-    lines.append(f"{sum(r.passed for r in checked)} of {len(checked)} checks pass")
+    if checked:
+        lines.append(f"{sum(r.passed for r in checked)} of {len(checked)} checks pass")
+    else:
+        lines.append("no reference values for this case: statistics only (for cross-checks)")
     return "\n".join(lines)
 
 
