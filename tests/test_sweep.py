@@ -481,3 +481,17 @@ def test_cli_sweep_exit_codes(run_dir, tmp_path, capsys):
     assert not (tmp_path / "never").exists()
     assert main(["sweep", str(spec_file), "--out", str(tmp_path / "never"), "--device", "cuda:99"]) == 2
     assert main(["sweep", "no-such-sweep", "--out", str(tmp_path / "never")]) == 2
+
+
+def test_read_results_joins_summary_and_design(run_dir):
+    _, out, summary = run_dir
+    df = warpcat.read_results(out)
+    assert len(df) == len(summary) and "batch" in df.columns and "mean_N" in df.columns
+    design = read_variants(out).set_index("variant")
+    for _, row in df.iterrows():
+        assert row["batch"] == design.loc[row["variant"], "batch"]
+        assert row["scenario.speed_kmh"] == design.loc[row["variant"], "scenario.speed_kmh"]
+    # the dataset opens directly with pyarrow.dataset as well
+    import pyarrow.dataset as ds
+
+    assert ds.dataset(out / "summary", format="parquet").count_rows() == len(summary)

@@ -1,6 +1,7 @@
 """warpcat: batched pantograph-catenary simulation on NVIDIA Warp.
 
-Public API: :func:`load_case`, :func:`statics`, :func:`simulate`, :func:`evaluate`.
+Public API: :func:`load_case`, :func:`statics`, :func:`simulate`, :func:`evaluate`,
+:func:`read_results` (a sweep directory); sweeps in :mod:`warpcat.sweep`.
 """
 from __future__ import annotations
 
@@ -33,4 +34,15 @@ def evaluate(result, window=None, lowpass_hz=None, filter_order=None, criteria=N
     return _evaluate(result, window=window, lowpass_hz=lowpass_hz, filter_order=filter_order, criteria=criteria)
 
 
-__all__ = ["load_case", "shipped_cases", "Case", "statics", "simulate", "evaluate", "__version__"]
+def read_results(sweep_dir):
+    """A sweep's results: the summary (one row per variant and pantograph) joined with the design
+    (``variants.parquet``: every varied parameter and the batch) on the variant id."""
+    from warpcat.sweep import read_summary, read_variants
+
+    summary = read_summary(sweep_dir)
+    variants = read_variants(sweep_dir)
+    extra = [c for c in variants.columns if c == "variant" or c not in summary.columns]
+    return summary.merge(variants[extra], on="variant", how="left", validate="many_to_one")
+
+
+__all__ = ["read_results", "load_case", "shipped_cases", "Case", "statics", "simulate", "evaluate", "__version__"]
