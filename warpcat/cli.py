@@ -18,6 +18,7 @@ import numpy as np
 from warpcat.engine import SOLVERS
 from warpcat.errors import InputError, WarpcatError
 from warpcat.plotting import add_parser as add_plot_parser
+from warpcat.report import add_parser as add_report_parser
 from warpcat.sweep.cli import add_parser as add_sweep_parser
 
 
@@ -277,6 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(func=cmd_bench)
     add_plot_parser(sub)
     add_sweep_parser(sub)
+    add_report_parser(sub)
     return p
 
 
