@@ -30,3 +30,40 @@ class SimulationError(WarpcatError):
     """A simulation that could not be carried out (unstable, non-finite state, ...)."""
 
     exit_code = 1
+
+
+def _os_error_text(error: BaseException) -> str:
+    """``[Errno 28] No space left on device`` as ``No space left on device (ENOSPC)``."""
+    import errno as _errno
+
+    if isinstance(error, OSError) and error.strerror:
+        name = _errno.errorcode.get(error.errno or -1)
+        return f"{error.strerror} ({name})" if name else error.strerror
+    return str(error) or type(error).__name__
+
+
+class OutputError(WarpcatError):
+    """An output file or directory that could not be written (permissions, a full disk, ...).
+
+    ``str(error)`` is ``<path>: cannot <action>: <reason>``; the CLI exits with code 1. The writer
+    leaves no partial file behind (see :mod:`warpcat.sweep.store`).
+    """
+
+    exit_code = 1
+
+    def __init__(self, path: Any, action: str, error: BaseException | str):
+        self.path = str(path)
+        self.action = action
+        self.reason = error if isinstance(error, str) else _os_error_text(error)
+        self.errno = getattr(error, "errno", None)
+        super().__init__(f"{self.path}: cannot {action}: {self.reason}")
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by the user (SIGINT / Ctrl-C); ``str(error)`` says what was kept and how to go on.
+
+    A subclass of KeyboardInterrupt (not of WarpcatError), so that ``except Exception`` does not
+    swallow a Ctrl-C. The CLI prints the message and exits with code 130 (128 + SIGINT).
+    """
+
+    exit_code = 130

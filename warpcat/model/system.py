@@ -20,6 +20,7 @@ from warpcat.model.statics import BAR_DROPPER, BAR_LOCATOR, BAR_WIRE, Statics, s
 from warpcat.spec.case import Case
 
 KMH = 1.0 / 3.6  # m/s per km/h
+MAX_STEPS = 100_000_000  # a run longer than this is a wrong input (days of computing), not a study
 
 
 @dataclass
@@ -95,7 +96,8 @@ def stable_time_step(statics: Statics, arrays: dict, topo: dict, case: Case) -> 
     omega = np.sqrt(row[free] / m)
     zeta = case.catenary.damping.rayleigh_beta_s * np.sqrt(row_d[free] / m) / 2 + \
         case.catenary.damping.rayleigh_alpha_per_s / (2 * np.maximum(omega, 1e-12))
-    dt_cat = np.min(2 / omega * (np.sqrt(1 + zeta ** 2) - zeta))
+    # 2/omega (sqrt(1 + zeta^2) - zeta), written without the cancellation at large zeta
+    dt_cat = np.min(2 / omega / (np.sqrt(1 + zeta ** 2) + zeta))
     # pantograph stages: springs above/below plus contact on the head; dampers and friction
     pan = case.pantograph
     mk = np.asarray(pan.masses_kg)
@@ -105,7 +107,7 @@ def stable_time_step(statics: Statics, arrays: dict, topo: dict, case: Case) -> 
     c_row = cc + np.concatenate([[0.0], cc[:-1]])
     w_p = np.sqrt(2 * k_row / mk)
     z_p = c_row / (2 * mk * w_p)
-    dt_pan = np.min(2 / w_p * (np.sqrt(1 + z_p ** 2) - z_p))
+    dt_pan = np.min(2 / w_p / (np.sqrt(1 + z_p ** 2) + z_p))
     return float(min(dt_cat, dt_pan))
 
 
@@ -197,6 +199,14 @@ def build_system(case: Case, statics: Statics | None = None) -> System:
     # run until the last pantograph leaves the line
     duration = (line_x1 - line_x0 + (sc.pantographs - 1) * sc.pantograph_spacing_m) / (sc.speed_kmh * KMH)
     n_samples = int(np.floor(duration / sample_dt))
+    n_steps = n_samples * steps_per_sample
+    if n_steps > MAX_STEPS:
+        raise InputError(
+            case.source, "scenario.time_step_s", sc.time_step_s,
+            f"the time step of this case, {dt:.3g} s (stable limit {dt_stable:.3g} s), needs {n_steps:.3g} steps for the run "
+            f"over {line_x1 - line_x0:.0f} m at {sc.speed_kmh:g} km/h, more than {MAX_STEPS:.0e}: a speed "
+            "too low, a stiffness too high or a mass too small (scenario.contact_stiffness_N_per_m, the wires' "
+            "EA_N, the dropper and support stiffnesses, pantograph.masses_kg), or scenario.sample_rate_hz too high")
     key = mesh.topology_key() + (sc.pantographs, pan.stages, len(spring_node), len(bi))
     return System(case=case, statics=st, topo=topo, arrays=arrays, dt_stable_s=dt_stable, dt_s=dt,
                   steps_per_sample=steps_per_sample, n_steps=n_samples * steps_per_sample, topology_key=key)

@@ -4,8 +4,11 @@ A case file is TOML; its sections map onto the dataclasses of :mod:`warpcat.spec
 SI (m, s, N, kg) with the unit in the key name (``tension_N``, ``span_length_m``); speeds are km/h
 (``speed_kmh``). The schema is the table :data:`SCHEMA` below: one entry per key with its type, whether
 it is required, its default and its allowed range. Checks that involve several keys (dropper positions
-inside the span, stitch wire length, wave speed, ...) are done after the per-key checks, while the
-dataclasses are built.
+inside the span, stitch wire length, wave speed, wire strain, messenger sag within the encumbrance,
+pre-sag against the span, mesh size, ...) are done after the per-key checks, while the dataclasses are
+built. The ranges have upper bounds far above real lines, so that an absurd value (a typo, a wrong
+unit) is refused here instead of exhausting the memory, running for days or leaving the statics
+without a solution.
 
 Every problem is reported as :class:`warpcat.errors.InputError`:
 ``<file>: <dotted.field> = <value>: <what is allowed>``.
@@ -78,7 +81,41 @@ AT_LEAST_ONE = Check(lambda x: x >= 1, "must be >= 1")
 # An upper bound on the span count keeps a typo (spans = 1000000) from allocating huge tuples.
 SPAN_COUNT = Check(lambda n: 1 <= n <= 10000, "must satisfy 1 <= spans <= 10000")
 ELEMENT_LENGTH = Check(lambda x: 0 < x <= 5.0, "must satisfy 0 < element_length_m <= 5")
-SAFETY = Check(lambda x: 0 < x <= 1.0, "must satisfy 0 < time_step_safety <= 1")
+SAFETY = Check(lambda x: 1e-3 <= x <= 1.0, "must satisfy 0.001 <= time_step_safety <= 1")
+# Upper bounds that keep absurd values (a typo, a wrong unit) from allocating huge arrays or running for
+# days; they are far above any real line (spans of 30-80 m, 1-4 pantographs, 1-10 kHz, orders 2-8).
+SPAN_LENGTH = Check(lambda x: 0 < x <= 1000.0, "must be > 0 and <= 1000 m")
+PANTOGRAPH_COUNT = Check(lambda n: 1 <= n <= 16, "must be >= 1 and <= 16")
+SAMPLE_RATE = Check(lambda x: 0 < x <= 1.0e6, "must be > 0 and <= 1e6 Hz")
+FILTER_ORDER = Check(lambda n: 1 <= n <= 20, "must be >= 1 and <= 20")
+ENCUMBRANCE = Check(lambda x: 0 < x <= 10.0, "must be > 0 and <= 10 m (real lines: 0.8-2 m)")
+PRESAG = Check(lambda x: 0 <= x <= 5.0, "must be >= 0 and <= 5 m (real lines: up to 1/1000 of the span)")
+ARM_LENGTH = Check(lambda x: 0 < x <= 10.0, "must be > 0 and <= 10 m (real steady arms: about 1 m)")
+# Rayleigh damping far above real values (alpha ~ 0.01 /s, beta ~ 1e-4 s) shrinks the stable time step
+# by orders of magnitude (beta = 1 s: a thousand-fold) and makes a run last for days.
+RAYLEIGH_ALPHA = Check(lambda x: 0 <= x <= 100.0, "must be >= 0 and <= 100 /s (real: about 0.01)")
+RAYLEIGH_BETA = Check(lambda x: 0 <= x <= 0.01, "must be >= 0 and <= 0.01 s (real: about 1e-4)")
+# Wire stiffnesses: far above real ones they make the statics' rounding floor exceed its tolerance
+# and the stable time step absurdly small.
+WIRE_EA = Check(lambda x: 0 < x <= 1.0e9, "must be > 0 and <= 1e9 N (real wires: about 1e7)")
+WIRE_EI = Check(lambda x: 0 <= x <= 1.0e5, "must be >= 0 and <= 1e5 N m^2 (real wires: 100-200)")
+ARM_MASS = Check(lambda x: 0 <= x <= 100.0, "must be >= 0 and <= 100 kg (real steady arms: 1-3 kg)")
+#: Largest pre-sag as a fraction of the shortest span (real lines: up to 1/1000; beyond about 1/100
+#: the droppers near mid-span would have to push).
+MAX_PRESAG_PER_SPAN = 0.01
+# Droppers: softer than 1e3 N/m they stretch by tenths of a metre under their load, stiffer than 1e9 they
+# are beyond what the statics resolves; and a gap below MIN_DROPPER_GAP_M (to a support or the previous
+# dropper) makes a tiny element the statics cannot resolve either.
+DROPPER_STIFFNESS = Check(lambda x: 1e3 <= x <= 1e9, "must be >= 1000 and <= 1e9 (real droppers: about 1e5-2e5)")
+MIN_DROPPER_GAP_M = 0.1
+STAGGER = Check(lambda x: 0 <= x <= 2.0, "must be >= 0 and <= 2 m (real lines: 0.2-0.4 m)")
+#: Largest static strain tension_N / EA_N of a wire (real contact and messenger wires: about 0.002).
+MAX_STRAIN = 0.1
+#: Largest mesh: elements per wire (line length / element length), and the longest line [m] (the
+#: statics resolves forces to its 1e-4 N tolerance in float64 coordinates up to a few tens of km;
+#: real simulations: 0.5-6 km).
+MAX_ELEMENTS_PER_WIRE = 200_000
+MAX_LINE_LENGTH_M = 20_000.0
 
 
 def _is_number(value: Any) -> bool:
@@ -280,8 +317,8 @@ def _wire_keys(stitch: bool = False) -> dict:
     keys = {
         "mass_per_length_kg_per_m": Key(Number(POSITIVE), required=True),
         "tension_N": Key(Number(POSITIVE), required=True),
-        "EA_N": Key(Number(POSITIVE), required=True),
-        "EI_N_m2": Key(Number(NON_NEGATIVE), default=0.0),
+        "EA_N": Key(Number(WIRE_EA), required=True),
+        "EI_N_m2": Key(Number(WIRE_EI), default=0.0),
     }
     if stitch:
         keys["length_m"] = Key(Number(POSITIVE), required=True)
@@ -302,14 +339,14 @@ SCHEMA = Section(
             {
                 "type": Key(Choice(("simple", "stitched")), required=True),
                 "spans": Key(Integer(SPAN_COUNT), required=True),
-                "span_length_m": Key(NumberOrList(POSITIVE), required=True),
-                "encumbrance_m": Key(Number(POSITIVE), required=True),
-                "stagger_m": Key(Number(NON_NEGATIVE), default=0.0),
+                "span_length_m": Key(NumberOrList(SPAN_LENGTH), required=True),
+                "encumbrance_m": Key(Number(ENCUMBRANCE), required=True),
+                "stagger_m": Key(Number(STAGGER), default=0.0),
                 "wire_ends": Key(Choice(("compensated", "anchored")), default="compensated"),
                 "presag": Section(
                     {
-                        "midspan_m": Key(Number(NON_NEGATIVE)),
-                        "at_droppers_m": Key(NumberList(NON_NEGATIVE, min_len=1)),
+                        "midspan_m": Key(Number(PRESAG)),
+                        "at_droppers_m": Key(NumberList(PRESAG, min_len=1)),
                     }
                 ),
                 "contact_wire": Section(_wire_keys(), required=True),
@@ -318,8 +355,8 @@ SCHEMA = Section(
                 "droppers": Section(
                     {
                         "positions_m": Key(NumberList(ANY, min_len=1), required=True),
-                        "EA_N": Key(Number(POSITIVE)),
-                        "stiffness_N_per_m": Key(Number(POSITIVE)),
+                        "EA_N": Key(Number(DROPPER_STIFFNESS)),
+                        "stiffness_N_per_m": Key(Number(DROPPER_STIFFNESS)),
                         "mass_per_length_kg_per_m": Key(Number(NON_NEGATIVE), default=0.0),
                         "clamp_mass_messenger_kg": Key(Number(NON_NEGATIVE)),
                         "clamp_mass_contact_kg": Key(Number(NON_NEGATIVE)),
@@ -333,20 +370,20 @@ SCHEMA = Section(
                         "messenger_support_stiffness_N_per_m": Key(Number(POSITIVE)),
                         "steady_arm": Key(Choice(("spring", "hinged"))),
                         "steady_arm_stiffness_N_per_m": Key(Number(NON_NEGATIVE)),
-                        "steady_arm_mass_kg": Key(Number(NON_NEGATIVE)),
+                        "steady_arm_mass_kg": Key(Number(ARM_MASS)),
                     }
                 ),
                 "locator": Section(
                     {
                         "mass_per_length_kg_per_m": Key(Number(NON_NEGATIVE), required=True),
-                        "length_m": Key(Number(POSITIVE), required=True),
+                        "length_m": Key(Number(ARM_LENGTH), required=True),
                         "EA_N": Key(Number(POSITIVE), default=_default(LocatorSpec, "EA_N")),
                     }
                 ),
                 "damping": Section(
                     {
-                        "rayleigh_alpha_per_s": Key(Number(NON_NEGATIVE), default=0.0),
-                        "rayleigh_beta_s": Key(Number(NON_NEGATIVE), default=0.0),
+                        "rayleigh_alpha_per_s": Key(Number(RAYLEIGH_ALPHA), default=0.0),
+                        "rayleigh_beta_s": Key(Number(RAYLEIGH_BETA), default=0.0),
                     }
                 ),
             },
@@ -372,7 +409,7 @@ SCHEMA = Section(
         "scenario": Section(
             {
                 "speed_kmh": Key(Number(POSITIVE)),  # default: the first of case.speeds_kmh
-                "pantographs": Key(Integer(AT_LEAST_ONE), default=_default(ScenarioSpec, "pantographs")),
+                "pantographs": Key(Integer(PANTOGRAPH_COUNT), default=_default(ScenarioSpec, "pantographs")),
                 "pantograph_spacing_m": Key(
                     Number(NON_NEGATIVE), default=_default(ScenarioSpec, "pantograph_spacing_m")
                 ),
@@ -380,7 +417,7 @@ SCHEMA = Section(
                     Number(POSITIVE), default=_default(ScenarioSpec, "contact_stiffness_N_per_m")
                 ),
                 "element_length_m": Key(Number(ELEMENT_LENGTH), default=_default(ScenarioSpec, "element_length_m")),
-                "sample_rate_hz": Key(Number(POSITIVE), default=_default(ScenarioSpec, "sample_rate_hz")),
+                "sample_rate_hz": Key(Number(SAMPLE_RATE), default=_default(ScenarioSpec, "sample_rate_hz")),
                 "time_step_s": Key(Number(NON_NEGATIVE), default=_default(ScenarioSpec, "time_step_s")),
                 "time_step_safety": Key(Number(SAFETY), default=_default(ScenarioSpec, "time_step_safety")),
                 "precision": Key(Choice(("float32", "float64")), default=_default(ScenarioSpec, "precision")),
@@ -390,7 +427,7 @@ SCHEMA = Section(
             {
                 "analysis_spans": Key(IntegerList(AT_LEAST_ONE, length=2), required=True),
                 "lowpass_hz": Key(Number(POSITIVE), required=True),
-                "filter_order": Key(Integer(AT_LEAST_ONE), default=_default(EvaluationSpec, "filter_order")),
+                "filter_order": Key(Integer(FILTER_ORDER), default=_default(EvaluationSpec, "filter_order")),
             },
             required=True,
         ),
@@ -525,6 +562,19 @@ def _build_droppers(d: dict, shortest_span: float, src: str) -> DropperSpec:
             raise InputError(
                 src, f"catenary.droppers.positions_m[{i}]", x,
                 f"positions must be strictly increasing (previous position is {pos[i - 1]:g} m)",
+            )
+        gap = MIN_DROPPER_GAP_M
+        if x < gap or shortest_span - x < gap:
+            raise InputError(
+                src, f"catenary.droppers.positions_m[{i}]", x,
+                f"must be at least {gap:g} m from the supports (0 and {shortest_span:g} m, the shortest span "
+                "length): a shorter gap makes a tiny wire element that the statics cannot resolve",
+            )
+        if i > 0 and x - pos[i - 1] < gap:
+            raise InputError(
+                src, f"catenary.droppers.positions_m[{i}]", x,
+                f"must be at least {gap:g} m after the previous dropper ({pos[i - 1]:g} m): a shorter gap makes "
+                "a tiny wire element that the statics cannot resolve",
             )
     stiffness = _given(d, "EA_N", "stiffness_N_per_m")
     if len(stiffness) != 1:
@@ -759,6 +809,76 @@ def _check_speeds(case: Case, src: str) -> None:
         raise InputError(src, "scenario.speed_kmh", case.scenario.speed_kmh, allowed)
 
 
+G = 9.81  # [m/s^2]
+
+
+def _check_wires(cat: CatenarySpec, src: str) -> None:
+    """Each wire's static strain below :data:`MAX_STRAIN`; the pre-sag at most
+    :data:`MAX_PRESAG_PER_SPAN` of the shortest span; the messenger able to carry the line within the
+    encumbrance (else the droppers would need a negative length and the statics has no solution). The
+    sag is the uniform-load estimate w L^2 / (8 T), about 10 % above the exact one."""
+    for name in ("contact_wire", "messenger_wire", "stitch_wire"):
+        wire = getattr(cat, name)
+        if wire is None:
+            continue
+        strain = wire.tension_N / wire.EA_N
+        if strain >= MAX_STRAIN:
+            raise InputError(
+                src, f"catenary.{name}.tension_N", wire.tension_N,
+                f"must be below {MAX_STRAIN:g} * catenary.{name}.EA_N = {MAX_STRAIN * wire.EA_N:.4g} N: the static "
+                f"strain tension_N / EA_N would be {strain:.3g} (real wires: about 0.002)",
+            )
+    d = cat.droppers
+    presag = cat.presag.midspan_m
+    presag_field = "catenary.presag.midspan_m"
+    if cat.presag.at_droppers_m is not None:
+        presag = max(cat.presag.at_droppers_m)
+        presag_field = f"catenary.presag.at_droppers_m[{cat.presag.at_droppers_m.index(presag)}]"
+    shortest = min(cat.span_lengths_m)
+    if presag > MAX_PRESAG_PER_SPAN * shortest:
+        raise InputError(
+            src, presag_field, presag,
+            f"must be at most {MAX_PRESAG_PER_SPAN:g} times the shortest span (catenary.span_length_m = "
+            f"{shortest:g} m): {MAX_PRESAG_PER_SPAN * shortest:.4g} m (real lines: about 1/1000 of the span)",
+        )
+    per_dropper = d.clamp_mass_contact_kg + d.clamp_mass_messenger_kg + d.mass_per_length_kg_per_m * cat.encumbrance_m
+    stitch = 0.0  # the stitch wires' weight hangs on the messenger too (one stitch wire per span)
+    if cat.stitch_wire is not None:
+        stitch = cat.stitch_wire.mass_per_length_kg_per_m * cat.stitch_wire.length_m * G
+    for length in sorted(set(cat.span_lengths_m)):
+        w = (cat.contact_wire.mass_per_length_kg_per_m + cat.messenger_wire.mass_per_length_kg_per_m) * G \
+            + (len(d.positions_m) * per_dropper * G + stitch) / length
+        sag = w * length ** 2 / (8.0 * cat.messenger_wire.tension_N)
+        if sag >= cat.encumbrance_m + presag:  # the mid-span dropper: encumbrance - sag + pre-sag
+            raise InputError(
+                src, "catenary.messenger_wire.tension_N", cat.messenger_wire.tension_N,
+                f"too low for this line: carrying both wires and the droppers ({w:.4g} N/m) over a span of "
+                f"catenary.span_length_m = {length:g} m, the messenger would sag about w L^2 / (8 T) = {sag:.4g} m, "
+                f"more than catenary.encumbrance_m = {cat.encumbrance_m:g} m plus the contact wire's pre-sag "
+                f"({presag:g} m): the droppers would need a negative length",
+            )
+
+
+def _check_size(case: Case, src: str) -> None:
+    """The line within :data:`MAX_LINE_LENGTH_M` and the mesh within :data:`MAX_ELEMENTS_PER_WIRE` (an
+    absurd size is refused here, before any array is made). The run length is not checked here (the verification runs a case at 1e-6 km/h
+    for a set time); the sweep runner refuses variants of more than ``MAX_STEPS`` time steps."""
+    cat, sc = case.catenary, case.scenario
+    if cat.length_m > MAX_LINE_LENGTH_M:
+        raise InputError(
+            src, "catenary.spans", cat.spans,
+            f"gives a line of {cat.length_m:g} m (catenary.spans times catenary.span_length_m); at most "
+            f"{MAX_LINE_LENGTH_M:g} m",
+        )
+    elements = cat.length_m / sc.element_length_m
+    if elements > MAX_ELEMENTS_PER_WIRE:
+        raise InputError(
+            src, "scenario.element_length_m", sc.element_length_m,
+            f"gives {elements:.3g} elements per wire on a line of {cat.length_m:g} m (catenary.spans = {cat.spans} "
+            f"times catenary.span_length_m); at most {MAX_ELEMENTS_PER_WIRE}: use longer elements or fewer spans",
+        )
+
+
 def case_from_dict(data: dict, source: str) -> Case:
     """Validate a parsed case file and build the :class:`Case`.
 
@@ -782,7 +902,9 @@ def case_from_dict(data: dict, source: str) -> Case:
         reference=values["reference"] if values["reference"] is not None else {},
         raw=copy.deepcopy(data),
     )
+    _check_wires(catenary, src)
     _check_speeds(case, src)
+    _check_size(case, src)
     return case
 
 
@@ -911,10 +1033,18 @@ def _parse_toml(text: str, src: str) -> dict:
     except tomllib.TOMLDecodeError as error:
         message = str(error)
         match = _LOCATION.search(message)
+        lines = text.splitlines()
         if not match:
+            end = re.search(r"\s*\(at end of document\)\s*$", message)
+            if end:  # e.g. an unclosed array or string: the end of the file is where it shows
+                line, col = max(1, len(lines)), len(lines[-1]) + 1 if lines else 1
+                shown = lines[-1].strip() if lines else ""
+                raise InputError(
+                    src, f"line {line}, column {col}", shown,
+                    f"not valid TOML: {message[: end.start()]} (at the end of the file)",
+                ) from None
             raise InputError(src, "(TOML)", MISSING, f"not valid TOML: {message}") from None
         line, col = int(match.group(1)), int(match.group(2))
-        lines = text.splitlines()
         shown = lines[line - 1].strip() if 0 < line <= len(lines) else ""
         raise InputError(
             src, f"line {line}, column {col}", shown, f"not valid TOML: {message[: match.start()]}"

@@ -32,8 +32,11 @@ column gives it.
 from __future__ import annotations
 
 import math
+import shlex
+import signal
 import socket
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,13 +46,13 @@ from typing import Callable, Optional
 import numpy as np
 import pandas as pd
 
-from warpcat.errors import InputError, SimulationError, WarpcatError
+from warpcat.errors import InputError, Interrupted, SimulationError, WarpcatError
 from warpcat.sweep import store
 from warpcat.sweep.design import derived_values, expand
 from warpcat.sweep.formula import FormulaError
 from warpcat.sweep.spec import STATISTICS, SweepSpec, check_output_size, load_sweep, overrides_for
 
-__all__ = ["run_sweep", "run_batch", "plan_batches", "variant_case", "BatchJob", "STATUS_CODES",
+__all__ = ["run_sweep", "run_batch", "plan_batches", "variant_case", "BatchJob", "STATUS_CODES", "resume_command",
            "SUMMARY_EVAL_COLUMNS", "format_report"]
 
 STATUS_CODES = {"ok": 0, "unstable": 1, "invalid_input": 2, "statics_failed": 3, "non_finite": 4,
@@ -311,6 +314,25 @@ def _worker_name() -> str:
         return "in-process"
 
 
+#: Most time steps of one variant: ten times the longest real runs (100 spans, 0.05 m elements).
+#: A variant beyond it (a stiffness or a mass so extreme that the stable step is absurdly small) is
+#: refused as invalid input instead of running for days.
+from warpcat.model.system import MAX_STEPS  # noqa: E402  (build_system refuses longer runs itself)
+
+
+def _check_steps(system) -> None:
+    """InputError if the variant needs more than :data:`MAX_STEPS` time steps."""
+    if system.n_steps <= MAX_STEPS:
+        return
+    case = system.case
+    raise InputError(
+        case.source, "scenario.time_step_s", case.scenario.time_step_s,
+        f"the time step of this variant, {system.dt_s:.3g} s (stable limit {system.dt_stable_s:.3g} s), needs "
+        f"{system.n_steps:.3g} steps for the run, more than {MAX_STEPS:.0e}: a stiffness is too high or a mass too "
+        "small (scenario.contact_stiffness_N_per_m, the wires' EA_N, the dropper and support stiffnesses, "
+        "pantograph.masses_kg), or scenario.sample_rate_hz too high")
+
+
 def run_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = None) -> dict:
     """Simulate and evaluate one batch and write its part files; returns a small report.
 
@@ -338,7 +360,9 @@ def run_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = None)
             case = variant_case(spec, row)
             cases[vid] = case
             n_panto[vid] = case.scenario.pantographs
-            systems[vid] = build_system(case)
+            system = build_system(case)
+            _check_steps(system)
+            systems[vid] = system
         except InputError as e:
             status[vid], message[vid] = "invalid_input", str(e)
             tick(1.0)
@@ -570,6 +594,45 @@ def _batches_from_design(design: pd.DataFrame, old_manifest: dict) -> list[dict]
     return out
 
 
+class _StopRequest:
+    """SIGINT (Ctrl-C) while a sweep runs: the first one asks to stop after the current batch, a second
+    one stops at once (KeyboardInterrupt). Installed only in the main thread, and only where SIGINT has
+    Python's default handler (an ignored SIGINT, or an application's own handler, is left alone)."""
+
+    def __init__(self, enabled: bool = True):
+        self.requested = False
+        self.enabled = enabled
+        self._previous = None
+
+    def __enter__(self):
+        if (self.enabled and threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        print("\ninterrupt: the sweep stops after the current batch (Ctrl-C again stops at once)",
+              file=sys.stderr, flush=True)
+
+    def __exit__(self, *exc):
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+        return False
+
+
+def resume_command(spec, out_dir, device: str = "cpu") -> str:
+    """The command line that resumes the sweep of ``spec`` in ``out_dir``."""
+    src = spec.source if not str(spec.source).startswith("<") else "SPEC"
+    cmd = ["warpcat", "sweep", str(src), "--out", str(out_dir), "--resume"]
+    if device != "cpu":
+        cmd += ["--device", str(device)]
+    return " ".join(shlex.quote(c) for c in cmd)
+
+
 def run_sweep(spec_or_path, out_dir, device: str = "cpu", resume: bool = False, overwrite: bool = False,
               client=None, timeseries: Optional[bool] = None, progress: bool = True, workers: Optional[int] = None,
               resources: Optional[dict] = None) -> pd.DataFrame:
@@ -627,8 +690,30 @@ def run_sweep(spec_or_path, out_dir, device: str = "cpu", resume: bool = False, 
 
 
 def _run(spec, out_dir, device, resume, overwrite, client, ts, timeseries, progress, workers, resources, t_start):
-    own_cluster = own_client = None
+    """Lock the output directory (a second sweep in it is refused), run, unlock."""
     out = Path(out_dir)
+    if resume and overwrite:
+        raise InputError("<command line>", "--resume/--overwrite", "both", "give at most one of them")
+    if out.exists() and not out.is_dir():
+        raise InputError("<command line>", "--out", str(out), "a directory (this is a file)")
+    created = not out.exists()
+    lock = None
+    try:
+        lock = store.acquire_lock(out)
+        return _run_locked(spec, out, device, resume, overwrite, client, ts, timeseries, progress, workers,
+                           resources, t_start)
+    finally:
+        store.release_lock(lock)
+        if created:  # refused before writing anything: leave no empty directory behind
+            try:
+                out.rmdir()
+            except OSError:
+                pass
+
+
+def _run_locked(spec, out, device, resume, overwrite, client, ts, timeseries, progress, workers, resources,
+                t_start):
+    own_cluster = own_client = None
     old = store.prepare_out_dir(out, resume, overwrite)
     meta = store.provenance(spec, device)
     if old is not None:
@@ -702,9 +787,14 @@ def _run(spec, out_dir, device, resume, overwrite, client, ts, timeseries, progr
     jobs = [BatchJob(spec=spec, batch=b["batch"], rows=rows_by_batch[b["batch"]], device=device, out_dir=str(out),
                      timeseries=ts, meta=meta, dtypes=dtypes) for b in todo]
     errors: list[str] = []
+    stop = _StopRequest()
+    failed = False
     try:
+        stop.__enter__()
         if client is None and (workers is None or workers <= 1):
             for job in jobs:
+                if stop.requested:
+                    break
                 credited = [0.0]
 
                 def tick(x, credited=credited, cap=len(job.rows) - 1e-6):
@@ -721,14 +811,29 @@ def _run(spec, out_dir, device, resume, overwrite, client, ts, timeseries, progr
                 own_cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                            dashboard_address=None)
                 client = own_client = Client(own_cluster)
-            errors = _run_dask(client, jobs, device, resources, finished)
+            errors = _run_dask(client, jobs, device, resources, finished, stop)
+    except KeyboardInterrupt:  # a second Ctrl-C: at once, during a batch (the manifest is saved below)
+        failed = True
+        raise Interrupted(_interrupted_text(spec, out, device, done, batches)) from None
+    except BaseException:
+        failed = True
+        raise
     finally:
+        stop.__exit__()
         bar.close()
-        save(complete=len(done) == len(batches), force=True)
+        if failed:
+            _save_quietly(save, len(done) == len(batches))  # the error in flight is the one to report
+        else:
+            save(complete=len(done) == len(batches), force=True)
         if own_client is not None:
             own_client.close()
         if own_cluster is not None:
             own_cluster.close()
+    if stop.requested and len(done) < len(batches):
+        if progress:
+            print(format_report(store.read_summary(out), time.perf_counter() - t_start, len(todo), 0, out,
+                                0).splitlines()[0], file=sys.stderr)
+        raise Interrupted(_interrupted_text(spec, out, device, done, batches))
     summary = store.read_summary(out)
     wall = time.perf_counter() - t_start
     if progress:
@@ -740,7 +845,23 @@ def _run(spec, out_dir, device, resume, overwrite, client, ts, timeseries, progr
     return summary
 
 
-def _run_dask(client, jobs: list, device: str, resources: Optional[dict], finished) -> list[str]:
+def _save_quietly(save, complete: bool) -> None:
+    """The final manifest while an error or an interrupt is on its way out: a failure to write it
+    (a full disk, say) must not replace that error; the part files on disk are what --resume reads."""
+    try:
+        save(complete=complete, force=True)
+    except (WarpcatError, OSError):
+        pass
+
+
+def _interrupted_text(spec, out, device, done, batches) -> str:
+    n_done = len(done)
+    return (f"interrupted: {n_done} of {len(batches)} batches of the sweep are complete in {out}; "
+            f"resume with: {resume_command(spec, out, device)}")
+
+
+def _run_dask(client, jobs: list, device: str, resources: Optional[dict], finished,
+              stop: Optional[_StopRequest] = None) -> list[str]:
     """Submit one task per batch; returns the errors of batches that failed on the cluster."""
     from dask.distributed import as_completed
 
@@ -763,6 +884,10 @@ def _run_dask(client, jobs: list, device: str, resources: Optional[dict], finish
                 errors.append(f"{type(e).__name__}: {e}")
                 continue
             finished(report)
+            if stop is not None and stop.requested:
+                for f in futures:  # the batches running on workers finish (their part files are complete)
+                    f.cancel()
+                break
     except BaseException:
         for f in futures:
             f.cancel()

@@ -69,7 +69,6 @@ import math
 import numbers
 import os
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional, Union
@@ -771,6 +770,8 @@ def _parse_evaluation(e: dict, base: Case, axes, derived, src: str, base_dir: Op
             raise InputError(src, "evaluation.lowpass_hz", e["lowpass_hz"],
                              f"below half the sample rate (scenario.sample_rate_hz / 2 = {0.5 * fs:g} Hz)")
     order = _integer(e["filter_order"], src, "evaluation.filter_order", minimum=1) if "filter_order" in e else None
+    if order is not None and not case_load.FILTER_ORDER.test(order):
+        raise InputError(src, "evaluation.filter_order", order, case_load.FILTER_ORDER.text)
     crit_value = e.get("criteria", True)
     criteria, enabled, crit_src = None, True, "packaged"
     from warpcat.analysis import load_criteria
@@ -834,18 +835,57 @@ def _parse_execution(x: dict, src: str) -> ExecutionSettings:
     return ExecutionSettings(max_batch_size=size, max_batch_memory_mb=mem)
 
 
+_DURATION_PATHS = ("scenario.speed_kmh", "catenary.spans", "catenary.span_length_m", "scenario.pantographs",
+                   "scenario.pantograph_spacing_m")
+
+
 def estimate_timeseries_mb(spec: "SweepSpec") -> float:
-    """Estimated size of the time-series output [MB] (uncompressed, float32 columns)."""
+    """Estimated size of the time-series output [MB] (uncompressed, float32 columns).
+
+    Rows = sum over the variants of pantographs * run duration * ``output.timeseries_rate_hz``, the
+    duration (line length + spacing of the pantographs, over the speed) from each variant's own values
+    where the axes or derived parameters set them (speed, spans, span lengths, pantographs, spacing)."""
     case = spec.base_case
-    sc = case.scenario
-    speeds = [sc.speed_kmh]
-    for a in spec.axes:
-        if a.path == "scenario.speed_kmh" and a.kind != "distribution":
-            speeds = [float(v) for v in a.values]
-    inv_v = float(np.mean([1.0 / v for v in speeds])) * 3.6
-    duration = (case.catenary.length_m + (sc.pantographs - 1) * sc.pantograph_spacing_m) * inv_v
-    rows = spec.n_variants * sc.pantographs * duration * spec.output.timeseries_rate_hz
-    return rows * 9 * 4 / 1e6
+    sc, cat = case.scenario, case.catenary
+    base = {"scenario.speed_kmh": sc.speed_kmh, "catenary.spans": cat.spans,
+            "catenary.span_length_m": list(cat.span_lengths_m), "scenario.pantographs": sc.pantographs,
+            "scenario.pantograph_spacing_m": sc.pantograph_spacing_m}
+    varied = [p for p in spec.parameters if split_index(p)[0] in _DURATION_PATHS]
+    if varied:
+        from warpcat.sweep.design import expand
+
+        rows = expand(spec)[varied].to_dict("records")
+    else:
+        rows = [{}]
+    total = 0.0
+    for row in rows:
+        values = dict(base)
+        lists: dict = {}
+        for path, v in row.items():
+            b, idx = split_index(path)
+            if v is None or (isinstance(v, float) and math.isnan(v)):
+                continue
+            if idx is None:
+                values[b] = v
+            else:
+                lists.setdefault(b, list(values[b]) if isinstance(values[b], list) else [values[b]] * cat.spans)
+                if idx < len(lists[b]):
+                    lists[b][idx] = v
+        values.update(lists)
+        lengths = values["catenary.span_length_m"]
+        spans = int(values["catenary.spans"])
+        if isinstance(lengths, (list, tuple)):
+            line = float(sum(lengths)) if len(lengths) == spans else float(np.mean(lengths)) * spans
+        else:
+            line = float(lengths) * spans
+        panto = int(values["scenario.pantographs"])
+        speed = float(values["scenario.speed_kmh"])
+        if speed <= 0:
+            continue
+        duration = (line + (panto - 1) * float(values["scenario.pantograph_spacing_m"])) / (speed / 3.6)
+        total += panto * duration * spec.output.timeseries_rate_hz
+    n_rows = total * (spec.n_variants / len(rows))
+    return n_rows * 9 * 4 / 1e6
 
 
 def check_output_size(spec: "SweepSpec", timeseries: bool, src: Optional[str] = None) -> None:
@@ -860,7 +900,7 @@ def check_output_size(spec: "SweepSpec", timeseries: bool, src: Optional[str] = 
         mb = estimate_timeseries_mb(spec)
         if mb > spec.output.max_timeseries_mb:
             raise InputError(src, "output.timeseries", True,
-                             f"about {mb:.0f} MB of time series for {n} variants at "
+                             f"about {mb:.4g} MB of time series (estimated) for {n} variants at "
                              f"{spec.output.timeseries_rate_hz:g} Hz, above output.max_timeseries_mb = "
                              f"{spec.output.max_timeseries_mb:g}; lower output.timeseries_rate_hz, use fewer variants, "
                              "raise output.max_timeseries_mb or switch the time series off")
@@ -879,10 +919,7 @@ def parse_sweep(text: str, source: str = "<string>", base_dir: Union[str, Path, 
     """
     src = str(source)
     base_dir = Path(base_dir) if base_dir is not None else None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise InputError(src, "(TOML)", "<file>", f"not valid TOML: {error}") from None
+    data = case_load._parse_toml(text, src)  # errors name the line and column
     for key in data:
         if key not in _TABLES:
             raise InputError(src, key, data[key], _hint(key, _TABLES).replace("allowed keys", "allowed tables"))

@@ -15,6 +15,11 @@ time-series part exists too): ``--resume`` skips exactly those.
 Every Parquet file carries key-value metadata ``warpcat.*``: version, warp_version, git_commit,
 spec (the sweep file's text), spec_sha256, base_case_sha256, device, dt_s, element_length_m,
 created, kind, and batch / n_variants for part files.
+
+A write that fails (permissions, a full disk) raises :class:`warpcat.errors.OutputError` naming the
+file and removes its temporary file. While a sweep runs, ``DIR/.warpcat-sweep.lock`` (JSON: pid,
+host, process start, start time, command) keeps a second sweep out of the directory; the lock of a
+process that no longer runs on this host (a crashed or killed sweep) is taken over, with a note.
 """
 from __future__ import annotations
 
@@ -24,7 +29,9 @@ import json
 import os
 import re
 import shutil
+import socket
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 from typing import Iterable, Optional
@@ -33,10 +40,12 @@ import pandas as pd
 
 __all__ = ["atomic_write_bytes", "atomic_write_text", "write_parquet", "read_metadata", "provenance",
            "summary_part", "timeseries_part", "batch_complete", "prepare_out_dir", "write_manifest",
-           "read_manifest", "read_summary", "read_variants", "read_timeseries", "OWN_ENTRIES", "MANIFEST"]
+           "read_manifest", "read_summary", "read_variants", "read_timeseries", "OWN_ENTRIES", "MANIFEST",
+           "LOCK", "acquire_lock", "release_lock"]
 
 MANIFEST = "manifest.json"
 VARIANTS = "variants.parquet"
+LOCK = ".warpcat-sweep.lock"
 OWN_ENTRIES = (MANIFEST, VARIANTS, "summary", "timeseries")
 _TMP = re.compile(r"^\..*\.tmp$")
 
@@ -58,21 +67,51 @@ def _fsync(path: str) -> None:
         pass
 
 
-def atomic_write_bytes(path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same directory and os.replace."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+def _output_error(path, action: str, error: BaseException):
+    from warpcat.errors import OutputError
+
+    return OutputError(path, action, error)
+
+
+def _temporary(path: Path) -> str:
+    """A new temporary file next to ``path`` (its directory created); OutputError if that fails."""
     try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as e:
+        raise _output_error(path, "write", e) from None
+    os.close(fd)
+    return tmp
+
+
+def _finish(tmp: str, path: Path, write) -> None:
+    """``write(tmp)``, fsync, then move ``tmp`` to ``path``; on any failure ``tmp`` is removed.
+
+    OSError (no permission, a full disk, ...) becomes OutputError naming ``path``."""
+    try:
+        write(tmp)
+        _fsync(tmp)
         os.chmod(tmp, _MODE)
         os.replace(tmp, path)
+    except OSError as e:
+        _remove_quietly(tmp)
+        raise _output_error(path, "write", e) from None
     except BaseException:
         _remove_quietly(tmp)
         raise
+
+
+def atomic_write_bytes(path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same directory and os.replace."""
+    path = Path(path)
+
+    def write(tmp):
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+
+    _finish(_temporary(path), path, write)
 
 
 def atomic_write_text(path, text: str) -> None:
@@ -96,17 +135,7 @@ def write_parquet(df: pd.DataFrame, path, metadata: dict, schema=None) -> None:
     meta.update({f"warpcat.{k}".encode(): str(v).encode() for k, v in metadata.items()})
     table = table.replace_schema_metadata(meta)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        pq.write_table(table, tmp)
-        _fsync(tmp)
-        os.chmod(tmp, _MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        _remove_quietly(tmp)
-        raise
+    _finish(_temporary(path), path, lambda tmp: pq.write_table(table, tmp))
 
 
 def read_metadata(path) -> dict:
@@ -209,7 +238,8 @@ def prepare_out_dir(out_dir, resume: bool, overwrite: bool) -> Optional[dict]:
     """Check and prepare the output directory; returns the existing manifest when resuming, else None.
 
     An existing non-empty directory is refused unless ``resume`` (it must hold a warpcat sweep) or
-    ``overwrite`` (the sweep's own files are removed; other files make it refuse).
+    ``overwrite`` (the sweep's own files are removed; other files make it refuse). The lock file
+    (:data:`LOCK`, see :func:`acquire_lock`) does not count and is kept.
     """
     from warpcat.errors import InputError
 
@@ -218,16 +248,28 @@ def prepare_out_dir(out_dir, resume: bool, overwrite: bool) -> Optional[dict]:
         raise InputError("<command line>", "--resume/--overwrite", "both", "give at most one of them")
     if out.exists() and not out.is_dir():
         raise InputError("<command line>", "--out", str(out), "a directory (this is a file)")
-    entries = sorted(p.name for p in out.iterdir()) if out.is_dir() else []
+    try:
+        entries = sorted(p.name for p in out.iterdir() if p.name != LOCK) if out.is_dir() else []
+    except OSError as e:
+        raise InputError("<command line>", "--out", str(out), f"a readable directory ({_os_text(e)})") from None
     if not entries:
-        out.mkdir(parents=True, exist_ok=True)
+        _make_dir(out)
+        _check_writable(out)
         return None
     foreign = [e for e in entries if e not in OWN_ENTRIES and not _TMP.match(e)]
     if resume:
         if not (out / MANIFEST).is_file():
+            if not foreign and not _parts(out / "summary", "part-*.parquet"):
+                # stopped while it started (the design written, not yet its manifest): start it again
+                print(f"note: {out}: the sweep there stopped before its first batch; starting it again",
+                      file=sys.stderr, flush=True)
+                _check_writable(out)
+                _remove_entries(out, entries)
+                return None
             raise InputError("<command line>", "--out", str(out),
                              f"--resume needs a sweep directory with {MANIFEST}; this one has none "
                              f"(it holds: {', '.join(entries[:8])})")
+        _check_writable(out)
         _clean_temporaries(out)
         return read_manifest(out)
     if not overwrite:
@@ -238,13 +280,206 @@ def prepare_out_dir(out_dir, resume: bool, overwrite: bool) -> Optional[dict]:
         raise InputError("<command line>", "--out", str(out),
                          "--overwrite only replaces a warpcat sweep directory; this one also holds "
                          f"{', '.join(foreign[:8])}: choose another directory")
+    _check_writable(out)
+    _remove_entries(out, entries)
+    return None
+
+
+def _remove_entries(out: Path, entries) -> None:
     for e in entries:
         p = out / e
-        if p.is_dir():
-            shutil.rmtree(p)
+        try:
+            if p.is_dir():
+                shutil.rmtree(p)
+            else:
+                os.remove(p)
+        except OSError as err:
+            raise _output_error(p, "remove", err) from None
+
+
+def _os_text(error: OSError) -> str:
+    from warpcat.errors import _os_error_text
+
+    return _os_error_text(error)
+
+
+def _make_dir(out: Path) -> None:
+    from warpcat.errors import InputError
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError("<command line>", "--out", str(out),
+                         f"a directory that can be created ({_os_text(e)})") from None
+
+
+def _check_writable(out: Path) -> None:
+    """InputError unless a file can be created in ``out`` (a probe file, removed at once).
+
+    os.access is not enough: root ignores the mode bits, read-only mounts and quotas show only on writing."""
+    from warpcat.errors import InputError
+
+    try:
+        fd, probe = tempfile.mkstemp(dir=out, prefix=".warpcat-probe.", suffix=".tmp")
+    except OSError as e:
+        raise InputError("<command line>", "--out", str(out), f"a writable directory ({_os_text(e)})") from None
+    os.close(fd)
+    _remove_quietly(probe)
+
+
+# --------------------------------------------------------------------------------------------------
+# The lock of a sweep directory
+# --------------------------------------------------------------------------------------------------
+
+
+def _process_start(pid: int) -> Optional[str]:
+    """The start time of process ``pid`` in clock ticks since boot (Linux /proc), None elsewhere."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            stat = f.read().decode("ascii", "replace")
+    except OSError:
+        return None
+    fields = stat[stat.rfind(")") + 2:].split()  # after "pid (comm) "; comm may hold spaces
+    return fields[19] if len(fields) > 19 else None
+
+
+def _process_running(pid: int, start: Optional[str]) -> bool:
+    """Whether process ``pid`` runs on this host (not a zombie; the same process if ``start`` is known)."""
+    if not isinstance(pid, int) or isinstance(pid, bool) or pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # PermissionError: it exists, under another user
+        pass
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            stat = f.read().decode("ascii", "replace")
+        if stat[stat.rfind(")") + 2:].split()[0] in ("Z", "X"):  # killed, not yet reaped
+            return False
+    except (OSError, IndexError):
+        pass
+    now_start = _process_start(pid)
+    return not (start and now_start and start != now_start)  # a pid reused by another process
+
+
+def _read_lock(lock: Path) -> Optional[dict]:
+    """The lock's content; {} for an unreadable one, None when it is gone."""
+    try:
+        text = lock.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        return None
+    except (OSError, UnicodeDecodeError):
+        return {}
+    try:
+        doc = json.loads(text)
+    except ValueError:
+        return {}
+    return doc if isinstance(doc, dict) else {}
+
+
+def _create_exclusive(lock: Path, text: str) -> bool:
+    """Create ``lock`` with ``text`` unless it exists (False); complete or absent, never half-written."""
+    tmp = _temporary(lock)
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+        try:
+            os.link(tmp, lock)  # atomic, fails if the lock exists
+        except FileExistsError:
+            return False
+        except OSError as e:
+            if e.errno not in (1, 38, 95):  # EPERM/ENOSYS/EOPNOTSUPP: no hard links on this file system
+                raise
+            try:
+                fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                return False
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+        return True
+    except OSError as e:
+        raise _output_error(lock, "create the lock file", e) from None
+    finally:
+        _remove_quietly(tmp)
+
+
+def _describe_holder(doc: dict) -> str:
+    who = f"pid {doc.get('pid', '?')} on host {doc.get('host', '?')}"
+    if doc.get("started"):
+        who += f", started {doc['started']}"
+    if doc.get("command"):
+        who += f": {doc['command']}"
+    return who
+
+
+def acquire_lock(out_dir, note=None) -> Path:
+    """Create the lock file of the sweep directory ``out_dir`` (created if needed); returns its path.
+
+    Another running sweep's lock makes it refuse (InputError naming the holder's pid and host). A lock
+    whose process no longer runs on this host (a crashed or killed sweep) is taken over, and
+    ``note(text)`` (default: print to stderr) says so. A lock of another host cannot be checked: it is
+    respected, and the message says how to remove it.
+    """
+    from warpcat.errors import InputError
+
+    out = Path(out_dir)
+    note = note or (lambda text: print(text, file=sys.stderr, flush=True))
+    _make_dir(out)
+    _check_writable(out)
+    lock = out / LOCK
+    me = {"pid": os.getpid(), "host": socket.gethostname(), "process_start": _process_start(os.getpid()),
+          "started": now(), "command": " ".join(sys.argv)}
+    text = json.dumps(me, indent=1)
+    for _ in range(5):
+        if _create_exclusive(lock, text):
+            return lock
+        holder = _read_lock(lock)
+        if holder is None:  # released meanwhile: try again
+            continue
+        if holder:
+            same_host = holder.get("host") == me["host"]
+            if not same_host:
+                raise InputError("<command line>", "--out", str(out),
+                                 f"another warpcat sweep holds this directory ({_describe_holder(holder)}); "
+                                 f"it runs on another host, so its state cannot be checked from here: if it is "
+                                 f"no longer running, delete {lock}")
+            if _process_running(holder.get("pid"), holder.get("process_start")):
+                raise InputError("<command line>", "--out", str(out),
+                                 f"another warpcat sweep is running in this directory ({_describe_holder(holder)}): "
+                                 "wait for it to finish, or choose another directory")
+            what = f"of a sweep that no longer runs ({_describe_holder(holder)})"
         else:
-            _remove_quietly(p)
-    return None
+            what = "that is unreadable (not a warpcat lock, or damaged)"
+        # take over: move the stale lock aside (only one taker succeeds), check it is the one we read
+        aside = out / f".{LOCK}.stale-{os.getpid()}.tmp"
+        try:
+            os.rename(lock, aside)
+        except FileNotFoundError:
+            continue
+        except OSError as e:
+            raise _output_error(lock, "take over the stale lock file", e) from None
+        moved = _read_lock(aside)
+        if moved != holder:  # another process took it over first: give its lock back
+            try:
+                os.rename(aside, lock)
+            except OSError:
+                pass
+            continue
+        _remove_quietly(aside)
+        note(f"note: {out}: taking over the lock file {what}")
+    raise InputError("<command line>", "--out", str(out),
+                     f"the lock file {lock} could not be taken (other sweeps are starting in this directory)")
+
+
+def release_lock(lock: Optional[Path]) -> None:
+    """Remove the lock file if it is still this process's."""
+    if lock is None:
+        return
+    doc = _read_lock(Path(lock))
+    if doc and doc.get("pid") == os.getpid() and doc.get("host") == socket.gethostname():
+        _remove_quietly(lock)
 
 
 def write_manifest(out_dir, manifest: dict) -> None:
@@ -270,8 +505,19 @@ def read_summary(out_dir) -> pd.DataFrame:
     files = _parts(Path(out_dir) / "summary", "part-*.parquet")
     if not files:
         return pd.DataFrame()
-    df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+    df = pd.concat([_read_part(f) for f in files], ignore_index=True)
     return df.sort_values(["variant", "pantograph"], kind="stable").reset_index(drop=True)
+
+
+def _read_part(path: Path, **kw) -> pd.DataFrame:
+    """One part file, or a WarpcatError naming it (a damaged file: not one that warpcat wrote)."""
+    from warpcat.errors import WarpcatError
+
+    try:
+        return pd.read_parquet(path, **kw)
+    except Exception as e:  # noqa: BLE001: pyarrow raises several types for a damaged file
+        raise WarpcatError(f"{path}: not a readable Parquet part file ({type(e).__name__}: {e}); delete it and "
+                           "rerun with --resume to recompute its batch") from None
 
 
 def read_variants(out_dir) -> pd.DataFrame:
@@ -288,7 +534,7 @@ def read_timeseries(out_dir, variants: Optional[Iterable[int]] = None) -> pd.Dat
     filters = [("variant", "in", [int(v) for v in variants])] if variants is not None else None
     frames = []
     for f in files:
-        df = pd.read_parquet(f, filters=filters)
+        df = _read_part(f, filters=filters)
         frames.append(df.assign(batch=int(f.parent.name.split("=", 1)[1])))
     df = pd.concat(frames, ignore_index=True)
     return df.sort_values(["variant", "pantograph", "time_s"], kind="stable").reset_index(drop=True)
