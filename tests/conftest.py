@@ -13,3 +13,14 @@ def small_benchmark(**overrides):
 @pytest.fixture(scope="session")
 def small_case():
     return small_benchmark()
+
+
+#: The head of a tiny sweep file: benchmark-55m on 3 spans with 1 m elements (a run takes about a second).
+TINY_SWEEP = """
+[sweep]
+base = "benchmark-55m"
+[fixed]
+catenary.spans = 3
+scenario.element_length_m = 1.0
+evaluation.analysis_spans = [2, 2]
+"""

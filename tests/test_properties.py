@@ -26,6 +26,7 @@ from hypothesis import strategies as st
 
 from warpcat.cli import main
 from warpcat.spec import load as case_load
+from tests.conftest import TINY_SWEEP
 
 settings.register_profile("default", derandomize=True, deadline=None, database=None,
                           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
@@ -714,14 +715,7 @@ def test_mutated_sweep_files_fail_cleanly_or_run(data, tmp_path, capsys):
 ])
 def test_bad_sweep_values_name_their_field(body, field, tmp_path, capsys):
     """Values that the case schema refuses, checked per axis value before any variant runs."""
-    text = textwrap.dedent("""
-        [sweep]
-        base = "benchmark-55m"
-        [fixed]
-        catenary.spans = 3
-        scenario.element_length_m = 1.0
-        evaluation.analysis_spans = [2, 2]
-    """) + body
+    text = TINY_SWEEP.lstrip("\n") + body
     text = text.replace("[fixed]\ncatenary.spans = 3\n", "[fixed]\n") if "[fixed.catenary]" in body else text
     f = tmp_path / "s.toml"
     f.write_text(text)

@@ -12,15 +12,9 @@ from warpcat.errors import InputError
 from warpcat.report import (criteria_flags, limits, load_sweep_dir, make_report, pass_rates,
                             standardised_regression, wave_speed_ratio)
 from warpcat.sweep import read_summary, run_sweep
+from tests.conftest import TINY_SWEEP
 
-BASE = """
-[sweep]
-base = "benchmark-55m"
-[fixed]
-catenary.spans = 3
-scenario.element_length_m = 1.0
-evaluation.analysis_spans = [2, 2]
-"""
+BASE = TINY_SWEEP
 GRID = BASE + """
 [[axes]]
 path = "scenario.speed_kmh"

@@ -29,17 +29,11 @@ from warpcat.errors import InputError, OutputError
 from warpcat.sweep import read_manifest, read_summary, read_timeseries, run_sweep
 from warpcat.sweep import store
 from warpcat.sweep.store import LOCK, acquire_lock, release_lock, summary_part
+from tests.conftest import TINY_SWEEP
 
 REPO = Path(__file__).resolve().parents[1]
 
-TINY = """
-[sweep]
-base = "benchmark-55m"
-[fixed]
-catenary.spans = 3
-scenario.element_length_m = 1.0
-evaluation.analysis_spans = [2, 2]
-"""
+TINY = TINY_SWEEP
 
 EIGHT = TINY + """
 [[axes]]

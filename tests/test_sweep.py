@@ -13,15 +13,9 @@ from warpcat.errors import InputError
 from warpcat.sweep import (FormulaError, compile_formula, expand, load_sweep, parse_sweep, read_manifest,
                            read_summary, read_timeseries, read_variants, run_sweep, shipped_sweeps)
 from warpcat.sweep.store import read_metadata, summary_part, timeseries_part
+from tests.conftest import TINY_SWEEP
 
-TINY = """
-[sweep]
-base = "benchmark-55m"
-[fixed]
-catenary.spans = 3
-scenario.element_length_m = 1.0
-evaluation.analysis_spans = [2, 2]
-"""
+TINY = TINY_SWEEP
 
 
 def spec_of(body: str, src="tiny.toml", base=TINY):
