@@ -733,13 +733,7 @@ def test_values_invalid_only_with_the_rest_of_a_variant_fail_that_variant(tmp_pa
     from warpcat.sweep import read_summary
 
     f = tmp_path / "s.toml"
-    f.write_text(textwrap.dedent("""
-        [sweep]
-        base = "benchmark-55m"
-        [fixed]
-        catenary.spans = 3
-        scenario.element_length_m = 1.0
-        evaluation.analysis_spans = [2, 2]
+    f.write_text(TINY_SWEEP + textwrap.dedent("""
         [[axes]]
         path = "scenario.speed_kmh"
         values = [300.0, 440.0]
