@@ -23,6 +23,20 @@ def test_cpu_and_cuda_agree(small_case, precision):
     assert np.max(np.abs(cpu.uplift_m - gpu.uplift_m)) < tol * 1e-3
 
 
+@pytest.mark.skipif(not HAS_CUDA, reason="no CUDA device")
+def test_block_layout_agrees_with_cpu_on_cuda(small_case):
+    """The block layout (shared-memory state, barriers between the phases of a step) against the
+    CPU variant loop, float32, two variants of different tension, one of them unstable."""
+    cases = [small_case, small_case.with_overrides({"catenary.contact_wire.tension_N": 20000.0})]
+    cpu = warpcat.simulate(cases, 300.0, device="cpu")
+    gpu = warpcat.simulate(cases, 300.0, device="cuda:0", layout="block")
+    on = np.isfinite(cpu.head_x_m[0, 0])
+    assert np.max(np.abs(cpu.contact_force_N[:, :, on] - gpu.contact_force_N[:, :, on])) < 1e-2
+    assert np.max(np.abs(cpu.uplift_m - gpu.uplift_m)) < 1e-5
+    assert np.array_equal(cpu.slack_droppers, gpu.slack_droppers) or np.abs(
+        cpu.slack_droppers.astype(int) - gpu.slack_droppers.astype(int)).max() <= 1
+
+
 @pytest.mark.parametrize("precision", ["float32", "float64"])
 def test_kernel_compiles_for_cuda(tmp_path, precision):
     """The engine kernel compiles to CUDA (sm_90) through NVRTC, also on a machine without a GPU."""

@@ -1,19 +1,44 @@
-"""The node layout (GPU) and the variant-loop layout (CPU) are the same computation."""
+"""The node and block layouts (GPU) and the variant-loop layout (CPU) are the same computation."""
 import numpy as np
+import pytest
 
 import warpcat
 from tests.conftest import small_benchmark
 
 
-def test_gather_layout_equals_variant_layout_bit_for_bit():
+@pytest.mark.parametrize("layout", ["gather", "block"])
+def test_gpu_layouts_equal_variant_layout_bit_for_bit(layout):
     """Same sums in the same order: the records agree exactly on the CPU (float64), with two
-    variants of different tension so that per-variant arrays are indexed correctly."""
+    variants of different tension so that per-variant arrays are indexed correctly. (On the CPU
+    the block layout runs one lane per block, so this checks its bookkeeping, not its barriers:
+    tests/test_cuda.py checks it on a GPU.)"""
     case = small_benchmark(**{"scenario.precision": "float64"})
     cases = [case, case.with_overrides({"catenary.contact_wire.tension_N": 20000.0})]
     a = warpcat.simulate(cases, 300.0, layout="variant")
-    b = warpcat.simulate(cases, 300.0, layout="gather")
+    b = warpcat.simulate(cases, 300.0, layout=layout)
     assert not np.array_equal(a.contact_force_N[0], a.contact_force_N[1])
     for name in ("contact_force_N", "contact_loss_fraction", "head_z_m", "stage_z_m", "uplift_m",
                  "slack_droppers", "dropper_slack_time_s", "dropper_slack_events", "status"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert a.slack_droppers.max() > 0  # the bookkeeping was exercised
+
+
+@pytest.mark.parametrize("layout", ["variant", "gather", "block"])
+def test_variants_of_one_line_share_its_arrays_and_give_their_own_runs(layout):
+    """A speed sweep's variants have the same line: the batch stores its arrays once (read from
+    cache by every variant) and every variant still gives exactly its own separate run."""
+    from warpcat.engine import Batch, _init_warp
+    from warpcat.model.system import build_system
+
+    _init_warp()
+    case = small_benchmark(**{"scenario.precision": "float64"})
+    fast = case.with_overrides({"scenario.speed_kmh": 320.0})
+    systems = [build_system(case), build_system(fast)]
+    assert Batch(systems, "cpu", layout=layout).line_shared
+    tense = build_system(case.with_overrides({"catenary.contact_wire.tension_N": 20000.0}))
+    assert not Batch([systems[0], tense], "cpu", layout=layout).line_shared
+    both = warpcat.simulate([case, fast], layout=layout)
+    for v, c in enumerate((case, fast)):
+        alone = warpcat.simulate(c, layout=layout)
+        assert np.array_equal(both.contact_force_N[v], alone.contact_force_N[0])
+        assert np.array_equal(both.uplift_m[v], alone.uplift_m[0])

@@ -21,8 +21,11 @@ from warpcat.result import Result
 from warpcat.spec.case import Case
 
 _SHARED = ("alpha", "beta", "speed", "spacing", "kc", "head_z0", "line_x0", "line_x1", "p_vreg", "p_uplift", "dt")
-_PER_ITEM = ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca", "bend_abc", "bend_EIw", "spring_k",
-             "spring_c", "inv_mass", "mass", "f_static", "cw_x", "cw_z", "p_mass", "p_k", "p_c", "p_mu")
+# the line's arrays: stored once for a batch whose variants share one line (a speed or pantograph
+# sweep), so that the kernels read them from cache; otherwise one copy per variant
+_LINE = ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca", "bend_abc", "bend_EIw", "spring_k",
+         "spring_c", "inv_mass", "mass", "f_static")
+_PER_ITEM = _LINE + ("cw_x", "cw_z", "p_mass", "p_k", "p_c", "p_mu")
 
 
 def cpu_threads() -> int:
@@ -49,6 +52,11 @@ def _init_warp():
     else:
         wp.config.quiet = True
     wp.init()
+
+
+def _same_line(a: System, b: System) -> bool:
+    """True when two systems have the same line arrays (:data:`_LINE`), value for value."""
+    return a is b or all(np.array_equal(a.arrays[k], b.arrays[k]) for k in _LINE)
 
 
 def _check_device(device: str) -> str:
@@ -106,13 +114,18 @@ class Batch:
 
         self.topo = {k: arr(v, int) for k, v in s0.topo.items() if k != "bar_kind"}
         self.model = {}
+        self.line_shared = all(_same_line(s0, s) for s in self.systems[1:])
         for name in _PER_ITEM:
-            a = stack(name).astype(f)
+            if self.line_shared and name in _LINE:
+                a = np.asarray(s0.arrays[name], float)[None].astype(f)
+            else:
+                a = stack(name).astype(f)
             dtype = self.vec3 if a.ndim == 3 and a.shape[-1] == 3 else self.scalar
             self.model[name] = arr(a, dtype)
         for name in _SHARED:
             vals = [self.dt] * V if name == "dt" else [s.arrays[name] for s in self.systems]
             self.model[name] = arr(np.asarray(vals, f), self.scalar)
+        self.line_v = 0 if self.line_shared else 1
         P, S, N = self.n_panto, self.n_stage, len(s0.topo["support_node"])
         nd = len(s0.topo["dropper_bar"])
         zeros = lambda shape, dtype=None: wp.zeros(shape, dtype=dtype or self.scalar, device=device)
@@ -131,6 +144,15 @@ class Batch:
         )
         if self.layout == "gather":
             self._init_gather(n)
+        elif self.layout == "block":
+            self._init_block(n)
+
+    def load_kernels(self):
+        """Compile (or load from Warp's kernel cache) this layout's kernels for the device."""
+        kernels = {"variant": lambda: [self.kernel], "gather": lambda: [self.k_panto, self.k_node],
+                   "block": lambda: [self.k_block]}[self.layout]()
+        for k in kernels:
+            wp.load_module(k.module, device=self.device)
 
     def _init_gather(self, n_nodes: int):
         """Arrays of the node layout (warpcat.kernels.gather): incidence lists, second state buffer."""
@@ -146,6 +168,40 @@ class Batch:
                            c_nb=zeros((V, P), int), c_xi=zeros((V, P)), c_f=zeros((V, P)))
         self._graph = None
         self._steps_done = 0
+
+    def _init_block(self, n_nodes: int):
+        """The block layout (warpcat.kernels.block): incidence lists and the kernel for this line size."""
+        from warpcat.kernels.block import block_fits, block_shared_bytes, make_block_kernel
+        from warpcat.kernels.gather import gather_topology
+
+        precision = self.systems[0].case.scenario.precision
+        if not block_fits(n_nodes, self.n_panto, precision, self.device):
+            need = block_shared_bytes(n_nodes, self.n_panto, precision)
+            have = getattr(wp.get_device(self.device), "max_shared_memory_per_block", 0)
+            raise InputError("<api>", "layout", "block",
+                             f"a line whose state fits one block's shared memory ({need} B needed for "
+                             f"{n_nodes} nodes in {precision}, {have} B on {self.device}); use layout \"gather\"")
+        self.k_block = make_block_kernel(n_nodes, self.n_panto, precision)
+        topo = gather_topology(self.systems[0].topo, n_nodes)
+        self.gtopo = {k: wp.array(v, dtype=int, device=self.device) for k, v in topo.items()}
+
+    def _advance_block(self, step0: int, n_steps: int):
+        t, m, s, r, gt = self.topo, self.model, self.state, self.records, self.gtopo
+        wp.launch_tiled(self.k_block, dim=[len(self.systems)], block_dim=BLOCK_DIM, device=self.device, inputs=[
+            t["bar_i"], t["bar_j"], t["bar_tonly"], t["bar_dropper"], t["bend_i"], t["bend_j"], t["bend_k"],
+            t["cw_node"],
+            gt["node_bar_ptr"], gt["node_bar"], gt["node_bar_end"], gt["node_bend_ptr"], gt["node_bend"],
+            gt["node_bend_col"], gt["node_spring"], gt["node_support"],
+            m["bar_dX"], m["bar_L"], m["bar_T0"], m["bar_k"], m["bar_ct"], m["bar_ca"], m["bend_abc"],
+            m["bend_EIw"], m["spring_k"], m["spring_c"], m["inv_mass"], m["mass"], m["f_static"],
+            m["cw_x"], m["cw_z"], m["alpha"], m["beta"], m["dt"], m["speed"], m["spacing"], m["kc"],
+            m["head_z0"], m["line_x0"], m["line_x1"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"],
+            m["p_vreg"], m["p_uplift"],
+            self.n_stage, int(step0), int(n_steps), self.steps_per_sample, self.line_v,
+            s["u"], s["vel"], s["py"], s["pv"], s["p_elem"], s["acc_f"], s["acc_loss"],
+            s["slack_prev"], s["status"], s["fail_step"], s["fail_node"],
+            r["rec_force"], r["rec_loss"], r["rec_head_z"], r["rec_stage"], r["rec_uplift"], r["rec_slack"],
+            r["slack_time"], r["slack_events"]])
 
     def _gather_launches(self, u, vel, u_out, vel_out):
         t, m, s, r, g, gt = self.topo, self.model, self.state, self.records, self.gstate, self.gtopo
@@ -163,7 +219,7 @@ class Batch:
             gt["node_bend_col"], gt["node_spring"], gt["node_support"],
             m["bar_dX"], m["bar_L"], m["bar_T0"], m["bar_k"], m["bar_ct"], m["bar_ca"], m["bend_abc"],
             m["bend_EIw"], m["spring_k"], m["spring_c"], m["inv_mass"], m["mass"], m["f_static"],
-            m["alpha"], m["beta"], m["dt"], self.n_panto, self.steps_per_sample,
+            m["alpha"], m["beta"], m["dt"], self.n_panto, self.steps_per_sample, self.line_v,
             u, vel, u_out, vel_out, g["step_ctr"], s["status"], s["fail_step"], s["fail_node"], g["active"],
             s["slack_prev"],
             g["c_na"], g["c_nb"], g["c_xi"], g["c_f"],
@@ -198,6 +254,9 @@ class Batch:
         if self.layout == "gather":
             self._advance_gather(step0, n_steps)
             return
+        if self.layout == "block":
+            self._advance_block(step0, n_steps)
+            return
         t, m, s, r = self.topo, self.model, self.state, self.records
         inputs = [
             t["bar_i"], t["bar_j"], t["bar_tonly"], t["bend_i"], t["bend_j"], t["bend_k"], t["spring_node"],
@@ -207,7 +266,7 @@ class Batch:
             m["cw_x"], m["cw_z"], m["alpha"], m["beta"], m["dt"], m["speed"], m["spacing"], m["kc"],
             m["head_z0"], m["line_x0"], m["line_x1"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"],
             m["p_vreg"], m["p_uplift"],
-            self.n_panto, self.n_stage, int(step0), int(n_steps), self.steps_per_sample, int(v0),
+            self.n_panto, self.n_stage, int(step0), int(n_steps), self.steps_per_sample, int(v0), self.line_v,
             s["u"], s["vel"], s["force"], s["py"], s["pv"], s["p_elem"], s["acc_f"], s["acc_loss"],
             s["slack_prev"], s["status"], s["fail_step"], s["fail_node"],
             r["rec_force"], r["rec_loss"], r["rec_head_z"], r["rec_stage"], r["rec_uplift"], r["rec_slack"],
@@ -223,7 +282,7 @@ class Batch:
         several cores at once. Variants are independent, so the split changes no result."""
         V = len(self.systems)
         threads = max(1, min(threads, V))
-        if threads == 1 or self.layout == "gather" or not wp.get_device(self.device).is_cpu:
+        if threads == 1 or self.layout != "variant" or not wp.get_device(self.device).is_cpu:
             self.advance(step0, n_steps)
             return
         bounds = np.linspace(0, V, threads + 1).round().astype(int)
@@ -252,7 +311,9 @@ class Batch:
 
 
 SOLVERS = ("explicit", "newmark")
-LAYOUTS = ("variant", "gather")  # one thread per variant (CPU) / per variant and node (GPU)
+# one thread per variant (CPU) / per variant and node (GPU) / one thread block per variant (GPU)
+LAYOUTS = ("variant", "gather", "block")
+BLOCK_DIM = int(os.environ.get("WARPCAT_BLOCK_DIM", "512"))  # threads per block of the block layout
 
 
 def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device: str = "cpu",

@@ -88,7 +88,7 @@ def _variants(case, n: int):
     return [case.with_overrides({"catenary.contact_wire.tension_N": float(t)}) for t in np.linspace(0.9 * T, 1.1 * T, n)]
 
 
-def measure_full(overrides: dict, device: str) -> Measurement:
+def measure_full(overrides: dict, device: str, layout: Optional[str] = None) -> Measurement:
     """One complete run with the phases timed (compile, statics, dynamics, evaluation, output)."""
     import warp as wp
 
@@ -103,9 +103,9 @@ def measure_full(overrides: dict, device: str) -> Measurement:
     t = time.perf_counter()
     system = build_system(case)
     phases["statics_s"] = time.perf_counter() - t
-    batch = Batch([system], device)
+    batch = Batch([system], device, layout=layout)
     t = time.perf_counter()
-    wp.load_module(batch.kernel.module, device=device)
+    batch.load_kernels()
     phases["compile_s"] = time.perf_counter() - t
     t = time.perf_counter()
     batch.run()
@@ -124,11 +124,11 @@ def measure_full(overrides: dict, device: str) -> Measurement:
     dyn = phases["dynamics_s"]
     return Measurement("full run", "explicit", device, 1, case.catenary.spans, case.scenario.element_length_m, n,
                        batch.n_steps, batch.n_steps, dyn, dyn, False, 1.0 / dyn, n * batch.n_steps / dyn,
-                       phases, _peak_host_mib(), dev_mib)
+                       phases, _peak_host_mib(), dev_mib, note=f"layout {batch.layout}")
 
 
 def measure_steps(workload: str, overrides: dict, variants: int, steps: int, device: str,
-                  threads: int = 1) -> Measurement:
+                  threads: int = 1, layout: Optional[str] = None) -> Measurement:
     """Dynamics of ``steps`` steps of a batch of ``variants`` (after a warm-up launch), extrapolated.
     threads: CPU threads over the variants (1: one core)."""
     import warp as wp
@@ -144,7 +144,7 @@ def measure_steps(workload: str, overrides: dict, variants: int, steps: int, dev
     # dynamics cost does not depend on the values, so the batch repeats the case's arrays
     systems = [s0] * variants
     statics_s = time.perf_counter() - t
-    batch = Batch(systems, device)
+    batch = Batch(systems, device, layout=layout)
     batch.advance(0, 2)  # warm-up (and the CUDA graph capture of the node layout, which steps in pairs)
     wp.synchronize_device(device)
     t = time.perf_counter()
@@ -156,7 +156,7 @@ def measure_steps(workload: str, overrides: dict, variants: int, steps: int, dev
     return Measurement(workload, "explicit", device, variants, case.catenary.spans, case.scenario.element_length_m, n,
                        steps, batch.n_steps, dyn, full, True, variants / full, variants * n * steps / dyn,
                        {"statics_s": statics_s}, _peak_host_mib(), _device_mib(device),
-                       note=f"{threads} CPU threads" if wp.get_device(device).is_cpu else "")
+                       note=f"{threads} CPU threads" if wp.get_device(device).is_cpu else f"layout {batch.layout}")
 
 
 def measure_numpy(overrides: dict, steps: int) -> Measurement:

@@ -127,7 +127,7 @@ def make_gather_kernels(precision: str = "float32"):
         spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
         inv_mass: wp.array2d(dtype=vec3), mass: wp.array2d(dtype=scalar), f_static: wp.array2d(dtype=vec3),
         alpha: wp.array(dtype=scalar), beta: wp.array(dtype=scalar), dt_arr: wp.array(dtype=scalar),
-        n_panto: int, steps_per_sample: int,
+        n_panto: int, steps_per_sample: int, line_v: int,
         u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3), u_out: wp.array2d(dtype=vec3),
         vel_out: wp.array2d(dtype=vec3), step_ctr: wp.array(dtype=int), status: wp.array(dtype=int),
         fail_step: wp.array(dtype=int), fail_node: wp.array(dtype=int), active: wp.array(dtype=int),
@@ -138,6 +138,7 @@ def make_gather_kernels(precision: str = "float32"):
         slack_time: wp.array2d(dtype=scalar), slack_events: wp.array2d(dtype=int),
     ):
         v, n = wp.tid()
+        lv = v * line_v  # the line's arrays: one copy for the batch (line_v = 0) or one per variant
         # a stopped or finished variant keeps its state (copied, so that it is in either buffer)
         if status[v] != 0 or active[v] == 0:
             u_out[v, n] = u[v, n]
@@ -149,15 +150,15 @@ def make_gather_kernels(precision: str = "float32"):
         dt = dt_arr[v]
         un = u[v, n]
         vn = vel[v, n]
-        f = f_static[v, n] - alpha[v] * mass[v, n] * vn
+        f = f_static[lv, n] - alpha[v] * mass[lv, n] * vn
         record = (step + 1) % steps_per_sample == 0
         smp = (step + 1) // steps_per_sample - 1
         for q in range(node_bar_ptr[n], node_bar_ptr[n + 1]):
             b = node_bar[q]
             i = bar_i[b]
             j = bar_j[b]
-            fb, T = bar_force(bar_dX[v, b], u[v, j] - u[v, i], vel[v, j] - vel[v, i], bar_L[v, b],
-                              bar_T0[v, b], bar_k[v, b], bar_ct[v, b], bar_ca[v, b], bar_tonly[b])
+            fb, T = bar_force(bar_dX[lv, b], u[v, j] - u[v, i], vel[v, j] - vel[v, i], bar_L[lv, b],
+                              bar_T0[lv, b], bar_k[lv, b], bar_ct[lv, b], bar_ca[lv, b], bar_tonly[b])
             if node_bar_end[q] == 0:
                 f = f + fb
                 d = bar_dropper[b]
@@ -176,22 +177,22 @@ def make_gather_kernels(precision: str = "float32"):
         bv = beta[v]
         for q in range(node_bend_ptr[n], node_bend_ptr[n + 1]):
             e = node_bend[q]
-            a = bend_abc[v, e]
+            a = bend_abc[lv, e]
             i = bend_i[e]
             j = bend_j[e]
             k = bend_k[e]
             kap = a[0] * (u[v, i] + bv * vel[v, i]) + a[1] * (u[v, j] + bv * vel[v, j]) + a[2] * (u[v, k] + bv * vel[v, k])
-            m = bend_EIw[v, e] * vec3(zero, kap[1], kap[2])
+            m = bend_EIw[lv, e] * vec3(zero, kap[1], kap[2])
             f = f - a[node_bend_col[q]] * m
         s = node_spring[n]
         if s >= 0:
-            f = f + vec3(zero, zero, -spring_k[v, s] * un[2] - spring_c[v, s] * vn[2])
+            f = f + vec3(zero, zero, -spring_k[lv, s] * un[2] - spring_c[lv, s] * vn[2])
         for p in range(n_panto):
             if c_na[v, p] == n:
                 f = f + vec3(zero, zero, (one - c_xi[v, p]) * c_f[v, p])
             if c_nb[v, p] == n:
                 f = f + vec3(zero, zero, c_xi[v, p] * c_f[v, p])
-        v_new = vn + dt * wp.cw_mul(inv_mass[v, n], f)
+        v_new = vn + dt * wp.cw_mul(inv_mass[lv, n], f)
         u_new = un + dt * v_new
         vel_out[v, n] = v_new
         u_out[v, n] = u_new

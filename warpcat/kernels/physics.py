@@ -51,6 +51,71 @@ def make_funcs(precision: str = "float32"):
         return f, T
 
     @wp.func
+    def contact_locate(
+        v: int, p: int, t: scalar, cw_x: wp.array2d(dtype=scalar), line_x0: wp.array(dtype=scalar),
+        line_x1: wp.array(dtype=scalar), speed: wp.array(dtype=scalar), spacing: wp.array(dtype=scalar),
+        p_elem: wp.array2d(dtype=int),
+    ):
+        """Contact-wire element e under pantograph p at time t and the head's place xi in it [0, 1];
+        e = -1 while the head is off the line. Walks on from the last element (p_elem)."""
+        x = line_x0[v] + speed[v] * t - scalar(p) * spacing[v]
+        n_cw = cw_x.shape[1]
+        e = int(-1)
+        xi = scalar(0.0)
+        if x >= line_x0[v] and x <= line_x1[v]:
+            e = p_elem[v, p]
+            while e < n_cw - 2 and cw_x[v, e + 1] <= x:
+                e += 1
+            p_elem[v, p] = e
+            xi = (x - cw_x[v, e]) / (cw_x[v, e + 1] - cw_x[v, e])
+        elif x < line_x0[v]:
+            p_elem[v, p] = 0
+        return e, xi
+
+    @wp.func
+    def pantograph_advance(
+        v: int, p: int, e: int, xi: scalar, uz_a: scalar, uz_b: scalar, dt: scalar, n_stage: int,
+        cw_z: wp.array2d(dtype=scalar), kc: wp.array(dtype=scalar), head_z0: wp.array(dtype=scalar),
+        p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
+        p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
+        py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar),
+    ):
+        """Contact force [N] of pantograph p on contact-wire element e (vertical displacements uz_a,
+        uz_b [m] of its nodes, head at xi); advances the pantograph's stages by dt [s].
+
+        Penalty contact on the contact wire interpolated linearly between its nodes; the stages
+        from the head down, spring/damper/regularised friction s joining stage s to s+1 (or the
+        roof); the uplift force (static + aerodynamic) acts on the lowest stage."""
+        zero = scalar(0.0)
+        one = scalar(1.0)
+        fc = zero
+        zw = (one - xi) * (cw_z[v, e] + uz_a) + xi * (cw_z[v, e + 1] + uz_b)
+        pen = head_z0[v] + py[v, p, 0] - zw
+        if pen > zero:
+            fc = kc[v] * pen
+        fup = -fc
+        for s in range(n_stage):
+            y_below = zero
+            v_below = zero
+            if s + 1 < n_stage:
+                y_below = py[v, p, s + 1]
+                v_below = pv[v, p, s + 1]
+            rel = py[v, p, s] - y_below
+            relv = pv[v, p, s] - v_below
+            preload = p_uplift[v]
+            if s + 1 == n_stage:
+                preload = zero
+            fs = preload - p_k[v, s] * rel - p_c[v, s] * relv - p_mu[v, s] * wp.clamp(relv / p_vreg[v], -one, one)
+            ftot = fup + fs
+            if s + 1 == n_stage:
+                ftot = ftot + p_uplift[v]
+            pv[v, p, s] = pv[v, p, s] + dt * ftot / p_mass[v, s]
+            fup = -fs  # reaction on the stage below
+        for s in range(n_stage):
+            py[v, p, s] = py[v, p, s] + dt * pv[v, p, s]
+        return fc
+
+    @wp.func
     def pantograph_contact(
         v: int, p: int, t: scalar, dt: scalar, n_stage: int,
         cw_node: wp.array(dtype=int), cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
@@ -62,57 +127,21 @@ def make_funcs(precision: str = "float32"):
         p_elem: wp.array2d(dtype=int),
     ):
         """Contact force of pantograph p at time t [N], its two contact-wire nodes and the weight of
-        the second; advances the pantograph's stages by dt. Node -1: the head is off the line.
-
-        Penalty contact on the contact wire interpolated linearly between its nodes; the stages
-        from the head down, spring/damper/regularised friction s joining stage s to s+1 (or the
-        roof); the uplift force (static + aerodynamic) acts on the lowest stage."""
-        zero = scalar(0.0)
-        one = scalar(1.0)
-        n_cw = cw_node.shape[0]
-        x = line_x0[v] + speed[v] * t - scalar(p) * spacing[v]
-        fc = zero
+        the second; advances the pantograph's stages by dt. Node -1: the head is off the line
+        (the pantograph then does not move: it is before or past the line)."""
+        fc = scalar(0.0)
         na = int(-1)
         nb = int(-1)
-        xi = zero
-        if x >= line_x0[v] and x <= line_x1[v]:
-            e = p_elem[v, p]
-            while e < n_cw - 2 and cw_x[v, e + 1] <= x:
-                e += 1
-            p_elem[v, p] = e
-            xi = (x - cw_x[v, e]) / (cw_x[v, e + 1] - cw_x[v, e])
+        e, xi = contact_locate(v, p, t, cw_x, line_x0, line_x1, speed, spacing, p_elem)
+        if e >= 0:
             na = cw_node[e]
             nb = cw_node[e + 1]
-            zw = (one - xi) * (cw_z[v, e] + u[v, na][2]) + xi * (cw_z[v, e + 1] + u[v, nb][2])
-            pen = head_z0[v] + py[v, p, 0] - zw
-            if pen > zero:
-                fc = kc[v] * pen
-            fup = -fc
-            for s in range(n_stage):
-                y_below = zero
-                v_below = zero
-                if s + 1 < n_stage:
-                    y_below = py[v, p, s + 1]
-                    v_below = pv[v, p, s + 1]
-                rel = py[v, p, s] - y_below
-                relv = pv[v, p, s] - v_below
-                preload = p_uplift[v]
-                if s + 1 == n_stage:
-                    preload = zero
-                fs = preload - p_k[v, s] * rel - p_c[v, s] * relv - p_mu[v, s] * wp.clamp(relv / p_vreg[v], -one, one)
-                ftot = fup + fs
-                if s + 1 == n_stage:
-                    ftot = ftot + p_uplift[v]
-                pv[v, p, s] = pv[v, p, s] + dt * ftot / p_mass[v, s]
-                fup = -fs  # reaction on the stage below
-            for s in range(n_stage):
-                py[v, p, s] = py[v, p, s] + dt * pv[v, p, s]
-        else:
-            if x < line_x0[v]:
-                p_elem[v, p] = 0
+            fc = pantograph_advance(v, p, e, xi, u[v, na][2], u[v, nb][2], dt, n_stage, cw_z, kc, head_z0,
+                                    p_mass, p_k, p_c, p_mu, p_vreg, p_uplift, py, pv)
         return fc, na, nb, xi
 
-    return SimpleNamespace(scalar=scalar, vec3=vec3, bar_force=bar_force, pantograph_contact=pantograph_contact)
+    return SimpleNamespace(scalar=scalar, vec3=vec3, bar_force=bar_force, pantograph_contact=pantograph_contact,
+                           contact_locate=contact_locate, pantograph_advance=pantograph_advance)
 
 
 @functools.lru_cache(maxsize=None)
@@ -140,7 +169,7 @@ def make_kernels(precision: str = "float32"):
         head_z0: wp.array(dtype=scalar), line_x0: wp.array(dtype=scalar), line_x1: wp.array(dtype=scalar),
         p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
         p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
-        n_panto: int, n_stage: int, step0: int, n_steps: int, steps_per_sample: int, v0: int,
+        n_panto: int, n_stage: int, step0: int, n_steps: int, steps_per_sample: int, v0: int, line_v: int,
         # Data in/out (state):
         u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3), force: wp.array2d(dtype=vec3),
         py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
@@ -154,6 +183,7 @@ def make_kernels(precision: str = "float32"):
         slack_time: wp.array2d(dtype=scalar), slack_events: wp.array2d(dtype=int),
     ):
         v = wp.tid() + v0  # v0: first variant of this launch (CPU threads advance disjoint ranges)
+        lv = v * line_v  # the line's arrays: one copy for the batch (line_v = 0) or one per variant
         if status[v] != 0:
             return
         dt = dt_arr[v]
@@ -166,14 +196,14 @@ def make_kernels(precision: str = "float32"):
             t = scalar(step) * dt
             # --- constant loads (gravity, compensation, preloads) minus the static bar forces
             for n in range(n_nodes):
-                force[v, n] = f_static[v, n] - alpha[v] * mass[v, n] * vel[v, n]
+                force[v, n] = f_static[lv, n] - alpha[v] * mass[lv, n] * vel[v, n]
             # --- wires, droppers, locators (a dropper is slack in a step when its force from u_n is 0)
             n_slack = int(0)
             for b in range(n_bars):
                 i = bar_i[b]
                 j = bar_j[b]
-                fb, T = bar_force(bar_dX[v, b], u[v, j] - u[v, i], vel[v, j] - vel[v, i], bar_L[v, b],
-                                  bar_T0[v, b], bar_k[v, b], bar_ct[v, b], bar_ca[v, b], bar_tonly[b])
+                fb, T = bar_force(bar_dX[lv, b], u[v, j] - u[v, i], vel[v, j] - vel[v, i], bar_L[lv, b],
+                                  bar_T0[lv, b], bar_k[lv, b], bar_ct[lv, b], bar_ca[lv, b], bar_tonly[b])
                 force[v, i] = force[v, i] + fb
                 force[v, j] = force[v, j] - fb
                 d = bar_dropper[b]
@@ -188,19 +218,19 @@ def make_kernels(precision: str = "float32"):
                     slack_prev[v, d] = slack
             # --- bending of the wires (transverse y, z), linear about the static shape
             for q in range(n_bend):
-                a = bend_abc[v, q]
+                a = bend_abc[lv, q]
                 i = bend_i[q]
                 j = bend_j[q]
                 k = bend_k[q]
                 kap = a[0] * (u[v, i] + beta[v] * vel[v, i]) + a[1] * (u[v, j] + beta[v] * vel[v, j]) + a[2] * (u[v, k] + beta[v] * vel[v, k])
-                m = bend_EIw[v, q] * vec3(zero, kap[1], kap[2])
+                m = bend_EIw[lv, q] * vec3(zero, kap[1], kap[2])
                 force[v, i] = force[v, i] - a[0] * m
                 force[v, j] = force[v, j] - a[1] * m
                 force[v, k] = force[v, k] - a[2] * m
             # --- support springs (vertical)
             for s in range(spring_node.shape[0]):
                 n = spring_node[s]
-                fz = -spring_k[v, s] * u[v, n][2] - spring_c[v, s] * vel[v, n][2]
+                fz = -spring_k[lv, s] * u[v, n][2] - spring_c[lv, s] * vel[v, n][2]
                 force[v, n] = force[v, n] + vec3(zero, zero, fz)
             # --- pantographs and penalty contact
             for p in range(n_panto):
@@ -217,7 +247,7 @@ def make_kernels(precision: str = "float32"):
             # ("not <=" is also true for NaN), with the first such node as the place
             bad = int(-1)
             for n in range(n_nodes):
-                vel[v, n] = vel[v, n] + dt * wp.cw_mul(inv_mass[v, n], force[v, n])
+                vel[v, n] = vel[v, n] + dt * wp.cw_mul(inv_mass[lv, n], force[v, n])
                 un = u[v, n] + dt * vel[v, n]
                 u[v, n] = un
                 if bad < 0 and not (wp.dot(un, un) <= scalar(100.0)):
