@@ -113,23 +113,28 @@ for bd in [int(x) for x in args.block_dims.split(",")]:
     rows.append(dict(check="agreement", block_dim=bd, max_diff_N=float(d.max()), rms_diff_N=float(np.sqrt((d**2).mean())),
                      uplift_max_diff_m=float(du)))
 
-# 2. throughput against batch size and block size (full benchmark-55m line)
+# 2. throughput against batch size and block size (full benchmark-55m line); "one line": the
+# variants share the line's arrays (a speed sweep), "own lines": one copy per variant (all differ)
 best = None
 for bd in [int(x) for x in args.block_dims.split(",")]:
     eng.BLOCK_DIM = bd
     for V in [int(x) for x in args.batches.split(",")]:
-        t = time.perf_counter()
-        m = measure_steps("batch", {}, V, args.steps, dev, layout="block")
-        print(f"block_dim {bd:5d} V={V:6d}: {m.runs_per_s:8.2f} runs/s, {m.node_steps_per_s:.3e} node-steps/s, "
-              f"device mem {m.device_mib:.0f} MiB, wall {time.perf_counter() - t:.1f} s", flush=True)
-        rows.append(dict(check="batch", block_dim=bd, **m.__dict__))
-        if best is None or m.runs_per_s > best[1]:
-            best = (bd, m.runs_per_s)
+        for share in (True, False):
+            t = time.perf_counter()
+            m = measure_steps("batch", {}, V, args.steps, dev, layout="block", share_lines=share)
+            print(f"block_dim {bd:5d} V={V:6d} {'one line ' if share else 'own lines'}: {m.runs_per_s:8.2f} runs/s, "
+                  f"{m.node_steps_per_s:.3e} node-steps/s, device mem {m.device_mib:.0f} MiB, "
+                  f"wall {time.perf_counter() - t:.1f} s", flush=True)
+            rows.append(dict(check="batch", block_dim=bd, share_lines=share, **m.__dict__))
+            if share and (best is None or m.runs_per_s > best[1]):
+                best = (bd, m.runs_per_s)
 print("best:", best, flush=True)
 if args.gather_batch:
-    m = measure_steps("batch", {}, args.gather_batch, args.steps, dev, layout="gather")
-    print(f"gather V={args.gather_batch}: {m.runs_per_s:8.2f} runs/s, {m.node_steps_per_s:.3e} node-steps/s", flush=True)
-    rows.append(dict(check="batch", block_dim=0, **m.__dict__))
+    for share in (True, False):
+        m = measure_steps("batch", {}, args.gather_batch, args.steps, dev, layout="gather", share_lines=share)
+        print(f"gather V={args.gather_batch} {'one line ' if share else 'own lines'}: {m.runs_per_s:8.2f} runs/s, "
+              f"{m.node_steps_per_s:.3e} node-steps/s", flush=True)
+        rows.append(dict(check="batch", block_dim=0, share_lines=share, **m.__dict__))
 if not args.skip_full:
     eng.BLOCK_DIM = best[0]
     m = measure_full({}, dev, layout="block")

@@ -33,7 +33,7 @@ def test_bench_quick_report(tmp_path, capsys):
     assert main(["bench", "--quick", "--json", str(out), "--markdown", str(md)]) == 0
     report = json.loads(out.read_text())
     workloads = {r["workload"] for r in report["rows"]}
-    assert {"full run", "batch", "spans", "mesh", "numpy step", "newmark run"} <= workloads
+    assert {"full run", "variant loop", "batch", "spans", "mesh", "numpy step", "newmark run"} <= workloads
     for r in report["rows"]:
         assert r["runs_per_s"] > 0 and math.isfinite(r["node_steps_per_s"]) and r["peak_host_mib"] > 0
         assert r["extrapolated"] == (r["steps_timed"] < r["steps_full_run"])

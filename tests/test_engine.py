@@ -124,7 +124,7 @@ def test_cpu_threads_split_variants_without_changing_results():
     assert np.array_equal(one.uplift_m, two.uplift_m)
 
 
-@pytest.mark.parametrize("layout", ["variant", "gather", "block"])
+@pytest.mark.parametrize("layout", ["variant", "chain", "gather", "block"])
 def test_unstable_variant_is_stopped_with_time_and_place_others_untouched(layout):
     """A variant stepped at three times its time step blows up; it is stopped at the first step
     where a displacement exceeds 10 m (or is not finite), with the node, and its neighbours in

@@ -1,4 +1,4 @@
-"""The node and block layouts (GPU) and the variant-loop layout (CPU) are the same computation."""
+"""The layouts (variant loop and chain on the CPU, node and block on GPUs) are the same computation."""
 import numpy as np
 import pytest
 
@@ -6,8 +6,8 @@ import warpcat
 from tests.conftest import small_benchmark
 
 
-@pytest.mark.parametrize("layout", ["gather", "block"])
-def test_gpu_layouts_equal_variant_layout_bit_for_bit(layout):
+@pytest.mark.parametrize("layout", ["chain", "gather", "block"])
+def test_layouts_equal_variant_layout_bit_for_bit(layout):
     """Same sums in the same order: the records agree exactly on the CPU (float64), with two
     variants of different tension so that per-variant arrays are indexed correctly. (On the CPU
     the block layout runs one lane per block, so this checks its bookkeeping, not its barriers:
@@ -23,7 +23,7 @@ def test_gpu_layouts_equal_variant_layout_bit_for_bit(layout):
     assert a.slack_droppers.max() > 0  # the bookkeeping was exercised
 
 
-@pytest.mark.parametrize("layout", ["variant", "gather", "block"])
+@pytest.mark.parametrize("layout", ["variant", "chain", "gather", "block"])
 def test_variants_of_one_line_share_its_arrays_and_give_their_own_runs(layout):
     """A speed sweep's variants have the same line: the batch stores its arrays once (read from
     cache by every variant) and every variant still gives exactly its own separate run."""
@@ -34,9 +34,9 @@ def test_variants_of_one_line_share_its_arrays_and_give_their_own_runs(layout):
     case = small_benchmark(**{"scenario.precision": "float64"})
     fast = case.with_overrides({"scenario.speed_kmh": 320.0})
     systems = [build_system(case), build_system(fast)]
-    assert Batch(systems, "cpu", layout=layout).line_shared
+    assert Batch(systems, "cpu", layout=layout).n_lines == 1
     tense = build_system(case.with_overrides({"catenary.contact_wire.tension_N": 20000.0}))
-    assert not Batch([systems[0], tense], "cpu", layout=layout).line_shared
+    assert Batch([systems[0], tense, systems[1]], "cpu", layout=layout).model["line_of"].numpy().tolist() == [0, 1, 0]
     both = warpcat.simulate([case, fast], layout=layout)
     for v, c in enumerate((case, fast)):
         alone = warpcat.simulate(c, layout=layout)

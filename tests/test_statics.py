@@ -62,3 +62,18 @@ def test_wire_sag_against_catenary_formula():
     (c,) = check_sag()
     assert c.passed, c.as_dict()
     assert c.rel_error < 1e-5
+
+
+def test_statics_are_solved_once_per_line():
+    """Variants that differ only in speed (or pantograph) share one solved line; another
+    tension is another line."""
+    from tests.conftest import small_benchmark
+    from warpcat.model.system import build_system
+
+    case = small_benchmark()
+    a = build_system(case)
+    b = build_system(case.with_overrides({"scenario.speed_kmh": 250.0, "pantograph.static_force_N": 80.0}))
+    c = build_system(case.with_overrides({"catenary.contact_wire.tension_N": 20000.0}))
+    assert a.statics is b.statics
+    assert c.statics is not a.statics
+    assert c.statics.tension_N.max() < a.statics.tension_N.max() - 1000.0  # 20 kN instead of 22 kN

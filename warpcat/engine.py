@@ -6,6 +6,7 @@ and a :class:`warpcat.result.Result`.
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -21,8 +22,8 @@ from warpcat.result import Result
 from warpcat.spec.case import Case
 
 _SHARED = ("alpha", "beta", "speed", "spacing", "kc", "head_z0", "line_x0", "line_x1", "p_vreg", "p_uplift", "dt")
-# the line's arrays: stored once for a batch whose variants share one line (a speed or pantograph
-# sweep), so that the kernels read them from cache; otherwise one copy per variant
+# the line's arrays: stored once per distinct line of a batch (the variants of a speed or pantograph
+# sweep share one), so that the kernels read them from cache, not once per variant
 _LINE = ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca", "bend_abc", "bend_EIw", "spring_k",
          "spring_c", "inv_mass", "mass", "f_static")
 _PER_ITEM = _LINE + ("cw_x", "cw_z", "p_mass", "p_k", "p_c", "p_mu")
@@ -54,9 +55,37 @@ def _init_warp():
     wp.init()
 
 
-def _same_line(a: System, b: System) -> bool:
-    """True when two systems have the same line arrays (:data:`_LINE`), value for value."""
-    return a is b or all(np.array_equal(a.arrays[k], b.arrays[k]) for k in _LINE)
+def default_layout(systems: Sequence[System], device: str) -> str:
+    """The layout a batch runs with unless asked. On the CPU the chain layout (SIMD along the wires)
+    where the mesh has its structure, else the variant loop; on a GPU the block layout when the
+    line's state fits one block's shared memory and the batch has at least
+    :data:`BLOCK_MIN_VARIANTS` variants (fewer leave most multiprocessors idle), else the node layout."""
+    s0 = systems[0]
+    if wp.get_device(device).is_cpu:
+        from warpcat.kernels.chain import ChainLayoutError, DEFAULT_WIDTH, chain_topology
+
+        chains = getattr(s0.statics.mesh, "chains", None)  # None: a hand-made system (verification)
+        if chains is None:
+            return "variant"
+        try:
+            chain_topology(s0.topo, chains, s0.statics.mesh.n_nodes, DEFAULT_WIDTH[s0.case.scenario.precision])
+        except ChainLayoutError:
+            return "variant"
+        return "chain"
+    from warpcat.kernels.block import block_fits
+
+    fits = block_fits(s0.statics.mesh.n_nodes, s0.case.scenario.pantographs, s0.case.scenario.precision, device)
+    return "block" if fits and len(systems) >= BLOCK_MIN_VARIANTS else "gather"
+
+
+def _line_key(system: System) -> bytes:
+    """A digest of a system's line arrays (:data:`_LINE`): equal for variants of the same line."""
+    h = hashlib.sha256()
+    for k in _LINE:
+        a = np.ascontiguousarray(system.arrays[k], dtype=float)
+        h.update(str(a.shape).encode())
+        h.update(a.tobytes())
+    return h.digest()
 
 
 def _check_device(device: str) -> str:
@@ -82,12 +111,17 @@ def _as_cases(cases_or_case, speed_kmh) -> list[Case]:
 
 
 class Batch:
-    """Device arrays of a batch of systems of equal topology, and its advance loop."""
+    """Device arrays of a batch of systems of equal topology, and its advance loop.
 
-    def __init__(self, systems: Sequence[System], device: str, layout: Optional[str] = None):
+    layout: the kernels, see :data:`LAYOUTS` (default: :func:`default_layout`).
+    share_lines: store the line arrays once per distinct line (default); False keeps one copy
+    per variant (for benchmarks of batches whose lines all differ)."""
+
+    def __init__(self, systems: Sequence[System], device: str, layout: Optional[str] = None,
+                 share_lines: bool = True):
         self.systems = list(systems)
         self.device = device
-        self.layout = layout or ("variant" if wp.get_device(device).is_cpu else "gather")
+        self.layout = layout or default_layout(self.systems, device)
         if self.layout not in LAYOUTS:
             raise InputError("<api>", "layout", self.layout, f"one of {', '.join(LAYOUTS)}")
         s0 = self.systems[0]
@@ -114,10 +148,20 @@ class Batch:
 
         self.topo = {k: arr(v, int) for k, v in s0.topo.items() if k != "bar_kind"}
         self.model = {}
-        self.line_shared = all(_same_line(s0, s) for s in self.systems[1:])
+        # the distinct lines of the batch, and each variant's line
+        # (share_lines=False: one copy per variant, as a batch of all-different lines would have)
+        keys: dict = {}
+        by_id: dict = {}
+        for i, s in enumerate(self.systems):
+            if id(s) not in by_id:
+                by_id[id(s)] = _line_key(s) if share_lines else i
+        line_of = np.array([keys.setdefault(by_id[id(s)] if share_lines else i, len(keys))
+                            for i, s in enumerate(self.systems)], np.int32)
+        first = [int(np.argmax(line_of == k)) for k in range(len(keys))]
+        self.n_lines = len(keys)
         for name in _PER_ITEM:
-            if self.line_shared and name in _LINE:
-                a = np.asarray(s0.arrays[name], float)[None].astype(f)
+            if name in _LINE:
+                a = np.stack([np.asarray(self.systems[i].arrays[name], float) for i in first]).astype(f)
             else:
                 a = stack(name).astype(f)
             dtype = self.vec3 if a.ndim == 3 and a.shape[-1] == 3 else self.scalar
@@ -125,7 +169,7 @@ class Batch:
         for name in _SHARED:
             vals = [self.dt] * V if name == "dt" else [s.arrays[name] for s in self.systems]
             self.model[name] = arr(np.asarray(vals, f), self.scalar)
-        self.line_v = 0 if self.line_shared else 1
+        self.model["line_of"] = arr(line_of, int)
         P, S, N = self.n_panto, self.n_stage, len(s0.topo["support_node"])
         nd = len(s0.topo["dropper_bar"])
         zeros = lambda shape, dtype=None: wp.zeros(shape, dtype=dtype or self.scalar, device=device)
@@ -146,11 +190,24 @@ class Batch:
             self._init_gather(n)
         elif self.layout == "block":
             self._init_block(n)
+        elif self.layout == "chain":
+            self._init_chain()
+
+    def _init_chain(self):
+        """The chain layout (warpcat.kernels.chain): the wires W nodes at a time (SIMD), CPU only."""
+        from warpcat.kernels.chain import ChainLayoutError, ChainStepper
+
+        if not wp.get_device(self.device).is_cpu:
+            raise InputError("<api>", "layout", "chain", f'a CPU device, not {self.device} (GPUs: "gather" or "block")')
+        try:
+            self.chain = ChainStepper(self)
+        except ChainLayoutError as e:
+            raise InputError("<api>", "layout", "chain", f'a mesh of wire chains ({e}); use layout "variant"') from None
 
     def load_kernels(self):
         """Compile (or load from Warp's kernel cache) this layout's kernels for the device."""
         kernels = {"variant": lambda: [self.kernel], "gather": lambda: [self.k_panto, self.k_node],
-                   "block": lambda: [self.k_block]}[self.layout]()
+                   "block": lambda: [self.k_block], "chain": lambda: [self.chain.k.advance]}[self.layout]()
         for k in kernels:
             wp.load_module(k.module, device=self.device)
 
@@ -197,7 +254,7 @@ class Batch:
             m["cw_x"], m["cw_z"], m["alpha"], m["beta"], m["dt"], m["speed"], m["spacing"], m["kc"],
             m["head_z0"], m["line_x0"], m["line_x1"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"],
             m["p_vreg"], m["p_uplift"],
-            self.n_stage, int(step0), int(n_steps), self.steps_per_sample, self.line_v,
+            self.n_stage, int(step0), int(n_steps), self.steps_per_sample, m["line_of"],
             s["u"], s["vel"], s["py"], s["pv"], s["p_elem"], s["acc_f"], s["acc_loss"],
             s["slack_prev"], s["status"], s["fail_step"], s["fail_node"],
             r["rec_force"], r["rec_loss"], r["rec_head_z"], r["rec_stage"], r["rec_uplift"], r["rec_slack"],
@@ -219,7 +276,7 @@ class Batch:
             gt["node_bend_col"], gt["node_spring"], gt["node_support"],
             m["bar_dX"], m["bar_L"], m["bar_T0"], m["bar_k"], m["bar_ct"], m["bar_ca"], m["bend_abc"],
             m["bend_EIw"], m["spring_k"], m["spring_c"], m["inv_mass"], m["mass"], m["f_static"],
-            m["alpha"], m["beta"], m["dt"], self.n_panto, self.steps_per_sample, self.line_v,
+            m["alpha"], m["beta"], m["dt"], self.n_panto, self.steps_per_sample, m["line_of"],
             u, vel, u_out, vel_out, g["step_ctr"], s["status"], s["fail_step"], s["fail_node"], g["active"],
             s["slack_prev"],
             g["c_na"], g["c_nb"], g["c_xi"], g["c_f"],
@@ -257,6 +314,9 @@ class Batch:
         if self.layout == "block":
             self._advance_block(step0, n_steps)
             return
+        if self.layout == "chain":
+            self.chain.advance(step0, n_steps, v0, count)
+            return
         t, m, s, r = self.topo, self.model, self.state, self.records
         inputs = [
             t["bar_i"], t["bar_j"], t["bar_tonly"], t["bend_i"], t["bend_j"], t["bend_k"], t["spring_node"],
@@ -266,7 +326,7 @@ class Batch:
             m["cw_x"], m["cw_z"], m["alpha"], m["beta"], m["dt"], m["speed"], m["spacing"], m["kc"],
             m["head_z0"], m["line_x0"], m["line_x1"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"],
             m["p_vreg"], m["p_uplift"],
-            self.n_panto, self.n_stage, int(step0), int(n_steps), self.steps_per_sample, int(v0), self.line_v,
+            self.n_panto, self.n_stage, int(step0), int(n_steps), self.steps_per_sample, int(v0), m["line_of"],
             s["u"], s["vel"], s["force"], s["py"], s["pv"], s["p_elem"], s["acc_f"], s["acc_loss"],
             s["slack_prev"], s["status"], s["fail_step"], s["fail_node"],
             r["rec_force"], r["rec_loss"], r["rec_head_z"], r["rec_stage"], r["rec_uplift"], r["rec_slack"],
@@ -282,7 +342,7 @@ class Batch:
         several cores at once. Variants are independent, so the split changes no result."""
         V = len(self.systems)
         threads = max(1, min(threads, V))
-        if threads == 1 or self.layout != "variant" or not wp.get_device(self.device).is_cpu:
+        if threads == 1 or self.layout not in ("variant", "chain") or not wp.get_device(self.device).is_cpu:
             self.advance(step0, n_steps)
             return
         bounds = np.linspace(0, V, threads + 1).round().astype(int)
@@ -311,9 +371,11 @@ class Batch:
 
 
 SOLVERS = ("explicit", "newmark")
-# one thread per variant (CPU) / per variant and node (GPU) / one thread block per variant (GPU)
-LAYOUTS = ("variant", "gather", "block")
+# one thread per variant (CPU) / the same with SIMD along the wires (CPU) / one thread per variant
+# and node (GPU) / one thread block per variant (GPU)
+LAYOUTS = ("variant", "chain", "gather", "block")
 BLOCK_DIM = int(os.environ.get("WARPCAT_BLOCK_DIM", "512"))  # threads per block of the block layout
+BLOCK_MIN_VARIANTS = 64  # below this many variants the node layout is the faster one on a GPU
 
 
 def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device: str = "cpu",
@@ -327,7 +389,7 @@ def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device:
     solver: "explicit" (this engine, Warp) or "newmark" (the implicit reference solver of
     :mod:`warpcat.reference`, SciPy on the CPU; ``device`` must then be "cpu")
     threads: CPU threads over the variants (default :func:`cpu_threads`); results do not depend on it
-    layout: "variant" (default on the CPU) or "gather" (default on GPUs), see warpcat.kernels
+    layout: "chain" or "variant" (CPU), "gather" or "block" (GPUs); default :func:`default_layout`
     Variants of different topology run in separate batches; the Result keeps the input order.
     """
     if solver not in SOLVERS:

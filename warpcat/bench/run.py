@@ -128,7 +128,7 @@ def measure_full(overrides: dict, device: str, layout: Optional[str] = None) -> 
 
 
 def measure_steps(workload: str, overrides: dict, variants: int, steps: int, device: str,
-                  threads: int = 1, layout: Optional[str] = None) -> Measurement:
+                  threads: int = 1, layout: Optional[str] = None, share_lines: bool = True) -> Measurement:
     """Dynamics of ``steps`` steps of a batch of ``variants`` (after a warm-up launch), extrapolated.
     threads: CPU threads over the variants (1: one core)."""
     import warp as wp
@@ -144,7 +144,7 @@ def measure_steps(workload: str, overrides: dict, variants: int, steps: int, dev
     # dynamics cost does not depend on the values, so the batch repeats the case's arrays
     systems = [s0] * variants
     statics_s = time.perf_counter() - t
-    batch = Batch(systems, device, layout=layout)
+    batch = Batch(systems, device, layout=layout, share_lines=share_lines)
     batch.advance(0, 2)  # warm-up (and the CUDA graph capture of the node layout, which steps in pairs)
     wp.synchronize_device(device)
     t = time.perf_counter()
@@ -156,7 +156,7 @@ def measure_steps(workload: str, overrides: dict, variants: int, steps: int, dev
     return Measurement(workload, "explicit", device, variants, case.catenary.spans, case.scenario.element_length_m, n,
                        steps, batch.n_steps, dyn, full, True, variants / full, variants * n * steps / dyn,
                        {"statics_s": statics_s}, _peak_host_mib(), _device_mib(device),
-                       note=f"{threads} CPU threads" if wp.get_device(device).is_cpu else f"layout {batch.layout}")
+                       note=f"{threads} CPU threads" if wp.get_device(device).is_cpu else f"layout {batch.layout}, {batch.n_lines} line(s)")
 
 
 def measure_numpy(overrides: dict, steps: int) -> Measurement:
@@ -229,6 +229,8 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
                      f"{m.runs_per_s:10.4g} runs/s {m.node_steps_per_s:10.4g} node-steps/s")
 
     add(measure_full(base, device))
+    if wp.get_device(device).is_cpu:  # the scalar variant-loop kernel beside the default chain layout
+        add(measure_steps("variant loop", base, 1, steps, device, layout="variant"))
     for v in batches:
         add(measure_steps("batch", base, v, steps, device))
     if wp.get_device(device).is_cpu:

@@ -76,7 +76,7 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32"):
         head_z0: wp.array(dtype=scalar), line_x0: wp.array(dtype=scalar), line_x1: wp.array(dtype=scalar),
         p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
         p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
-        n_stage: int, step0: int, n_steps: int, steps_per_sample: int, line_v: int,
+        n_stage: int, step0: int, n_steps: int, steps_per_sample: int, line_of: wp.array(dtype=int),
         # Data in/out (state):
         u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3),
         py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
@@ -90,7 +90,7 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32"):
         slack_time: wp.array2d(dtype=scalar), slack_events: wp.array2d(dtype=int),
     ):
         v, lane = wp.tid()
-        lv = v * line_v  # the line's arrays: one copy for the batch (line_v = 0) or one per variant
+        lv = line_of[v]  # the variant's line: its arrays are shared by the variants of that line
         if status[v] != 0:  # the same for every lane of the block: no barrier is skipped
             return
         nb_lanes = wp.block_dim()

@@ -1,38 +1,48 @@
-"""The chain layout of the engine (CPU): one thread per variant, each step walks every wire chain once.
+"""The chain layout of the engine (CPU): one thread per variant, the wires computed W nodes at a time.
 
-The variant-loop kernel (:mod:`warpcat.kernels.physics`) scatters every bar and bending triplet
-into a force array and then updates every node in a second pass. Here the mesh's structure is used
+The variant-loop kernel (:mod:`warpcat.kernels.physics`) handles one bar, one bending triplet and one
+node at a time through index arrays, on one SIMD lane. Here the structure of the mesh is used
 instead (:func:`chain_topology` checks it and refuses a mesh without it):
 
-- the wires are chains of nodes joined by consecutive wire bars (chain c's k-th bar joins its
-  nodes k -> k+1), and the bending triplets of a chain are its consecutive node triples;
+- the wires are chains of nodes joined by consecutive wire bars (the k-th bar of a chain joins its
+  nodes k -> k+1) and carry consecutive bending triplets (k-1, k, k+1);
 - the other elements (droppers, locators) are few.
+
+Layout. Every chain gets a region of "positions": a padding position, its nodes in order, padding up
+to a multiple of W (16 in float32, 8 in float64: one AVX-512 register). One array per batch,
+``D[v, field, block]``, holds every quantity of a variant at every position: the state u, vel twice
+(the old and the new state of a step), the line's parameters of the bar and the bending triplet at
+each position and of the node there, and the scratch of a step (:data:`N_FIELDS` fields). A block
+is a Warp vector of length W, so ``wp.cw_mul``/``wp.cw_div`` on blocks compile to AVX-512 (or AVX2)
+instructions; a position's neighbours are read through two more views of the same memory, shifted
+by one position to the left (``Dm1``) and to the right (``Dp1``); ``S`` views it position by position.
 
 Per step and variant (``advance``):
 
-1. *Phase A*: the forces of the "extra" bars (every bar not in a chain: droppers, locators) are
-   computed once, with the droppers' slack bookkeeping, into per-node slots; then the pantographs
-   and their contact (the shared ``pantograph_contact``), whose nodes and weights are kept.
-2. *Walk*: each chain is walked once. Node r's old state is read once and kept in registers
-   (a sliding window of three nodes); the bar r-1 -> r and the bending moment at r-1 are computed
-   once; a node's force is complete two nodes later (it needs the moment of the triplet centered
-   at its next neighbour), so the leapfrog update of node r-2 is fused into the walk with a lag of
-   two nodes and no force array is written.
-3. Nodes in no chain (locator pins) are updated from their slots; then runaway check and records.
+1. the bars outside the chains (droppers, locators) one by one with the shared ``bar_force``, with
+   the droppers' slack bookkeeping; the pantographs and their contact (shared ``contact_locate`` and
+   ``pantograph_advance``);
+2. per chain, block by block: pass 1 computes the force of the bar (k -> k+1) and the bending moment
+   at every position of block B and stores them; pass 2, ``lag`` blocks behind, sums the force on every
+   node of its block and updates it into the other buffer (so its data are still in the L1 cache);
+3. "special" nodes are then recomputed one by one from the stored bar forces and moments through
+   incidence lists (in the order of the variant-loop kernel), overwriting what pass 2 wrote: the first
+   two and the last two nodes of every chain, nodes in more than one chain (a stitch wire's clamps on
+   the messenger; their other occurrences are "ghost" positions, which take the node's new state),
+   nodes with more than one bar from outside their chain, nodes in no chain (locator pins), and the
+   current contact nodes of every pantograph;
+4. runaway check (the lowest bad node), records, as in the variant-loop kernel.
 
-Force summation order: every node's force is summed in exactly the order of the variant-loop
-kernel (static loads minus damping, bars by ascending index, bending triplets by ascending index,
-support spring, contact of pantograph 0, 1, ...), with the same expressions, so in float64 the
-records agree with the variant-loop kernel bit for bit (tests/test_chain_kernel.py), as far as the
-compiler contracts the same products into FMAs.
-
-Stitch wires: a stitch chain's end nodes are messenger nodes ("foreign" ends, owned by the
-messenger chain). A chain with foreign ends is walked first; its contributions to the foreign
-nodes go into slots of their owner (bar slots: ``fb`` and its sign; bending slots: coefficient and
-moment, so that the owner forms ``f - a m`` as the variant-loop kernel does).
+Every node's force is summed in the order of the variant-loop kernel (static loads minus damping,
+bars by ascending index, bending triplets by ascending index, support spring, contact of pantograph
+0, 1, ...) with the same operations per component, and the block version of ``bar_force``
+(``bar_lanes``) repeats its operations lane by lane: the results agree with the variant-loop kernel
+bit for bit, in float32 and float64 (tests/test_chain_kernel.py). The one liberty is in pass 2: it
+adds the extra-bar force and the spring force also where they are zero, and it leaves out the x
+component of the bending (0 by construction); both can change the sign of a zero, no value.
 """
-
 import functools
+from types import SimpleNamespace
 
 import numpy as np
 import warp as wp
@@ -45,256 +55,342 @@ class ChainLayoutError(ValueError):
 
 
 BIG_NODE = 2 ** 31 - 1
+#: block width W (nodes per Warp vector) by precision: one AVX-512 register
+DEFAULT_WIDTH = {"float32": 16, "float64": 8}
+#: blocks by which pass 2 follows pass 1 (best on an AMD EPYC Zen 5 core: benchmarks/cpu_chain_ab.py --configs)
+DEFAULT_LAG = {"float32": 1, "float64": 2}
+KIND_PAD, KIND_PLAIN, KIND_SPECIAL, KIND_GHOST = 0, 1, 2, 3
 
 
-def chain_topology(topo: dict, chains, n_nodes: int) -> dict:
+def _csr(n_nodes: int, nodes: np.ndarray, elems: np.ndarray, cols: np.ndarray):
+    """Incidence lists (ptr, element, column) per node, every node's entries in ascending element order."""
+    order = np.lexsort((cols, elems, nodes))
+    ptr = np.zeros(n_nodes + 1, np.int64)
+    np.add.at(ptr, nodes + 1, 1)
+    return np.cumsum(ptr), elems[order], cols[order]
+
+
+def chain_topology(topo: dict, chains, n_nodes: int, width: int) -> dict:
     """Integer arrays of the chain layout from a system's topology and its mesh's chains.
 
-    topo: ``System.topo`` (bar_i, bar_j, bend_i, bend_j, bend_k, spring_node, bar_dropper, ...);
-    chains: ``statics.mesh.chains`` (node indices of every wire in order along x).
-    Raises ChainLayoutError when a fact the walk relies on does not hold:
+    topo: ``System.topo``; chains: ``statics.mesh.chains`` (node indices of every wire in order).
+    Raises ChainLayoutError unless:
 
-    - every chain has >= 3 nodes; chain c's bars are consecutive bar indices, bar k joining
-      chain nodes k -> k+1 in that orientation, no dropper among them;
-    - a chain's bending triplets, if any, are consecutive indices (c[k-1], c[k], c[k+1]), k = 1..;
-      every triplet belongs to a chain;
-    - a node is in at most two chains; if in two, it is an end node of the later chain ("foreign"
-      there) and that later chain has no node that is foreign elsewhere... (one level);
-    - every node's own chain elements come first in the variant-loop order (lower bar and triplet
-      indices than the bars/triplets that reach it from elsewhere); at most one spring per node.
+    - every chain has >= 2 distinct nodes; its bars are consecutive bar indices, the k-th joining
+      chain nodes k -> k+1 in that orientation, none tension-only (droppers) or in another chain;
+    - a chain has bending triplets on all of its interior nodes, as consecutive indices
+      (c[k-1], c[k], c[k+1]), or none; every triplet lies along a chain;
+    - a node has at most one support spring.
+
+    A node may be in several chains (a stitch wire's end nodes are messenger nodes) and in none
+    (locator pins); such nodes are "special" (recomputed one by one, see the module doc). Returns the
+    kernel's arrays (:data:`KERNEL_TOPO`) and ``lane_bar``/``lane_bend``: the bar and the triplet
+    computed at each position (-1: none), from which :class:`ChainStepper` lays out the line.
     """
+    W = int(width)
     bi = np.asarray(topo["bar_i"], np.int64)
     bj = np.asarray(topo["bar_j"], np.int64)
+    tonly = np.asarray(topo["bar_tonly"], np.int64)
     qi, qj, qk = (np.asarray(topo[k], np.int64) for k in ("bend_i", "bend_j", "bend_k"))
     n_bars, n_bend = len(bi), len(qi)
     bar_dropper = np.asarray(topo["bar_dropper"], np.int64)
+    spring_node = np.asarray(topo["spring_node"], np.int64)
     chains = [np.asarray(c, np.int64) for c in chains]
     pair_bar = {(int(a), int(b)): e for e, (a, b) in enumerate(zip(bi, bj))}
     trip = {(int(a), int(b), int(c)): q for q, (a, b, c) in enumerate(zip(qi, qj, qk))}
 
-    owner = np.full(n_nodes, -1, np.int64)       # chain owning (updating) each node
-    bar_in_chain = np.zeros(n_bars, bool)
+    bar_chain = np.full(n_bars, -1, np.int64)
     bend_in_chain = np.zeros(n_bend, bool)
     info = []
     for ci, c in enumerate(chains):
         L = len(c)
-        if L < 3:
-            raise ChainLayoutError(f"chain {ci} has {L} nodes; the chain layout needs at least 3")
-        if len(np.unique(c)) != L:
-            raise ChainLayoutError(f"chain {ci} visits a node twice")
+        if L < 2 or len(np.unique(c)) != L:
+            raise ChainLayoutError(f"chain {ci}: {L} nodes, {len(np.unique(c))} distinct; the chain layout needs "
+                                   "at least 2 distinct nodes")
         bars = [pair_bar.get((int(c[k]), int(c[k + 1]))) for k in range(L - 1)]
         if any(b is None for b in bars):
             k = next(k for k, b in enumerate(bars) if b is None)
-            raise ChainLayoutError(f"chain {ci}: no bar {c[k]} -> {c[k + 1]} (wire bars must join chain "
-                                   "nodes in order)")
+            raise ChainLayoutError(f"chain {ci}: no bar {c[k]} -> {c[k + 1]} (the chain layout needs wire bars "
+                                   "that join a chain's nodes in order)")
         bars = np.asarray(bars)
         if not np.array_equal(bars, bars[0] + np.arange(L - 1)):
             raise ChainLayoutError(f"chain {ci}: its bars are not consecutive bar indices")
-        if np.any(bar_dropper[bars] >= 0):
-            raise ChainLayoutError(f"chain {ci}: a dropper is among its bars")
-        bar_in_chain[bars] = True
+        if np.any(bar_chain[bars] >= 0) or np.any(tonly[bars] != 0) or np.any(bar_dropper[bars] >= 0):
+            raise ChainLayoutError(f"chain {ci}: a bar of it is tension-only, a dropper or in another chain")
+        bar_chain[bars] = ci
         trips = [trip.get((int(c[k - 1]), int(c[k]), int(c[k + 1]))) for k in range(1, L - 1)]
-        if all(q is None for q in trips):
-            q0 = -1
-        elif any(q is None for q in trips):
-            raise ChainLayoutError(f"chain {ci}: bending triplets on some of its nodes only")
-        else:
+        q0 = -1
+        if trips and all(q is not None for q in trips):
             trips = np.asarray(trips)
             if not np.array_equal(trips, trips[0] + np.arange(L - 2)):
                 raise ChainLayoutError(f"chain {ci}: its bending triplets are not consecutive indices")
             bend_in_chain[trips] = True
             q0 = int(trips[0])
-        foreign = [False, False]
-        for k in range(L):
-            n = c[k]
-            if owner[n] < 0:
-                owner[n] = ci
-            elif k in (0, L - 1):
-                foreign[0 if k == 0 else 1] = True
-            else:
-                raise ChainLayoutError(f"node {n} is an interior node of chain {ci} and also in chain {owner[n]}")
-        info.append(dict(nodes=c, bar0=int(bars[0]), bend0=q0, foreign=foreign))
+        elif any(q is not None for q in trips):
+            raise ChainLayoutError(f"chain {ci}: bending triplets on some of its nodes only")
+        info.append((c, int(bars[0]), q0))
     if not np.all(bend_in_chain):
-        raise ChainLayoutError(f"{int(np.sum(~bend_in_chain))} bending triplets are not along a chain")
-    has_foreign = [any(x["foreign"]) for x in info]
-    for ci, x in enumerate(info):
-        for k, fl in ((0, x["foreign"][0]), (-1, x["foreign"][1])):
-            if fl and has_foreign[owner[x["nodes"][k]]]:
-                raise ChainLayoutError(f"chain {ci}: its end node {x['nodes'][k]} belongs to a chain that has "
-                                       "foreign ends itself (nested stitch wires)")
-
-    # --- slots: every contribution a node gets from outside its own chain walk, in the
-    # variant-loop order (bars by index, triplets by index)
-    bar_slots = [[] for _ in range(n_nodes)]    # (bar index, sign)
-    bend_slots = [[] for _ in range(n_nodes)]   # triplet index
-    extra = np.nonzero(~bar_in_chain)[0]
-    for b in extra:
-        bar_slots[bi[b]].append((int(b), 1))
-        bar_slots[bj[b]].append((int(b), -1))
-    for x in info:
-        c, L = x["nodes"], len(x["nodes"])
-        if x["foreign"][0]:
-            bar_slots[c[0]].append((x["bar0"], 1))
-            if x["bend0"] >= 0:
-                bend_slots[c[0]].append(x["bend0"])
-        if x["foreign"][1]:
-            bar_slots[c[-1]].append((x["bar0"] + L - 2, -1))
-            if x["bend0"] >= 0:
-                bend_slots[c[-1]].append(x["bend0"] + L - 3)
-    # own elements of every owned node (to check the order)
-    own_bar_max = np.full(n_nodes, -1, np.int64)
-    own_bend_max = np.full(n_nodes, -1, np.int64)
-    for ci, x in enumerate(info):
-        c, L = x["nodes"], len(x["nodes"])
-        for k in range(L):
-            if owner[c[k]] != ci:
-                continue
-            own_bar_max[c[k]] = x["bar0"] + min(k, L - 2)
-            if x["bend0"] >= 0:
-                own_bend_max[c[k]] = x["bend0"] + min(k, L - 3)
-    xptr, xslot_bar, xslot_sign = [0], [], []
-    bptr, bslot_bend = [0], []
-    spec_node = []
-    spring_node = np.asarray(topo["spring_node"], np.int64)
+        raise ChainLayoutError(f"{int(np.sum(~bend_in_chain))} bending triplets do not lie along a chain")
     if len(np.unique(spring_node)) != len(spring_node):
         raise ChainLayoutError("the chain layout allows at most one support spring per node")
+
+    # --- positions: a leading padding block, one region per chain, the nodes in no chain, a trailing block
+    regions, pos = [], W
+    node_pos = np.full(n_nodes, -1, np.int64)
+    occurrences = np.zeros(n_nodes, np.int64)
+    for c, _, _ in info:
+        occurrences[c] += 1
+    loose = np.nonzero(occurrences == 0)[0]
+    for c, _, _ in info:
+        size = -(-(len(c) + 2) // W) * W
+        regions.append((pos, pos + size))
+        pos += size
+    loose0 = pos
+    pos += -(-len(loose) // W) * W
+    n_pos = pos + W
+    pos_node = np.full(n_pos, -1, np.int64)
+    pos_kind = np.full(n_pos, KIND_PAD, np.int64)
+    ghost_pos, ghost_home = [], []
+    extra = np.nonzero(bar_chain < 0)[0]
+    n_extra = np.zeros(n_nodes, np.int64)
+    first_extra = np.full(n_nodes, n_bars, np.int64)
+    for b in extra:
+        for n in (bi[b], bj[b]):
+            n_extra[n] += 1
+            first_extra[n] = min(first_extra[n], b)
+    bar_src = np.zeros(n_bars, np.int64)
+    bar_src[extra] = -1 - np.arange(len(extra))
+    bend_pos = np.zeros(n_bend, np.int64)
+    lane_bar = np.full(n_pos, -1, np.int64)    # the bar (k -> k+1) computed at each position
+    lane_bend = np.full(n_pos, -1, np.int64)   # the triplet centered at each position
+    for (c, b0, q0), (r0, _) in zip(info, regions):
+        L = len(c)
+        p = r0 + 1 + np.arange(L)
+        lane_bar[p[:-1]] = b0 + np.arange(L - 1)
+        bar_src[b0:b0 + L - 1] = p[:-1]
+        if q0 >= 0:
+            lane_bend[p[1:-1]] = q0 + np.arange(L - 2)
+            bend_pos[q0:q0 + L - 2] = p[1:-1]
+        for k in range(L):
+            n = c[k]
+            pos_node[p[k]] = n
+            if node_pos[n] >= 0:
+                pos_kind[p[k]] = KIND_GHOST
+                ghost_pos.append(p[k])
+                ghost_home.append(node_pos[n])
+                continue
+            node_pos[n] = p[k]
+            plain = (2 <= k <= L - 3 and occurrences[n] == 1 and n_extra[n] <= 1
+                     and (n_extra[n] == 0 or first_extra[n] > b0 + k))
+            pos_kind[p[k]] = KIND_PLAIN if plain else KIND_SPECIAL
+    for k, n in enumerate(loose):
+        node_pos[n] = loose0 + k
+        pos_node[loose0 + k] = n
+        pos_kind[loose0 + k] = KIND_SPECIAL
+    spec_node = pos_node[pos_kind == KIND_SPECIAL]
+
+    bar_ptr, bar_e, bar_c = _csr(n_nodes, np.concatenate([bi, bj]), np.tile(np.arange(n_bars), 2),
+                                 np.repeat([0, 1], n_bars))
+    bend_ptr, bend_e, bend_c = _csr(n_nodes, np.concatenate([qi, qj, qk]), np.tile(np.arange(n_bend), 3),
+                                    np.repeat([0, 1, 2], n_bend))
     node_spring = np.full(n_nodes, -1, np.int64)
     node_spring[spring_node] = np.arange(len(spring_node))
-    node_spec = np.full(n_nodes, -1, np.int64)
-    for n in range(n_nodes):
-        bs = sorted(bar_slots[n])
-        qs = sorted(bend_slots[n])
-        if bs and bs[0][0] <= own_bar_max[n]:
-            raise ChainLayoutError(f"node {n}: a bar from outside its chain comes before its chain's bars")
-        if qs and qs[0] <= own_bend_max[n]:
-            raise ChainLayoutError(f"node {n}: a triplet from outside its chain comes before its chain's triplets")
-        if not bs and not qs and node_spring[n] < 0 and owner[n] >= 0:
-            continue
-        node_spec[n] = len(spec_node)
-        spec_node.append(n)
-        for b, sg in bs:
-            xslot_bar.append(b)
-            xslot_sign.append(sg)
-        xptr.append(len(xslot_bar))
-        bslot_bend.extend(qs)
-        bptr.append(len(bslot_bend))
-    # slot of (bar, end) and of (triplet, node)
-    slot_of = {}
-    for s, (b, sg) in enumerate(zip(xslot_bar, xslot_sign)):
-        slot_of[(b, sg)] = s
-    bslot_of = {}
-    for k, n in enumerate(spec_node):
-        for s in range(bptr[k], bptr[k + 1]):
-            bslot_of[(bslot_bend[s], n)] = s
-    # walk order: chains with foreign ends first
-    order = [ci for ci in range(len(info)) if has_foreign[ci]] + [ci for ci in range(len(info)) if not has_foreign[ci]]
-    ch_ptr, ch_node, ch_bar0, ch_bend0, ch_fslot = [0], [], [], [], []
-    for ci in order:
-        x = info[ci]
-        c, L = x["nodes"], len(x["nodes"])
-        ch_node.extend(c.tolist())
-        ch_ptr.append(len(ch_node))
-        ch_bar0.append(x["bar0"])
-        ch_bend0.append(x["bend0"])
-        f = [-1, -1, -1, -1]  # bar slot and bend slot of the first node, then of the last (-1: owned)
-        if x["foreign"][0]:
-            f[0] = slot_of[(x["bar0"], 1)]
-            f[1] = bslot_of[(x["bend0"], int(c[0]))] if x["bend0"] >= 0 else -1
-        if x["foreign"][1]:
-            f[2] = slot_of[(x["bar0"] + L - 2, -1)]
-            f[3] = bslot_of[(x["bend0"] + L - 3, int(c[-1]))] if x["bend0"] >= 0 else -1
-        ch_fslot.append(f)
-    own_first = [0 if info[ci]["foreign"][0] else 1 for ci in order]
-    own_last = [0 if info[ci]["foreign"][1] else 1 for ci in order]
-    loose = np.nonzero(owner < 0)[0]
     i32 = lambda a: np.ascontiguousarray(np.asarray(a, np.int64).astype(np.int32).reshape(-1))
-    fs = np.asarray(ch_fslot, np.int64).reshape(-1, 4)
     return dict(
-        ch_ptr=i32(ch_ptr), ch_node=i32(ch_node), ch_bar0=i32(ch_bar0), ch_bend0=i32(ch_bend0),
-        ch_own_first=i32(own_first), ch_own_last=i32(own_last),
-        ch_fbar0=i32(fs[:, 0]), ch_fbend0=i32(fs[:, 1]), ch_fbar1=i32(fs[:, 2]), ch_fbend1=i32(fs[:, 3]),
-        node_spec=i32(node_spec), spec_xptr=i32(xptr), spec_bptr=i32(bptr),
-        spec_spring=i32(node_spring[np.asarray(spec_node, np.int64)] if spec_node else []),
-        xslot_sign=i32(xslot_sign), bslot_bend=i32(bslot_bend),
-        xb_bar=i32(extra), xb_si=i32([slot_of[(int(b), 1)] for b in extra]),
-        xb_sj=i32([slot_of[(int(b), -1)] for b in extra]),
-        loose_node=i32(loose),
+        reg_blk0=i32([a // W for a, _ in regions]), reg_blk1=i32([b // W for _, b in regions]),
+        reg_bend=i32([1 if q0 >= 0 else 0 for _, _, q0 in info]),
+        node_pos=i32(node_pos), pos_node=i32(pos_node), pos_kind=i32(pos_kind), spec_node=i32(spec_node),
+        ghost_pos=i32(ghost_pos), ghost_home=i32(ghost_home),
+        node_bar_ptr=i32(bar_ptr), node_bar=i32(bar_e), node_bar_end=i32(bar_c),
+        node_bend_ptr=i32(bend_ptr), node_bend=i32(bend_e), node_bend_col=i32(bend_c),
+        node_spring=i32(node_spring), bar_src=i32(bar_src), bend_pos=i32(bend_pos),
+        xb_bar=i32(extra), xb_pos_i=i32(node_pos[bi[extra]]), xb_pos_j=i32(node_pos[bj[extra]]),
+        lane_bar=i32(lane_bar), lane_bend=i32(lane_bend),
     )
 
 
+# Fields of the lane array D[v, field, block] (one variant's row of every quantity at every position).
+# State: two buffers of (ux, uy, uz, vx, vy, vz); then the model; then the scratch of a step.
+F_U, F_V = 0, 3                      # + 6 * buffer, + component
+F_DX, F_L, F_T0, F_K, F_CT, F_CA = 12, 15, 16, 17, 18, 19     # the bar k -> k+1 at each position
+F_A0, F_A1, F_A2, F_EIW = 20, 21, 22, 23                      # the triplet centered at each position
+F_FS, F_MASS, F_IM, F_SK, F_SC = 24, 27, 28, 31, 32           # the node at each position
+F_FB, F_MY, F_MZ, F_X = 33, 36, 37, 38                        # bar force, moment, extra-bar force
+N_FIELDS = 41
+
+
 @functools.lru_cache(maxsize=None)
-def make_chain_kernels(precision: str = "float32"):
-    """The chain-walk kernel ``advance`` for state of ``precision``; compiled once (see the module doc)."""
+def make_chain_kernels(precision: str = "float32", width: int = 0):
+    """The chain-layout kernel for state of ``precision`` and blocks of ``width`` nodes (0: the default
+    of the precision, :data:`DEFAULT_WIDTH`); compiled once. Returns a namespace with ``advance``,
+    ``scalar``, ``vec3``, ``vecw`` (the block vector type) and ``width``.
+
+    The pantographs use ``make_funcs(precision).contact_locate`` and ``pantograph_advance`` (the two
+    halves of ``pantograph_contact``) with the contact wire's displacement read from the lanes."""
     fn = make_funcs(precision)
-    scalar, vec3, bar_force, pantograph_contact = fn.scalar, fn.vec3, fn.bar_force, fn.pantograph_contact
+    scalar, vec3, bar_force = fn.scalar, fn.vec3, fn.bar_force
+    W = int(width) or DEFAULT_WIDTH[precision]
+    vecw = wp.types.vector(W, scalar)
+    Dq = wp.array3d(dtype=vecw)      # D[v, field, block]: W positions
+    Ds = wp.array3d(dtype=scalar)    # the same memory, D[v, field, position]
 
     @wp.func
-    def add_bar_slots(f: vec3, v: int, sp: int, spec_xptr: wp.array(dtype=int), xslot_sign: wp.array(dtype=int),
-                      xslot: wp.array2d(dtype=vec3)):
-        """f plus the forces of the bars from outside the node's chain walk, in bar order."""
-        for s in range(spec_xptr[sp], spec_xptr[sp + 1]):
-            if xslot_sign[s] > 0:
-                f = f + xslot[v, s]
-            else:
-                f = f - xslot[v, s]
-        return f
+    def vsqrt(x: vecw):
+        r = vecw()
+        for k in range(W):
+            r[k] = wp.sqrt(x[k])
+        return r
 
     @wp.func
-    def finish_node(f: vec3, v: int, n: int, sp: int, un: vec3, vn: vec3,
-                    spec_bptr: wp.array(dtype=int), bslot_a: wp.array2d(dtype=scalar),
-                    bslot_m: wp.array2d(dtype=vec3), spec_spring: wp.array(dtype=int),
-                    spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
-                    c_lo: int, c_hi: int, n_panto: int, c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int),
-                    c_xi: wp.array2d(dtype=scalar), c_f: wp.array2d(dtype=scalar)):
-        """f plus the triplets from outside the chain walk, the support spring and the contact."""
+    def bar_lanes(dXx: vecw, dXy: vecw, dXz: vecw, dux: vecw, duy: vecw, duz: vecw, dvx: vecw, dvy: vecw, dvz: vecw,
+                  L: vecw, T0: vecw, k: vecw, ct: vecw, ca: vecw):
+        """``bar_force`` of W wire bars (not tension-only), per component with the same operations in the
+        same order: bit-identical to ``make_funcs(precision).bar_force`` lane by lane."""
+        dd = wp.cw_mul(dXx, dux) + wp.cw_mul(dXy, duy) + wp.cw_mul(dXz, duz)
+        uu = wp.cw_mul(dux, dux) + wp.cw_mul(duy, duy) + wp.cw_mul(duz, duz)
+        sx = dXx + dux
+        sy = dXy + duy
+        sz = dXz + duz
+        dl = wp.cw_div(scalar(2.0) * dd + uu, vsqrt(wp.cw_mul(sx, sx) + wp.cw_mul(sy, sy) + wp.cw_mul(sz, sz)) + L)
+        l = L + dl
+        T = T0 + wp.cw_mul(k, dl)
+        ex = wp.cw_div(dXx, L)
+        ey = wp.cw_div(dXy, L)
+        ez = wp.cw_div(dXz, L)
+        c1 = T - T0
+        q = wp.cw_div(dl, wp.cw_mul(l, L))
+        fx = wp.cw_div(wp.cw_mul(c1, sx), l) + wp.cw_mul(T0, wp.cw_div(dux, l) - wp.cw_mul(dXx, q))
+        fy = wp.cw_div(wp.cw_mul(c1, sy), l) + wp.cw_mul(T0, wp.cw_div(duy, l) - wp.cw_mul(dXy, q))
+        fz = wp.cw_div(wp.cw_mul(c1, sz), l) + wp.cw_mul(T0, wp.cw_div(duz, l) - wp.cw_mul(dXz, q))
+        dva = wp.cw_mul(dvx, ex) + wp.cw_mul(dvy, ey) + wp.cw_mul(dvz, ez)
+        fx = fx + wp.cw_mul(ct, dvx - wp.cw_mul(dva, ex)) + wp.cw_mul(wp.cw_mul(ca, dva), ex)
+        fy = fy + wp.cw_mul(ct, dvy - wp.cw_mul(dva, ey)) + wp.cw_mul(wp.cw_mul(ca, dva), ey)
+        fz = fz + wp.cw_mul(ct, dvz - wp.cw_mul(dva, ez)) + wp.cw_mul(wp.cw_mul(ca, dva), ez)
+        return fx, fy, fz
+
+    @wp.func
+    def get3(D: Ds, v: int, f: int, p: int):
+        return vec3(D[v, f, p], D[v, f + 1, p], D[v, f + 2, p])
+
+    @wp.func
+    def set3(D: Ds, v: int, f: int, p: int, x: vec3):
+        D[v, f, p] = x[0]
+        D[v, f + 1, p] = x[1]
+        D[v, f + 2, p] = x[2]
+
+    @wp.func
+    def lanes_ok(r2: vecw):
+        """1 if every lane's |u|^2 <= 100 (10 m), 0 if one is above or not finite."""
+        ok = int(1)
+        for k in range(W):
+            if not (r2[k] <= scalar(100.0)):
+                ok = 0
+        return ok
+
+    @wp.func
+    def is_contact_node(v: int, n: int, n_panto: int, c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int)):
+        out = int(0)
+        for p in range(n_panto):
+            if c_na[v, p] == n or c_nb[v, p] == n:
+                out = 1
+        return out
+
+    @wp.func
+    def special_node(
+        v: int, lv: int, n: int, fu: int, fud: int, dt: scalar, al: scalar, bad: int, S: Ds, xfb: wp.array2d(dtype=vec3),
+        node_pos: wp.array(dtype=int), node_bar_ptr: wp.array(dtype=int), node_bar: wp.array(dtype=int),
+        node_bar_end: wp.array(dtype=int), bar_src: wp.array(dtype=int), node_bend_ptr: wp.array(dtype=int),
+        node_bend: wp.array(dtype=int), node_bend_col: wp.array(dtype=int), bend_pos: wp.array(dtype=int),
+        bend_abc: wp.array2d(dtype=vec3), node_spring: wp.array(dtype=int), spring_k: wp.array2d(dtype=scalar),
+        spring_c: wp.array2d(dtype=scalar), f_static: wp.array2d(dtype=vec3), mass: wp.array2d(dtype=scalar),
+        inv_mass: wp.array2d(dtype=vec3), n_panto: int, c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int),
+        c_xi: wp.array2d(dtype=scalar), c_f: wp.array2d(dtype=scalar),
+    ):
+        """Force on node n from the stored bar forces and moments, in the variant-loop order, and its
+        update from the buffer at field fu into the one at fud; returns the lowest bad node so far.
+        lv: the variant's line (the row of the line arrays, Batch.model["line_of"])."""
         zero = scalar(0.0)
         one = scalar(1.0)
-        if sp >= 0:
-            for s in range(spec_bptr[sp], spec_bptr[sp + 1]):
-                f = f - bslot_a[v, s] * bslot_m[v, s]
-            si = spec_spring[sp]
-            if si >= 0:
-                fz = -spring_k[v, si] * un[2] - spring_c[v, si] * vn[2]
-                f = f + vec3(zero, zero, fz)
-        if n >= c_lo and n <= c_hi:
-            for p in range(n_panto):
-                if c_na[v, p] == n:
-                    f = f + vec3(zero, zero, (one - c_xi[v, p]) * c_f[v, p])
-                if c_nb[v, p] == n:
-                    f = f + vec3(zero, zero, c_xi[v, p] * c_f[v, p])
-        return f
-
-    @wp.func
-    def update_node(v: int, n: int, un: vec3, vn: vec3, f: vec3, dt: scalar, inv_mass: wp.array2d(dtype=vec3),
-                    u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3), bad: int):
-        """Leapfrog update of node n from its old state and force; returns the lowest bad node so far."""
-        v_new = vn + dt * wp.cw_mul(inv_mass[v, n], f)
+        p = node_pos[n]
+        un = get3(S, v, fu, p)
+        vn = get3(S, v, fu + 3, p)
+        f = f_static[lv, n] - al * mass[lv, n] * vn
+        for q in range(node_bar_ptr[n], node_bar_ptr[n + 1]):
+            s = bar_src[node_bar[q]]
+            fb = vec3(zero, zero, zero)
+            if s >= 0:
+                fb = get3(S, v, F_FB, s)
+            else:
+                fb = xfb[v, -1 - s]
+            if node_bar_end[q] == 0:
+                f = f + fb
+            else:
+                f = f - fb
+        for q in range(node_bend_ptr[n], node_bend_ptr[n + 1]):
+            e = node_bend[q]
+            a = bend_abc[lv, e]
+            ps = bend_pos[e]
+            m = vec3(zero, S[v, F_MY, ps], S[v, F_MZ, ps])
+            f = f - a[node_bend_col[q]] * m
+        s = node_spring[n]
+        if s >= 0:
+            fz = -spring_k[lv, s] * un[2] - spring_c[lv, s] * vn[2]
+            f = f + vec3(zero, zero, fz)
+        for pp in range(n_panto):
+            if c_na[v, pp] == n:
+                f = f + vec3(zero, zero, (one - c_xi[v, pp]) * c_f[v, pp])
+            if c_nb[v, pp] == n:
+                f = f + vec3(zero, zero, c_xi[v, pp] * c_f[v, pp])
+        v_new = vn + dt * wp.cw_mul(inv_mass[lv, n], f)
         u_new = un + dt * v_new
-        vel[v, n] = v_new
-        u[v, n] = u_new
+        set3(S, v, fud + 3, p, v_new)
+        set3(S, v, fud, p, u_new)
         out = bad
         if not (wp.dot(u_new, u_new) <= scalar(100.0)):
             out = wp.min(bad, n)
         return out
 
+    contact_locate, pantograph_advance = fn.contact_locate, fn.pantograph_advance
+
+    @wp.func
+    def pantograph(
+        v: int, p: int, t: scalar, dt: scalar, n_stage: int, fuz: int, S: Ds, node_pos: wp.array(dtype=int),
+        cw_node: wp.array(dtype=int), cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
+        line_x0: wp.array(dtype=scalar), line_x1: wp.array(dtype=scalar), speed: wp.array(dtype=scalar),
+        spacing: wp.array(dtype=scalar), kc: wp.array(dtype=scalar), head_z0: wp.array(dtype=scalar),
+        p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
+        p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
+        py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
+    ):
+        """``pantograph_contact`` with the contact wire's displacement read from the lanes."""
+        fc = scalar(0.0)
+        na = int(-1)
+        nb = int(-1)
+        e, xi = contact_locate(v, p, t, cw_x, line_x0, line_x1, speed, spacing, p_elem)
+        if e >= 0:
+            na = cw_node[e]
+            nb = cw_node[e + 1]
+            fc = pantograph_advance(v, p, e, xi, S[v, fuz, node_pos[na]], S[v, fuz, node_pos[nb]], dt, n_stage,
+                                    cw_z, kc, head_z0, p_mass, p_k, p_c, p_mu, p_vreg, p_uplift, py, pv)
+        return fc, na, nb, xi
+
     @wp.kernel(enable_backward=False, module="unique")
     def advance(
         # Model (topology, shared by the batch):
         bar_i: wp.array(dtype=int), bar_j: wp.array(dtype=int), bar_tonly: wp.array(dtype=int),
-        cw_node: wp.array(dtype=int), support_node: wp.array(dtype=int), bar_dropper: wp.array(dtype=int),
-        # Chain topology (chain_topology):
-        ch_ptr: wp.array(dtype=int), ch_node: wp.array(dtype=int), ch_bar0: wp.array(dtype=int),
-        ch_bend0: wp.array(dtype=int), ch_own_first: wp.array(dtype=int), ch_own_last: wp.array(dtype=int),
-        ch_fbar0: wp.array(dtype=int), ch_fbend0: wp.array(dtype=int), ch_fbar1: wp.array(dtype=int),
-        ch_fbend1: wp.array(dtype=int), node_spec: wp.array(dtype=int), spec_xptr: wp.array(dtype=int),
-        spec_bptr: wp.array(dtype=int), spec_spring: wp.array(dtype=int), xslot_sign: wp.array(dtype=int),
-        xb_bar: wp.array(dtype=int), xb_si: wp.array(dtype=int), xb_sj: wp.array(dtype=int),
-        loose_node: wp.array(dtype=int),
-        # Model (per variant):
+        bar_dropper: wp.array(dtype=int), cw_node: wp.array(dtype=int), support_node: wp.array(dtype=int),
+        # Chain layout (chain_topology):
+        reg_blk0: wp.array(dtype=int), reg_blk1: wp.array(dtype=int), reg_bend: wp.array(dtype=int),
+        node_pos: wp.array(dtype=int), pos_node: wp.array(dtype=int), pos_kind: wp.array(dtype=int),
+        spec_node: wp.array(dtype=int), ghost_pos: wp.array(dtype=int), ghost_home: wp.array(dtype=int),
+        node_bar_ptr: wp.array(dtype=int), node_bar: wp.array(dtype=int), node_bar_end: wp.array(dtype=int),
+        node_bend_ptr: wp.array(dtype=int), node_bend: wp.array(dtype=int), node_bend_col: wp.array(dtype=int),
+        node_spring: wp.array(dtype=int), bar_src: wp.array(dtype=int), bend_pos: wp.array(dtype=int),
+        xb_bar: wp.array(dtype=int), xb_pos_i: wp.array(dtype=int), xb_pos_j: wp.array(dtype=int),
+        # Model (per variant, as in Batch.model):
         bar_dX: wp.array2d(dtype=vec3), bar_L: wp.array2d(dtype=scalar), bar_T0: wp.array2d(dtype=scalar),
         bar_k: wp.array2d(dtype=scalar), bar_ct: wp.array2d(dtype=scalar), bar_ca: wp.array2d(dtype=scalar),
-        bend_abc: wp.array2d(dtype=vec3), bend_EIw: wp.array2d(dtype=scalar),
-        spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
+        bend_abc: wp.array2d(dtype=vec3), spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
         inv_mass: wp.array2d(dtype=vec3), mass: wp.array2d(dtype=scalar), f_static: wp.array2d(dtype=vec3),
         cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
         alpha: wp.array(dtype=scalar), beta: wp.array(dtype=scalar), dt_arr: wp.array(dtype=scalar),
@@ -302,17 +398,18 @@ def make_chain_kernels(precision: str = "float32"):
         head_z0: wp.array(dtype=scalar), line_x0: wp.array(dtype=scalar), line_x1: wp.array(dtype=scalar),
         p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
         p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
-        n_panto: int, n_stage: int, step0: int, n_steps: int, steps_per_sample: int, v0: int,
-        # Data in/out (state):
+        n_panto: int, n_stage: int, step0: int, n_steps: int, steps_per_sample: int, v0: int, lag: int,
+        line_of: wp.array(dtype=int),
+        # Data in/out (state, as in Batch.state; u and vel are read at the start and written at the end):
         u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3),
         py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
         acc_f: wp.array2d(dtype=scalar), acc_loss: wp.array2d(dtype=scalar),
         slack_prev: wp.array2d(dtype=int), status: wp.array(dtype=int), fail_step: wp.array(dtype=int),
         fail_node: wp.array(dtype=int),
-        # Scratch of the chain layout (per variant):
-        xslot: wp.array2d(dtype=vec3), bslot_a: wp.array2d(dtype=scalar), bslot_m: wp.array2d(dtype=vec3),
-        c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int), c_xi: wp.array2d(dtype=scalar),
-        c_f: wp.array2d(dtype=scalar),
+        # The lanes (state buffers, model, scratch) as blocks, blocks shifted by -1 and +1 position, positions:
+        D: Dq, Dm1: Dq, Dp1: Dq, S: Ds,
+        xfb: wp.array2d(dtype=vec3), c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int),
+        c_xi: wp.array2d(dtype=scalar), c_f: wp.array2d(dtype=scalar),
         # Data out (records, per sample):
         rec_force: wp.array3d(dtype=scalar), rec_loss: wp.array3d(dtype=scalar),
         rec_head_z: wp.array3d(dtype=scalar), rec_stage: wp.array4d(dtype=scalar),
@@ -322,24 +419,41 @@ def make_chain_kernels(precision: str = "float32"):
         v = wp.tid() + v0
         if status[v] != 0:
             return
+        lv = line_of[v]  # the variant's line: the row of its line arrays (Batch.model)
         dt = dt_arr[v]
         al = alpha[v]
         bv = beta[v]
-        n_walk = ch_bar0.shape[0]
         zero = scalar(0.0)
         one = scalar(1.0)
+        n_nodes = u.shape[1]
+        n_reg = reg_blk0.shape[0]
+        # --- the state into buffer 0 (padding positions to zero)
+        for p in range(pos_node.shape[0]):
+            n = pos_node[p]
+            uu = vec3(zero, zero, zero)
+            vv = vec3(zero, zero, zero)
+            if n >= 0:
+                uu = u[v, n]
+                vv = vel[v, n]
+            set3(S, v, F_U, p, uu)
+            set3(S, v, F_V, p, vv)
+        cur = int(0)
         for step in range(step0, step0 + n_steps):
+            fu = F_U + 6 * cur        # old state: u at fu, vel at fu + 3
+            fud = F_U + 6 * (1 - cur)  # new state
             t = scalar(step) * dt
-            # --- phase A: bars outside the chains (droppers, locators) into their nodes' slots
+            # --- bars outside the chains (droppers, locators); a dropper is slack when its force is 0
             n_slack = int(0)
             for e in range(xb_bar.shape[0]):
                 b = xb_bar[e]
-                i = bar_i[b]
-                j = bar_j[b]
-                fb, T = bar_force(bar_dX[v, b], u[v, j] - u[v, i], vel[v, j] - vel[v, i], bar_L[v, b],
-                                  bar_T0[v, b], bar_k[v, b], bar_ct[v, b], bar_ca[v, b], bar_tonly[b])
-                xslot[v, xb_si[e]] = fb
-                xslot[v, xb_sj[e]] = fb
+                pi = xb_pos_i[e]
+                pj = xb_pos_j[e]
+                fb, T = bar_force(bar_dX[lv, b], get3(S, v, fu, pj) - get3(S, v, fu, pi),
+                                  get3(S, v, fu + 3, pj) - get3(S, v, fu + 3, pi), bar_L[lv, b], bar_T0[lv, b],
+                                  bar_k[lv, b], bar_ct[lv, b], bar_ca[lv, b], bar_tonly[b])
+                xfb[v, e] = fb
+                set3(S, v, F_X, pi, fb)
+                set3(S, v, F_X, pj, -fb)
                 d = bar_dropper[b]
                 if d >= 0:
                     slack = int(0)
@@ -350,138 +464,134 @@ def make_chain_kernels(precision: str = "float32"):
                     if slack == 1 and slack_prev[v, d] == 0:
                         slack_events[v, d] = slack_events[v, d] + 1
                     slack_prev[v, d] = slack
-            # --- pantographs and penalty contact (from u_n, before any node moves)
-            c_lo = int(BIG_NODE)
-            c_hi = int(-1)
+            # --- pantographs and penalty contact (from u_n)
             for p in range(n_panto):
-                fc, na, nb, xi = pantograph_contact(v, p, t, dt, n_stage, cw_node, cw_x, cw_z, u, line_x0, line_x1,
-                                                    speed, spacing, kc, head_z0, p_mass, p_k, p_c, p_mu, p_vreg,
-                                                    p_uplift, py, pv, p_elem)
+                fc, na, nb, xi = pantograph(v, p, t, dt, n_stage, fu + 2, S, node_pos, cw_node, cw_x, cw_z,
+                                            line_x0, line_x1, speed, spacing, kc, head_z0, p_mass, p_k, p_c, p_mu,
+                                            p_vreg, p_uplift, py, pv, p_elem)
                 c_na[v, p] = na
                 c_nb[v, p] = nb
                 c_xi[v, p] = xi
                 c_f[v, p] = fc
-                if na >= 0:
-                    c_lo = wp.min(c_lo, wp.min(na, nb))
-                    c_hi = wp.max(c_hi, wp.max(na, nb))
                 acc_f[v, p] = acc_f[v, p] + fc
                 if fc <= zero:
                     acc_loss[v, p] = acc_loss[v, p] + one
-            # --- walk every chain: bars, bending and the update (lag 2) in one pass
+            # --- per chain block by block: pass 1 (bar forces and bending moments at block B) and, `lag`
+            # blocks behind it, pass 2 (forces and update of block B - lag into the new buffer), so that
+            # pass 2 finds its data in the L1 cache
             bad = int(BIG_NODE)
-            for c in range(n_walk):
-                p0 = ch_ptr[c]
-                L = ch_ptr[c + 1] - p0
-                b0 = ch_bar0[c]
-                q0 = ch_bend0[c]
-                own0 = ch_own_first[c]
-                n_a = ch_node[p0]
-                n_b = ch_node[p0 + 1]
-                ua = u[v, n_a]
-                va = vel[v, n_a]
-                wa = ua + bv * va
-                ub = u[v, n_b]
-                vb = vel[v, n_b]
-                wb = ub + bv * vb
-                fb_prev, T0_ = bar_force(bar_dX[v, b0], ub - ua, vb - va, bar_L[v, b0], bar_T0[v, b0], bar_k[v, b0],
-                                         bar_ct[v, b0], bar_ca[v, b0], bar_tonly[b0])
-                sp_a = node_spec[n_a]
-                Pa = vec3(zero, zero, zero)
-                if own0 != 0:
-                    Pa = f_static[v, n_a] - al * mass[v, n_a] * va
-                    Pa = Pa + fb_prev
-                    if sp_a >= 0:
-                        Pa = add_bar_slots(Pa, v, sp_a, spec_xptr, xslot_sign, xslot)
-                else:
-                    xslot[v, ch_fbar0[c]] = fb_prev
-                m_prev = vec3(zero, zero, zero)
-                a_prev = vec3(zero, zero, zero)
-                for r in range(2, L):
-                    n_r = ch_node[p0 + r]
-                    ur = u[v, n_r]
-                    vr = vel[v, n_r]
-                    wr = ur + bv * vr
-                    b = b0 + r - 1
-                    fb, T = bar_force(bar_dX[v, b], ur - ub, vr - vb, bar_L[v, b], bar_T0[v, b], bar_k[v, b],
-                                      bar_ct[v, b], bar_ca[v, b], bar_tonly[b])
-                    Pb = f_static[v, n_b] - al * mass[v, n_b] * vb
-                    Pb = Pb - fb_prev
-                    Pb = Pb + fb
-                    sp_b = node_spec[n_b]
-                    if sp_b >= 0:
-                        Pb = add_bar_slots(Pb, v, sp_b, spec_xptr, xslot_sign, xslot)
-                    m = vec3(zero, zero, zero)
-                    a = vec3(zero, zero, zero)
-                    first_foreign = r == 2 and own0 == 0
-                    if q0 >= 0:
-                        q = q0 + r - 2
-                        a = bend_abc[v, q]
-                        kap = a[0] * wa + a[1] * wb + a[2] * wr
-                        m = bend_EIw[v, q] * vec3(zero, kap[1], kap[2])
-                        if r >= 3:
-                            Pb = Pb - a_prev[2] * m_prev
-                        Pb = Pb - a[1] * m
-                        if first_foreign:
-                            bslot_a[v, ch_fbend0[c]] = a[0]
-                            bslot_m[v, ch_fbend0[c]] = m
-                        else:
-                            Pa = Pa - a[0] * m
-                    if not first_foreign:
-                        Pa = finish_node(Pa, v, n_a, sp_a, ua, va, spec_bptr, bslot_a, bslot_m, spec_spring,
-                                         spring_k, spring_c, c_lo, c_hi, n_panto, c_na, c_nb, c_xi, c_f)
-                        bad = update_node(v, n_a, ua, va, Pa, dt, inv_mass, u, vel, bad)
-                    n_a = n_b
-                    ua = ub
-                    va = vb
-                    wa = wb
-                    Pa = Pb
-                    sp_a = sp_b
-                    n_b = n_r
-                    ub = ur
-                    vb = vr
-                    wb = wr
-                    fb_prev = fb
-                    m_prev = m
-                    a_prev = a
-                # the last two nodes: n_a (interior, owned) and n_b (the chain's last node)
-                sp_b = node_spec[n_b]
-                Pb = vec3(zero, zero, zero)
-                if ch_own_last[c] != 0:
-                    Pb = f_static[v, n_b] - al * mass[v, n_b] * vb
-                    Pb = Pb - fb_prev
-                    if sp_b >= 0:
-                        Pb = add_bar_slots(Pb, v, sp_b, spec_xptr, xslot_sign, xslot)
-                    if q0 >= 0:
-                        Pb = Pb - a_prev[2] * m_prev
-                else:
-                    xslot[v, ch_fbar1[c]] = fb_prev
-                    if q0 >= 0:
-                        bslot_a[v, ch_fbend1[c]] = a_prev[2]
-                        bslot_m[v, ch_fbend1[c]] = m_prev
-                Pa = finish_node(Pa, v, n_a, sp_a, ua, va, spec_bptr, bslot_a, bslot_m, spec_spring,
-                                 spring_k, spring_c, c_lo, c_hi, n_panto, c_na, c_nb, c_xi, c_f)
-                bad = update_node(v, n_a, ua, va, Pa, dt, inv_mass, u, vel, bad)
-                if ch_own_last[c] != 0:
-                    Pb = finish_node(Pb, v, n_b, sp_b, ub, vb, spec_bptr, bslot_a, bslot_m, spec_spring,
-                                     spring_k, spring_c, c_lo, c_hi, n_panto, c_na, c_nb, c_xi, c_f)
-                    bad = update_node(v, n_b, ub, vb, Pb, dt, inv_mass, u, vel, bad)
-            # --- nodes in no chain (locator pins): their slots only
-            for k in range(loose_node.shape[0]):
-                n = loose_node[k]
-                un = u[v, n]
-                vn = vel[v, n]
-                sp = node_spec[n]
-                f = f_static[v, n] - al * mass[v, n] * vn
-                f = add_bar_slots(f, v, sp, spec_xptr, xslot_sign, xslot)
-                f = finish_node(f, v, n, sp, un, vn, spec_bptr, bslot_a, bslot_m, spec_spring,
-                                spring_k, spring_c, c_lo, c_hi, n_panto, c_na, c_nb, c_xi, c_f)
-                bad = update_node(v, n, un, vn, f, dt, inv_mass, u, vel, bad)
+            for c in range(n_reg):
+                has_bend = reg_bend[c]
+                b0 = reg_blk0[c]
+                b1 = reg_blk1[c]
+                for B in range(b0, b1 + lag):
+                    if B < b1:
+                        ux0 = D[v, fu, B]
+                        uy0 = D[v, fu + 1, B]
+                        uz0 = D[v, fu + 2, B]
+                        vx0 = D[v, fu + 3, B]
+                        vy0 = D[v, fu + 4, B]
+                        vz0 = D[v, fu + 5, B]
+                        uy1 = Dp1[v, fu + 1, B]
+                        uz1 = Dp1[v, fu + 2, B]
+                        vy1 = Dp1[v, fu + 4, B]
+                        vz1 = Dp1[v, fu + 5, B]
+                        fx, fy, fz = bar_lanes(D[v, F_DX, B], D[v, F_DX + 1, B], D[v, F_DX + 2, B],
+                                               Dp1[v, fu, B] - ux0, uy1 - uy0, uz1 - uz0,
+                                               Dp1[v, fu + 3, B] - vx0, vy1 - vy0, vz1 - vz0,
+                                               D[v, F_L, B], D[v, F_T0, B], D[v, F_K, B], D[v, F_CT, B], D[v, F_CA, B])
+                        D[v, F_FB, B] = fx
+                        D[v, F_FB + 1, B] = fy
+                        D[v, F_FB + 2, B] = fz
+                        if has_bend != 0:
+                            a0 = D[v, F_A0, B]
+                            a1 = D[v, F_A1, B]
+                            a2 = D[v, F_A2, B]
+                            ky = (wp.cw_mul(a0, Dm1[v, fu + 1, B] + bv * Dm1[v, fu + 4, B]) + wp.cw_mul(a1, uy0 + bv * vy0)
+                                  + wp.cw_mul(a2, uy1 + bv * vy1))
+                            kz = (wp.cw_mul(a0, Dm1[v, fu + 2, B] + bv * Dm1[v, fu + 5, B]) + wp.cw_mul(a1, uz0 + bv * vz0)
+                                  + wp.cw_mul(a2, uz1 + bv * vz1))
+                            eiw = D[v, F_EIW, B]
+                            D[v, F_MY, B] = wp.cw_mul(eiw, ky)
+                            D[v, F_MZ, B] = wp.cw_mul(eiw, kz)
+                    Bq = B - lag
+                    if Bq >= b0:
+                        ux0 = D[v, fu, Bq]
+                        uy0 = D[v, fu + 1, Bq]
+                        uz0 = D[v, fu + 2, Bq]
+                        vx0 = D[v, fu + 3, Bq]
+                        vy0 = D[v, fu + 4, Bq]
+                        vz0 = D[v, fu + 5, Bq]
+                        am = al * D[v, F_MASS, Bq]
+                        fx = D[v, F_FS, Bq] - wp.cw_mul(am, vx0)
+                        fy = D[v, F_FS + 1, Bq] - wp.cw_mul(am, vy0)
+                        fz = D[v, F_FS + 2, Bq] - wp.cw_mul(am, vz0)
+                        fx = fx - Dm1[v, F_FB, Bq]
+                        fy = fy - Dm1[v, F_FB + 1, Bq]
+                        fz = fz - Dm1[v, F_FB + 2, Bq]
+                        fx = fx + D[v, F_FB, Bq]
+                        fy = fy + D[v, F_FB + 1, Bq]
+                        fz = fz + D[v, F_FB + 2, Bq]
+                        fx = fx + D[v, F_X, Bq]
+                        fy = fy + D[v, F_X + 1, Bq]
+                        fz = fz + D[v, F_X + 2, Bq]
+                        if has_bend != 0:
+                            a2m = Dm1[v, F_A2, Bq]
+                            a1 = D[v, F_A1, Bq]
+                            a0p = Dp1[v, F_A0, Bq]
+                            fy = fy - wp.cw_mul(a2m, Dm1[v, F_MY, Bq])
+                            fz = fz - wp.cw_mul(a2m, Dm1[v, F_MZ, Bq])
+                            fy = fy - wp.cw_mul(a1, D[v, F_MY, Bq])
+                            fz = fz - wp.cw_mul(a1, D[v, F_MZ, Bq])
+                            fy = fy - wp.cw_mul(a0p, Dp1[v, F_MY, Bq])
+                            fz = fz - wp.cw_mul(a0p, Dp1[v, F_MZ, Bq])
+                        fz = fz + (wp.cw_mul(-D[v, F_SK, Bq], uz0) - wp.cw_mul(D[v, F_SC, Bq], vz0))
+                        vxn = vx0 + dt * wp.cw_mul(D[v, F_IM, Bq], fx)
+                        vyn = vy0 + dt * wp.cw_mul(D[v, F_IM + 1, Bq], fy)
+                        vzn = vz0 + dt * wp.cw_mul(D[v, F_IM + 2, Bq], fz)
+                        uxn = ux0 + dt * vxn
+                        uyn = uy0 + dt * vyn
+                        uzn = uz0 + dt * vzn
+                        D[v, fud, Bq] = uxn
+                        D[v, fud + 1, Bq] = uyn
+                        D[v, fud + 2, Bq] = uzn
+                        D[v, fud + 3, Bq] = vxn
+                        D[v, fud + 4, Bq] = vyn
+                        D[v, fud + 5, Bq] = vzn
+                        r2 = wp.cw_mul(uxn, uxn) + wp.cw_mul(uyn, uyn) + wp.cw_mul(uzn, uzn)
+                        if lanes_ok(r2) == 0:
+                            for k in range(W):
+                                pk = Bq * W + k
+                                if pos_kind[pk] == KIND_PLAIN and not (r2[k] <= scalar(100.0)):
+                                    if is_contact_node(v, pos_node[pk], n_panto, c_na, c_nb) == 0:
+                                        bad = wp.min(bad, pos_node[pk])
+            # --- special nodes and the contact nodes, one by one
+            for k in range(spec_node.shape[0]):
+                bad = special_node(v, lv, spec_node[k], fu, fud, dt, al, bad, S, xfb, node_pos, node_bar_ptr, node_bar,
+                                   node_bar_end, bar_src, node_bend_ptr, node_bend, node_bend_col, bend_pos, bend_abc,
+                                   node_spring, spring_k, spring_c, f_static, mass, inv_mass, n_panto, c_na, c_nb,
+                                   c_xi, c_f)
+            for p in range(n_panto):
+                if c_na[v, p] >= 0:
+                    bad = special_node(v, lv, c_na[v, p], fu, fud, dt, al, bad, S, xfb, node_pos, node_bar_ptr, node_bar,
+                                       node_bar_end, bar_src, node_bend_ptr, node_bend, node_bend_col, bend_pos,
+                                       bend_abc, node_spring, spring_k, spring_c, f_static, mass, inv_mass, n_panto,
+                                       c_na, c_nb, c_xi, c_f)
+                    bad = special_node(v, lv, c_nb[v, p], fu, fud, dt, al, bad, S, xfb, node_pos, node_bar_ptr, node_bar,
+                                       node_bar_end, bar_src, node_bend_ptr, node_bend, node_bend_col, bend_pos,
+                                       bend_abc, node_spring, spring_k, spring_c, f_static, mass, inv_mass, n_panto,
+                                       c_na, c_nb, c_xi, c_f)
+            # --- ghost positions (a node's other chains) take the node's new state
+            for g in range(ghost_pos.shape[0]):
+                set3(S, v, fud, ghost_pos[g], get3(S, v, fud, ghost_home[g]))
+                set3(S, v, fud + 3, ghost_pos[g], get3(S, v, fud + 3, ghost_home[g]))
+            cur = 1 - cur
             # a displacement above 10 m or not finite stops the variant, the lowest such node is the place
             if bad < BIG_NODE:
                 status[v] = 1
                 fail_step[v] = step
                 fail_node[v] = bad
-                return
+                break
             # --- record one sample every steps_per_sample steps (as the variant-loop kernel)
             if (step + 1) % steps_per_sample == 0:
                 smp = (step + 1) // steps_per_sample - 1
@@ -500,61 +610,130 @@ def make_chain_kernels(precision: str = "float32"):
                         for s in range(n_stage):
                             rec_stage[v, p, s, smp] = py[v, p, s]
                     for s in range(support_node.shape[0]):
-                        rec_uplift[v, s, smp] = u[v, support_node[s]][2]
+                        rec_uplift[v, s, smp] = S[v, fud + 2, node_pos[support_node[s]]]
                     rec_slack[v, smp] = n_slack
                     if ok == 0:
                         status[v] = 1
                         fail_step[v] = step
-                        return
+                        break
+        # --- the state back into Batch.state
+        fu = F_U + 6 * cur
+        for n in range(n_nodes):
+            p = node_pos[n]
+            u[v, n] = get3(S, v, fu, p)
+            vel[v, n] = get3(S, v, fu + 3, p)
 
-    return advance, scalar, vec3
+    return SimpleNamespace(advance=advance, scalar=scalar, vec3=vec3, vecw=vecw, width=W)
 
 
-#: names of chain_topology's arrays in the order of the kernel's "chain topology" parameters
-CHAIN_TOPO = ("ch_ptr", "ch_node", "ch_bar0", "ch_bend0", "ch_own_first", "ch_own_last", "ch_fbar0", "ch_fbend0",
-              "ch_fbar1", "ch_fbend1", "node_spec", "spec_xptr", "spec_bptr", "spec_spring", "xslot_sign",
-              "xb_bar", "xb_si", "xb_sj", "loose_node")
+#: the model arrays that Batch stores once per line (indexed by Batch.model["line_of"][v])
+LINE_ARRAYS = ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca", "bend_abc", "bend_EIw", "spring_k",
+               "spring_c", "inv_mass", "mass", "f_static")
+
+#: chain_topology's arrays in the order of the kernel's "chain layout" parameters
+KERNEL_TOPO = ("reg_blk0", "reg_blk1", "reg_bend", "node_pos", "pos_node", "pos_kind", "spec_node", "ghost_pos",
+               "ghost_home", "node_bar_ptr", "node_bar", "node_bar_end", "node_bend_ptr", "node_bend",
+               "node_bend_col", "node_spring", "bar_src", "bend_pos", "xb_bar", "xb_pos_i", "xb_pos_j")
 
 
 class ChainStepper:
-    """The chain layout on the arrays of a :class:`warpcat.engine.Batch` (its topo, model, state, records).
+    """The chain layout on the arrays of a :class:`warpcat.engine.Batch` (its ``topo``, ``model``,
+    ``state`` and ``records``), CPU only.
 
-    ``ChainStepper(batch).advance(step0, n_steps, v0, count)`` does what ``Batch.advance`` does with
-    the variant-loop kernel. Raises ChainLayoutError for a mesh without the chain structure."""
+    ``ChainStepper(batch).advance(step0, n_steps, v0, count)`` does what ``Batch.advance`` does with the
+    variant-loop kernel, with the same results: it reads ``state["u"]``/``state["vel"]`` at the start
+    of every launch and writes them back at its end, so it can take over from (or hand over to) the
+    variant-loop kernel between launches. Raises ChainLayoutError for a mesh without the chain
+    structure and ValueError for a non-CPU device.
 
-    def __init__(self, batch):
+    width: nodes per block (0: :data:`DEFAULT_WIDTH`); lag: blocks by which pass 2 follows pass 1
+    (0: :data:`DEFAULT_LAG`). The line's parameters
+    are copied into the lanes here, from ``batch.model``: change them there before, not after.
+    Memory: N_FIELDS x (positions, about the nodes) scalars per variant, 0.73 MB for benchmark-55m
+    in float32 (1.5 MB in float64), besides the Batch's own arrays."""
+
+    def __init__(self, batch, width: int = 0, lag: int = 0):
+        if not wp.get_device(batch.device).is_cpu:
+            raise ValueError(f"the chain layout runs on the CPU, not on {batch.device}")
         self.batch = batch
         s0 = batch.systems[0]
-        self.kernel, _, _ = make_chain_kernels(s0.case.scenario.precision)
-        ct = chain_topology(s0.topo, s0.statics.mesh.chains, s0.statics.mesh.n_nodes)
+        precision = s0.case.scenario.precision
+        self.lag = max(1, int(lag or DEFAULT_LAG[precision]))
+        self.k = make_chain_kernels(precision, width)
+        W = self.W = self.k.width
+        n_nodes = s0.statics.mesh.n_nodes
+        ct = self.layout = chain_topology(s0.topo, s0.statics.mesh.chains, n_nodes, W)
         dev = batch.device
-        self.ctopo = {k: wp.array(v, dtype=int, device=dev) for k, v in ct.items()}
+        self.ctopo = {k: wp.array(ct[k], dtype=int, device=dev) for k in KERNEL_TOPO}
+        f = np.float32 if precision == "float32" else np.float64
+        n_pos = len(ct["pos_node"])
+        n_blk = n_pos // W
         V, P = len(batch.systems), batch.n_panto
+        # the line arrays are stored once per distinct line (Batch.model["line_of"]: each variant's row)
+        self.line_of = batch.model["line_of"]
+        line_of = self.line_of.numpy()
+        m = {k: batch.model[k].numpy()[line_of] for k in LINE_ARRAYS}
+        # the lanes, with a padding row (of every field) before and after
+        it = np.dtype(f).itemsize
+        row = N_FIELDS * n_pos
+        self._mem = wp.zeros((V + 2) * row, dtype=self.k.scalar, device=dev)
+        lanes = self._mem.numpy()[row:(V + 1) * row].reshape(V, N_FIELDS, n_pos)
+
+        def put(field, values, index, fill):
+            """Field ``field`` at every position from values (V, m) per element (fill where index < 0)."""
+            lanes[:, field, :] = fill
+            ok = index >= 0
+            if values.shape[1]:
+                lanes[:, field, ok] = values[:, index[ok]]
+
+        lb, lq, pn = ct["lane_bar"], ct["lane_bend"], ct["pos_node"]
+        sp = np.where(pn >= 0, ct["node_spring"][np.maximum(pn, 0)], -1)
+        # padding bars: unit length along x, no tension or stiffness (a finite zero force)
+        for c in range(3):
+            put(F_DX + c, m["bar_dX"][..., c], lb, 1.0 if c == 0 else 0.0)
+            put(F_A0 + c, m["bend_abc"][..., c], lq, 0.0)
+            put(F_FS + c, m["f_static"][..., c], pn, 0.0)
+            put(F_IM + c, m["inv_mass"][..., c], pn, 0.0)
+        put(F_L, m["bar_L"], lb, 1.0)
+        for field, name in ((F_T0, "bar_T0"), (F_K, "bar_k"), (F_CT, "bar_ct"), (F_CA, "bar_ca")):
+            put(field, m[name], lb, 0.0)
+        put(F_EIW, m["bend_EIw"], lq, 0.0)
+        put(F_MASS, m["mass"], pn, 0.0)
+        put(F_SK, m["spring_k"], sp, 0.0)
+        put(F_SC, m["spring_c"], sp, 0.0)
+        base = self._mem.ptr + row * it
+        vecw = self.k.vecw
+        self.lanes = dict(
+            D=wp.array(ptr=base, dtype=vecw, shape=(V, N_FIELDS, n_blk), device=dev),
+            Dm1=wp.array(ptr=base - it, dtype=vecw, shape=(V, N_FIELDS, n_blk), device=dev),
+            Dp1=wp.array(ptr=base + it, dtype=vecw, shape=(V, N_FIELDS, n_blk), device=dev),
+            S=wp.array(ptr=base, dtype=self.k.scalar, shape=(V, N_FIELDS, n_pos), device=dev),
+        )
         zeros = lambda shape, dtype=None: wp.zeros(shape, dtype=dtype or batch.scalar, device=dev)
-        n_x, n_b = max(1, len(ct["xslot_sign"])), max(1, int(ct["spec_bptr"][-1]))
-        self.scratch = dict(xslot=zeros((V, n_x), batch.vec3), bslot_a=zeros((V, n_b)),
-                            bslot_m=zeros((V, n_b), batch.vec3), c_na=zeros((V, P), int), c_nb=zeros((V, P), int),
-                            c_xi=zeros((V, P)), c_f=zeros((V, P)))
+        self.work = dict(xfb=zeros((V, max(1, len(ct["xb_bar"]))), batch.vec3), c_na=zeros((V, P), int),
+                         c_nb=zeros((V, P), int), c_xi=zeros((V, P)), c_f=zeros((V, P)))
 
     def inputs(self, step0: int, n_steps: int, v0: int = 0) -> list:
         b = self.batch
-        t, m, s, r, ct, x = b.topo, b.model, b.state, b.records, self.ctopo, self.scratch
+        t, m, s, r, ct, ln, w = b.topo, b.model, b.state, b.records, self.ctopo, self.lanes, self.work
         return [
-            t["bar_i"], t["bar_j"], t["bar_tonly"], t["cw_node"], t["support_node"], t["bar_dropper"],
-            *(ct[k] for k in CHAIN_TOPO),
+            t["bar_i"], t["bar_j"], t["bar_tonly"], t["bar_dropper"], t["cw_node"], t["support_node"],
+            *(ct[k] for k in KERNEL_TOPO),
             m["bar_dX"], m["bar_L"], m["bar_T0"], m["bar_k"], m["bar_ct"], m["bar_ca"], m["bend_abc"],
-            m["bend_EIw"], m["spring_k"], m["spring_c"], m["inv_mass"], m["mass"], m["f_static"],
+            m["spring_k"], m["spring_c"], m["inv_mass"], m["mass"], m["f_static"],
             m["cw_x"], m["cw_z"], m["alpha"], m["beta"], m["dt"], m["speed"], m["spacing"], m["kc"],
             m["head_z0"], m["line_x0"], m["line_x1"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"],
             m["p_vreg"], m["p_uplift"],
-            b.n_panto, b.n_stage, int(step0), int(n_steps), b.steps_per_sample, int(v0),
+            b.n_panto, b.n_stage, int(step0), int(n_steps), b.steps_per_sample, int(v0), self.lag, self.line_of,
             s["u"], s["vel"], s["py"], s["pv"], s["p_elem"], s["acc_f"], s["acc_loss"],
             s["slack_prev"], s["status"], s["fail_step"], s["fail_node"],
-            x["xslot"], x["bslot_a"], x["bslot_m"], x["c_na"], x["c_nb"], x["c_xi"], x["c_f"],
+            ln["D"], ln["Dm1"], ln["Dp1"], ln["S"],
+            w["xfb"], w["c_na"], w["c_nb"], w["c_xi"], w["c_f"],
             r["rec_force"], r["rec_loss"], r["rec_head_z"], r["rec_stage"], r["rec_uplift"], r["rec_slack"],
             r["slack_time"], r["slack_events"],
         ]
 
     def advance(self, step0: int, n_steps: int, v0: int = 0, count=None):
+        """Advance variants v0 .. v0+count-1 (default: all) by ``n_steps`` steps from step ``step0``."""
         count = len(self.batch.systems) - v0 if count is None else count
-        wp.launch(self.kernel, dim=count, inputs=self.inputs(step0, n_steps, v0), device=self.batch.device)
+        wp.launch(self.k.advance, dim=count, inputs=self.inputs(step0, n_steps, v0), device=self.batch.device)

@@ -127,7 +127,7 @@ def make_gather_kernels(precision: str = "float32"):
         spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
         inv_mass: wp.array2d(dtype=vec3), mass: wp.array2d(dtype=scalar), f_static: wp.array2d(dtype=vec3),
         alpha: wp.array(dtype=scalar), beta: wp.array(dtype=scalar), dt_arr: wp.array(dtype=scalar),
-        n_panto: int, steps_per_sample: int, line_v: int,
+        n_panto: int, steps_per_sample: int, line_of: wp.array(dtype=int),
         u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3), u_out: wp.array2d(dtype=vec3),
         vel_out: wp.array2d(dtype=vec3), step_ctr: wp.array(dtype=int), status: wp.array(dtype=int),
         fail_step: wp.array(dtype=int), fail_node: wp.array(dtype=int), active: wp.array(dtype=int),
@@ -138,7 +138,7 @@ def make_gather_kernels(precision: str = "float32"):
         slack_time: wp.array2d(dtype=scalar), slack_events: wp.array2d(dtype=int),
     ):
         v, n = wp.tid()
-        lv = v * line_v  # the line's arrays: one copy for the batch (line_v = 0) or one per variant
+        lv = line_of[v]  # the variant's line: its arrays are shared by the variants of that line
         # a stopped or finished variant keeps its state (copied, so that it is in either buffer)
         if status[v] != 0 or active[v] == 0:
             u_out[v, n] = u[v, n]

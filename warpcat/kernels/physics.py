@@ -169,7 +169,7 @@ def make_kernels(precision: str = "float32"):
         head_z0: wp.array(dtype=scalar), line_x0: wp.array(dtype=scalar), line_x1: wp.array(dtype=scalar),
         p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
         p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
-        n_panto: int, n_stage: int, step0: int, n_steps: int, steps_per_sample: int, v0: int, line_v: int,
+        n_panto: int, n_stage: int, step0: int, n_steps: int, steps_per_sample: int, v0: int, line_of: wp.array(dtype=int),
         # Data in/out (state):
         u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3), force: wp.array2d(dtype=vec3),
         py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
@@ -183,7 +183,7 @@ def make_kernels(precision: str = "float32"):
         slack_time: wp.array2d(dtype=scalar), slack_events: wp.array2d(dtype=int),
     ):
         v = wp.tid() + v0  # v0: first variant of this launch (CPU threads advance disjoint ranges)
-        lv = v * line_v  # the line's arrays: one copy for the batch (line_v = 0) or one per variant
+        lv = line_of[v]  # the variant's line: its arrays are shared by the variants of that line
         if status[v] != 0:
             return
         dt = dt_arr[v]

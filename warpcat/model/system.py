@@ -10,6 +10,7 @@ dynamics that the data's damping describes is the transverse one (docs/engine.md
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -118,10 +119,22 @@ def dropper_index_of_bars(dropper_bar: np.ndarray, n_bars: int) -> np.ndarray:
     return out
 
 
+@functools.lru_cache(maxsize=32)
+def _statics_of(catenary_repr: str, catenary, element_length_m: float) -> Statics:
+    return solve_statics(catenary, element_length_m)
+
+
+def line_statics(case: Case) -> Statics:
+    """The static state of a case's line, solved once per distinct line: the statics depend only on
+    the catenary and the element length, so the variants of a speed or pantograph sweep share it
+    (a process-wide cache of the last 32 lines; the Statics are not modified by their users)."""
+    return _statics_of(repr(case.catenary), case.catenary, float(case.scenario.element_length_m))
+
+
 def build_system(case: Case, statics: Statics | None = None) -> System:
     """Engine arrays of one variant (float64, SI). Raises InputError for a too large time step."""
     sc = case.scenario
-    st = statics if statics is not None else solve_statics(case)
+    st = statics if statics is not None else line_statics(case)
     mesh = st.mesh
     bars = st.bars
     X = st.X_m
