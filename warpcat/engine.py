@@ -238,13 +238,14 @@ class Batch:
             raise InputError("<api>", "layout", "block",
                              f"a line whose state fits one block's shared memory ({need} B needed for "
                              f"{n_nodes} nodes in {precision}, {have} B on {self.device}); use layout \"gather\"")
-        self.k_block = make_block_kernel(n_nodes, self.n_panto, precision)
+        self.block_dim = BLOCK_DIM
+        self.k_block = make_block_kernel(n_nodes, self.n_panto, precision, self.block_dim)
         topo = gather_topology(self.systems[0].topo, n_nodes)
         self.gtopo = {k: wp.array(v, dtype=int, device=self.device) for k, v in topo.items()}
 
     def _advance_block(self, step0: int, n_steps: int):
         t, m, s, r, gt = self.topo, self.model, self.state, self.records, self.gtopo
-        wp.launch_tiled(self.k_block, dim=[len(self.systems)], block_dim=BLOCK_DIM, device=self.device, inputs=[
+        wp.launch_tiled(self.k_block, dim=[len(self.systems)], block_dim=self.block_dim, device=self.device, inputs=[
             t["bar_i"], t["bar_j"], t["bar_tonly"], t["bar_dropper"], t["bend_i"], t["bend_j"], t["bend_k"],
             t["cw_node"],
             gt["node_bar_ptr"], gt["node_bar"], gt["node_bar_end"], gt["node_bend_ptr"], gt["node_bend"],
@@ -374,7 +375,7 @@ SOLVERS = ("explicit", "newmark")
 # one thread per variant (CPU) / the same with SIMD along the wires (CPU) / one thread per variant
 # and node (GPU) / one thread block per variant (GPU)
 LAYOUTS = ("variant", "chain", "gather", "block")
-BLOCK_DIM = int(os.environ.get("WARPCAT_BLOCK_DIM", "512"))  # threads per block of the block layout
+BLOCK_DIM = int(os.environ.get("WARPCAT_BLOCK_DIM", "256"))  # threads per block of the block layout
 BLOCK_MIN_VARIANTS = 64  # below this many variants the node layout is the faster one on a GPU
 
 

@@ -44,9 +44,12 @@ def block_fits(n_nodes: int, n_panto: int, precision: str, device) -> bool:
 
 
 @functools.lru_cache(maxsize=None)
-def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32"):
-    """The block kernel for lines of ``n_nodes`` nodes and ``n_panto`` pantographs (tile shapes are
-    compile-time constants, so one kernel per line size; Warp caches the compiled module)."""
+def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", block_dim: int = 256):
+    """The block kernel for lines of ``n_nodes`` nodes and ``n_panto`` pantographs, launched with
+    ``block_dim`` threads per block (tile shapes are compile-time constants, so one kernel per line
+    size; Warp caches the compiled module). The block size is also the kernel's CUDA launch bound,
+    so that the compiler keeps the registers per thread within what a block of that size may use
+    (without it, 512 threads ask for more registers than an SM has)."""
     fn = make_funcs(precision)
     scalar, vec3, bar_force = fn.scalar, fn.vec3, fn.bar_force
     contact_locate, pantograph_advance = fn.contact_locate, fn.pantograph_advance
@@ -55,7 +58,7 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32"):
     N = int(n_nodes)
     NP = int(n_panto)
 
-    @wp.kernel(enable_backward=False, module="unique")
+    @wp.kernel(enable_backward=False, module="unique", launch_bounds=int(block_dim))
     def advance_block(
         # Model (topology, shared by the batch):
         bar_i: wp.array(dtype=int), bar_j: wp.array(dtype=int), bar_tonly: wp.array(dtype=int),

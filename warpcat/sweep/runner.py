@@ -38,6 +38,7 @@ import socket
 import sys
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
@@ -333,26 +334,27 @@ def _check_steps(system) -> None:
         "pantograph.masses_kg), or scenario.sample_rate_hz too high")
 
 
-def run_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = None) -> dict:
-    """Simulate and evaluate one batch and write its part files; returns a small report.
+@dataclass
+class PreparedBatch:
+    """The CPU part of a batch before the engine runs: every variant's case and system, or why not."""
 
-    ``progress(variants)`` is called with fractions of variants as the engine advances.
-    """
-    from warpcat.engine import Batch, _check_device, _init_warp
+    cases: dict
+    systems: dict
+    status: dict
+    message: dict
+    n_panto: dict
+    statics_s: float
+
+
+def prepare_batch(job: BatchJob) -> PreparedBatch:
+    """Cases and engine systems (statics) of a batch's variants; a variant whose input or statics
+    fail gets its status and message instead. Pure CPU work: the in-process runner does it for the
+    next batch while the device runs the current one."""
     from warpcat.model.system import build_system
-    from warpcat.result import Result
 
     t_start = time.perf_counter()
     spec = job.spec
-    tick = progress or (lambda x: None)
-    _init_warp()
-    device = _check_device(job.device)
-    n = len(job.rows)
-    status = {}
-    message = {}
-    cases = {}
-    systems = {}
-    n_panto = {}
+    status, message, cases, systems, n_panto = {}, {}, {}, {}, {}
     for row in job.rows:
         vid = int(row["variant"])
         n_panto[vid] = spec.base_case.scenario.pantographs
@@ -365,13 +367,33 @@ def run_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = None)
             systems[vid] = system
         except InputError as e:
             status[vid], message[vid] = "invalid_input", str(e)
-            tick(1.0)
         except SimulationError as e:
             status[vid], message[vid] = "statics_failed", str(e)
-            tick(1.0)
         except Exception as e:  # noqa: BLE001: any failure of one variant's statics is reported, not raised
             status[vid], message[vid] = "statics_failed", f"{type(e).__name__}: {e}"
-            tick(1.0)
+    return PreparedBatch(cases, systems, status, message, n_panto, time.perf_counter() - t_start)
+
+
+def run_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = None,
+              prepared: Optional[PreparedBatch] = None) -> dict:
+    """Simulate and evaluate one batch and write its part files; returns a small report.
+
+    ``progress(variants)`` is called with fractions of variants as the engine advances.
+    prepared: the batch's :func:`prepare_batch`, if done already (else it is done here).
+    """
+    from warpcat.engine import Batch, _check_device, _init_warp
+    from warpcat.result import Result
+
+    t_start = time.perf_counter()
+    spec = job.spec
+    tick = progress or (lambda x: None)
+    _init_warp()
+    device = _check_device(job.device)
+    n = len(job.rows)
+    prep = prepared if prepared is not None else prepare_batch(job)
+    cases, systems, n_panto = prep.cases, prep.systems, prep.n_panto
+    status, message = dict(prep.status), dict(prep.message)
+    tick(float(len(status)))  # the variants that failed before the engine
     groups: dict = {}
     for vid, s in systems.items():
         groups.setdefault(_engine_key(s), []).append(vid)
@@ -379,7 +401,8 @@ def run_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = None)
     dts = {}
     fail_t = {}
     ts_frames = []
-    timings = {"statics_s": time.perf_counter() - t_start, "dynamics_s": 0.0, "evaluation_s": 0.0}
+    timings = {"statics_s": prep.statics_s if prepared is not None else time.perf_counter() - t_start,
+               "dynamics_s": 0.0, "evaluation_s": 0.0}
     for members in groups.values():
         t0 = time.perf_counter()
         V = len(members)
@@ -792,18 +815,26 @@ def _run_locked(spec, out, device, resume, overwrite, client, ts, timeseries, pr
     try:
         stop.__enter__()
         if client is None and (workers is None or workers <= 1):
-            for job in jobs:
-                if stop.requested:
-                    break
-                credited = [0.0]
+            # the next batch's statics are prepared in a thread while the device runs this one
+            # (the engine waits for the device in Warp calls that release the GIL)
+            with ThreadPoolExecutor(max_workers=1) as prep_pool:
+                upcoming = prep_pool.submit(prepare_batch, jobs[0]) if jobs else None
+                for i, job in enumerate(jobs):
+                    if stop.requested:
+                        break
+                    prepared = upcoming.result()
+                    upcoming = prep_pool.submit(prepare_batch, jobs[i + 1]) if i + 1 < len(jobs) else None
+                    credited = [0.0]
 
-                def tick(x, credited=credited, cap=len(job.rows) - 1e-6):
-                    x = min(x, cap - credited[0])
-                    if x > 0:
-                        credited[0] += x
-                        bar.update(x)
+                    def tick(x, credited=credited, cap=len(job.rows) - 1e-6):
+                        x = min(x, cap - credited[0])
+                        if x > 0:
+                            credited[0] += x
+                            bar.update(x)
 
-                finished(run_batch(job, progress=tick))
+                    finished(run_batch(job, progress=tick, prepared=prepared))
+                if upcoming is not None:
+                    upcoming.cancel()
         elif jobs:
             if client is None:
                 from dask.distributed import Client, LocalCluster
