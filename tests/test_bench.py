@@ -40,4 +40,8 @@ def test_bench_quick_report(tmp_path, capsys):
     full = next(r for r in report["rows"] if r["workload"] == "full run")
     assert set(full["phases_s"]) == {"statics_s", "compile_s", "dynamics_s", "evaluation_s", "output_s"}
     assert report["warp_version"] and report["device"] == "cpu"
+    g = report["growth"]  # fitted cost exponents (values not asserted: no timing in tests)
+    assert set(g) == {"full_run_vs_spans", "full_run_vs_element", "step_vs_nodes"}
+    assert all(math.isfinite(v) for v in g.values())
     assert md.read_text().count("\n| ") == len(report["rows"]) + 1
+    assert "cost growth (fitted exponent, expected)" in md.read_text()

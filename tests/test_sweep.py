@@ -95,6 +95,7 @@ AXIS = '[[axes]]\npath = "scenario.speed_kmh"\nvalues = [300.0]\n'
     (AXIS + '[evaluation]\ncriteria = "no-such-criteria.toml"\n', "evaluation.criteria", ["criteria"]),
     (AXIS + '[evaluation]\nlowpass_hz = 1500.0\n', "evaluation.lowpass_hz", ["half the sample rate"]),
     (AXIS + '[execution]\nmax_batch_size = 0\n', "execution.max_batch_size", [">= 1"]),
+    (AXIS + '[execution]\nlayout = "fast"\n', "execution.layout", ["chain", "variant", "gather", "block"]),
     (AXIS + '[derived]\npath = "pantograph.static_force_N"\n', "derived", ["[[derived]]"]),
     (AXIS + '[[derived]]\npath = "pantograph.static_force_N"\nformula = "0.001 * speed**2 + 70"\n',
      "derived[0].formula", ["unknown name 'speed'", "scenario.speed_kmh"]),
@@ -335,6 +336,18 @@ def run_dir(tmp_path_factory):
     out = d / "out"
     summary = run_sweep(spec_file, out, progress=False)
     return spec_file, out, summary
+
+
+def test_execution_layout_changes_no_result(run_dir, tmp_path):
+    """[execution] layout picks the engine's kernels: the variant loop gives the same summary as the
+    default (chain) layout, value for value."""
+    spec_file, _, summary = run_dir
+    other = tmp_path / "variant.toml"
+    other.write_text(RUN + 'layout = "variant"\n')
+    again = run_sweep(other, tmp_path / "out", progress=False)
+    stats = [c for c in summary.columns if c.endswith(("_N", "_mm", "_percent"))]
+    assert stats and summary["status"].tolist() == again["status"].tolist()
+    pd.testing.assert_frame_equal(summary[stats], again[stats])
 
 
 def test_sweep_writes_the_dataset_with_metadata(run_dir):

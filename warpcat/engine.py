@@ -56,26 +56,25 @@ def _init_warp():
 
 
 def default_layout(systems: Sequence[System], device: str) -> str:
-    """The layout a batch runs with unless asked. On the CPU the chain layout (SIMD along the wires)
-    where the mesh has its structure, else the variant loop; on a GPU the block layout when the
-    line's state fits one block's shared memory and the batch has at least
-    :data:`BLOCK_MIN_VARIANTS` variants (fewer leave most multiprocessors idle), else the node layout."""
+    """The layout a batch runs with unless asked: on the CPU the chain layout (SIMD along the
+    wires) where the mesh has its structure, else the variant loop; on a GPU the node layout.
+
+    The block layout (one thread block per variant) is not a default: it is correct on the GPU
+    (tests/test_cuda.py, benchmarks/gpu_block.py) but its throughput has not been measured against
+    the node layout yet (docs/performance.md); ask for it with ``layout="block"``."""
+    if not wp.get_device(device).is_cpu:
+        return "gather"
     s0 = systems[0]
-    if wp.get_device(device).is_cpu:
-        from warpcat.kernels.chain import ChainLayoutError, DEFAULT_WIDTH, chain_topology
+    chains = getattr(s0.statics.mesh, "chains", None)  # None: a hand-made system (verification)
+    if chains is None:
+        return "variant"
+    from warpcat.kernels.chain import ChainLayoutError, DEFAULT_WIDTH, chain_topology
 
-        chains = getattr(s0.statics.mesh, "chains", None)  # None: a hand-made system (verification)
-        if chains is None:
-            return "variant"
-        try:
-            chain_topology(s0.topo, chains, s0.statics.mesh.n_nodes, DEFAULT_WIDTH[s0.case.scenario.precision])
-        except ChainLayoutError:
-            return "variant"
-        return "chain"
-    from warpcat.kernels.block import block_fits
-
-    fits = block_fits(s0.statics.mesh.n_nodes, s0.case.scenario.pantographs, s0.case.scenario.precision, device)
-    return "block" if fits and len(systems) >= BLOCK_MIN_VARIANTS else "gather"
+    try:
+        chain_topology(s0.topo, chains, s0.statics.mesh.n_nodes, DEFAULT_WIDTH[s0.case.scenario.precision])
+    except ChainLayoutError:
+        return "variant"
+    return "chain"
 
 
 def _line_key(system: System) -> bytes:
@@ -376,7 +375,6 @@ SOLVERS = ("explicit", "newmark")
 # and node (GPU) / one thread block per variant (GPU)
 LAYOUTS = ("variant", "chain", "gather", "block")
 BLOCK_DIM = int(os.environ.get("WARPCAT_BLOCK_DIM", "256"))  # threads per block of the block layout
-BLOCK_MIN_VARIANTS = 64  # below this many variants the node layout is the faster one on a GPU
 
 
 def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device: str = "cpu",

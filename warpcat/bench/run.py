@@ -250,11 +250,35 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
         add(measure_numpy(base, max(20, steps // 4)))
         add(measure_newmark(base, quick))
     dev = wp.get_device(device)
-    return dict(
+    report = dict(
         device=device, device_name=dev.name, host=platform.processor() or platform.machine(),
         warp_version=wp.config.version, commit=_git_commit(), quick=quick, steps_timed=steps,
         created=time.strftime("%Y-%m-%dT%H:%M:%S%z"), rows=[asdict(r) for r in rows],
     )
+    report["growth"] = growth_exponents(report)
+    return report
+
+
+def growth_exponents(report: dict) -> dict:
+    """Fitted power laws of the cost (least squares in log-log), for the expected-scaling check:
+
+    - ``full_run_vs_spans``: full-run time ~ spans^p, expected p = 2 (the line and the run grow);
+    - ``full_run_vs_element``: full-run time ~ h^q, expected q = -2 (nodes and 1/dt grow);
+    - ``step_vs_nodes``: time per step ~ nodes^r over both, expected r = 1 (linear per step).
+    Only workloads with at least two points are fitted."""
+    def fit(rows, x_of, y_of):
+        if len(rows) < 2:
+            return None
+        x = np.log([x_of(r) for r in rows])
+        y = np.log([y_of(r) for r in rows])
+        return float(np.polyfit(x, y, 1)[0]) if np.ptp(x) > 0 else None
+
+    spans = [r for r in report["rows"] if r["workload"] == "spans"]
+    mesh = [r for r in report["rows"] if r["workload"] == "mesh"]
+    step = lambda r: r["full_run_dynamics_s"] / r["steps_full_run"]
+    return dict(full_run_vs_spans=fit(spans, lambda r: r["spans"], lambda r: r["full_run_dynamics_s"]),
+                full_run_vs_element=fit(mesh, lambda r: r["element_length_m"], lambda r: r["full_run_dynamics_s"]),
+                step_vs_nodes=fit(spans + mesh, lambda r: r["nodes"], step))
 
 
 def to_markdown(report: dict) -> str:
@@ -272,6 +296,10 @@ def to_markdown(report: dict) -> str:
     if full:
         ph = full[0]["phases_s"]
         lines += ["", "full run phases [s]: " + ", ".join(f"{k[:-2]} {v:.3f}" for k, v in ph.items())]
+    g = report.get("growth") or growth_exponents(report)
+    expected = dict(full_run_vs_spans=2, full_run_vs_element=-2, step_vs_nodes=1)
+    lines += ["", "cost growth (fitted exponent, expected): " + ", ".join(
+        f"{k} {v:.2f} ({expected[k]})" for k, v in g.items() if v is not None)]
     return "\n".join(lines)
 
 

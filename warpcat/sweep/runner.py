@@ -407,7 +407,7 @@ def run_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = None,
         t0 = time.perf_counter()
         V = len(members)
         try:
-            batch = Batch([systems[v] for v in members], device)
+            batch = Batch([systems[v] for v in members], device, layout=spec.execution.layout)
             last = [0]
 
             def engine_progress(done, total, V=V, last=last):

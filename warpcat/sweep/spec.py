@@ -100,7 +100,7 @@ _TABLES = {
     "derived": ("path", "formula"),
     "evaluation": ("window", "lowpass_hz", "filter_order", "criteria", "statistics"),
     "output": ("timeseries", "timeseries_rate_hz", "max_variants", "max_timeseries_mb"),
-    "execution": ("max_batch_size", "max_batch_memory_mb"),
+    "execution": ("max_batch_size", "max_batch_memory_mb", "layout"),
 }
 
 _INDEXED = re.compile(r"^(?P<path>[A-Za-z0-9_]+(?:\.[A-Za-z0-9_]+)*)(?:\[(?P<index>\d+)\])?$")
@@ -188,6 +188,7 @@ class OutputSettings:
 class ExecutionSettings:
     max_batch_size: Optional[int] = None
     max_batch_memory_mb: Optional[float] = None
+    layout: Optional[str] = None  # the engine's kernel layout (warpcat.engine.LAYOUTS); None: its default
 
 
 @dataclass(frozen=True)
@@ -832,7 +833,14 @@ def _parse_execution(x: dict, src: str) -> ExecutionSettings:
     size = _integer(x["max_batch_size"], src, "execution.max_batch_size", minimum=1) if "max_batch_size" in x else None
     mem = (_number(x["max_batch_memory_mb"], src, "execution.max_batch_memory_mb", positive=True)
            if "max_batch_memory_mb" in x else None)
-    return ExecutionSettings(max_batch_size=size, max_batch_memory_mb=mem)
+    layout = None
+    if "layout" in x:
+        from warpcat.engine import LAYOUTS
+
+        layout = _string(x["layout"], src, "execution.layout")
+        if layout not in LAYOUTS:
+            raise InputError(src, "execution.layout", layout, f"one of {', '.join(LAYOUTS)}")
+    return ExecutionSettings(max_batch_size=size, max_batch_memory_mb=mem, layout=layout)
 
 
 _DURATION_PATHS = ("scenario.speed_kmh", "catenary.spans", "catenary.span_length_m", "scenario.pantographs",
