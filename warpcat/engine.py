@@ -46,6 +46,17 @@ def cpu_threads() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def block_dim() -> int:
+    """Threads per block of the block layout: $WARPCAT_BLOCK_DIM, else :data:`BLOCK_DIM`."""
+    env = os.environ.get("WARPCAT_BLOCK_DIM")
+    if not env:
+        return BLOCK_DIM
+    n = int(env) if env.isdigit() else 0
+    if n < 32 or n > 1024 or n % 32:
+        raise InputError("<environment>", "WARPCAT_BLOCK_DIM", env, "a multiple of 32 from 32 to 1024")
+    return n
+
+
 def _init_warp():
     # no start-up banner or module-load lines on stdout (Warp >= 1.19: log_level; older: quiet)
     if hasattr(wp, "LOG_WARNING"):
@@ -237,7 +248,7 @@ class Batch:
             raise InputError("<api>", "layout", "block",
                              f"a line whose state fits one block's shared memory ({need} B needed for "
                              f"{n_nodes} nodes in {precision}, {have} B on {self.device}); use layout \"gather\"")
-        self.block_dim = BLOCK_DIM
+        self.block_dim = block_dim()
         self.k_block = make_block_kernel(n_nodes, self.n_panto, precision, self.block_dim)
         topo = gather_topology(self.systems[0].topo, n_nodes)
         self.gtopo = {k: wp.array(v, dtype=int, device=self.device) for k, v in topo.items()}
@@ -374,7 +385,7 @@ SOLVERS = ("explicit", "newmark")
 # one thread per variant (CPU) / the same with SIMD along the wires (CPU) / one thread per variant
 # and node (GPU) / one thread block per variant (GPU)
 LAYOUTS = ("variant", "chain", "gather", "block")
-BLOCK_DIM = int(os.environ.get("WARPCAT_BLOCK_DIM", "256"))  # threads per block of the block layout
+BLOCK_DIM = 256  # threads per block of the block layout (more asks for spilled registers)
 
 
 def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device: str = "cpu",
