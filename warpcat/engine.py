@@ -7,6 +7,7 @@ and a :class:`warpcat.result.Result`.
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -44,6 +45,24 @@ def cpu_threads() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:
         return max(1, os.cpu_count() or 1)
+
+
+CACHE_LINE_BYTES = 64
+
+
+def own_cache_lines(shape: tuple, dtype, device: str):
+    """Zeros of ``shape`` whose last axis is padded to whole cache lines (a strided view).
+
+    The small per-variant state written every step (the pantographs' stages and sums, the
+    droppers' slack flags) would otherwise put two variants in one cache line; CPU threads
+    advancing neighbouring variants then invalidate each other's line every step (false sharing:
+    2 threads ran 1.4-1.7x one thread instead of 2x)."""
+    item = wp.types.type_size_in_bytes(dtype)
+    per_line = CACHE_LINE_BYTES // math.gcd(CACHE_LINE_BYTES, item)  # elements in whole cache lines
+    padded = tuple(shape[:-1]) + (-(-max(shape[-1], 1) // per_line) * per_line,)
+    full = wp.zeros(padded, dtype=dtype, device=device)
+    index = tuple(slice(None) for _ in shape[:-1]) + (slice(0, shape[-1]),)
+    return full[index]
 
 
 def block_dim() -> int:
@@ -183,10 +202,11 @@ class Batch:
         P, S, N = self.n_panto, self.n_stage, len(s0.topo["support_node"])
         nd = len(s0.topo["dropper_bar"])
         zeros = lambda shape, dtype=None: wp.zeros(shape, dtype=dtype or self.scalar, device=device)
+        rows = lambda shape, dtype=None: own_cache_lines(shape, dtype or self.scalar, device)
         self.state = dict(
             u=zeros((V, n), self.vec3), vel=zeros((V, n), self.vec3), force=zeros((V, n), self.vec3),
-            py=zeros((V, P, S)), pv=zeros((V, P, S)), p_elem=zeros((V, P), int),
-            acc_f=zeros((V, P)), acc_loss=zeros((V, P)), slack_prev=zeros((V, nd), int),
+            py=rows((V, P, S)), pv=rows((V, P, S)), p_elem=rows((V, P), int),
+            acc_f=rows((V, P)), acc_loss=rows((V, P)), slack_prev=rows((V, nd), int),
             status=zeros(V, int), fail_step=zeros(V, int),
             fail_node=wp.full(V, 2 ** 31 - 1, dtype=int, device=device),
         )
@@ -194,7 +214,7 @@ class Batch:
         self.records = dict(
             rec_force=zeros((V, P, ns)), rec_loss=zeros((V, P, ns)), rec_head_z=zeros((V, P, ns)),
             rec_stage=zeros((V, P, S, ns)), rec_uplift=zeros((V, N, ns)), rec_slack=zeros((V, ns), int),
-            slack_time=zeros((V, nd)), slack_events=zeros((V, nd), int),
+            slack_time=rows((V, nd)), slack_events=rows((V, nd), int),
         )
         if self.layout == "gather":
             self._init_gather(n)
@@ -345,7 +365,7 @@ class Batch:
         ]
         wp.launch(self.kernel, dim=count, inputs=inputs, device=self.device)
 
-    def _advance_all(self, step0: int, n_steps: int, threads: int):
+    def _advance_all(self, step0: int, n_steps: int, threads: int, pool: Optional[ThreadPoolExecutor] = None):
         """All variants; on the CPU split into ``threads`` ranges launched from Python threads.
 
         A Warp CPU launch runs one thread per variant in sequence, inside a ctypes call that
@@ -357,27 +377,33 @@ class Batch:
             self.advance(step0, n_steps)
             return
         bounds = np.linspace(0, V, threads + 1).round().astype(int)
-        with ThreadPoolExecutor(max_workers=threads) as pool:
+        own = pool is None
+        pool = ThreadPoolExecutor(max_workers=threads) if own else pool
+        try:
             futures = [pool.submit(self.advance, step0, n_steps, int(a), int(b - a))
                        for a, b in zip(bounds[:-1], bounds[1:])]
             for f in futures:
                 f.result()
+        finally:
+            if own:
+                pool.shutdown()
 
     def run(self, chunk_steps: int = 4000, progress: Optional[Callable[[int, int], None]] = None,
             threads: Optional[int] = None):
         """Advance the batch to its end in chunks; ``progress(done, total)`` after each chunk.
 
         threads: CPU threads (default: the usable cores, at most one per variant); ignored on GPUs."""
-        threads = cpu_threads() if threads is None else threads
+        threads = max(1, min(cpu_threads() if threads is None else threads, len(self.systems)))
         done = 0
         chunk_steps += chunk_steps % 2  # the node layout advances in pairs of steps
-        while done < self.n_steps:
-            n = min(chunk_steps, self.n_steps - done)
-            self._advance_all(done, n, threads)
-            done += n
-            if progress is not None:
-                wp.synchronize_device(self.device)
-                progress(done, self.n_steps)
+        with ThreadPoolExecutor(max_workers=threads) as pool:  # one pool for all chunks
+            while done < self.n_steps:
+                n = min(chunk_steps, self.n_steps - done)
+                self._advance_all(done, n, threads, pool)
+                done += n
+                if progress is not None:
+                    wp.synchronize_device(self.device)
+                    progress(done, self.n_steps)
         wp.synchronize_device(self.device)
 
 

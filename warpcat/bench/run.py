@@ -238,8 +238,9 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
 
         n_thr = cpu_threads()
         v = max(batches[-1], 2 * n_thr)
-        add(measure_steps("cpu cores", base, v, steps, device, threads=1))
-        add(measure_steps("cpu cores", base, v, steps, device, threads=n_thr))
+        # 4x the steps: the per-launch cost (argument packing, thread hand-off) is then below 1 %
+        add(measure_steps("cpu cores", base, v, 4 * steps, device, threads=1))
+        add(measure_steps("cpu cores", base, v, 4 * steps, device, threads=n_thr))
     for n in spans:
         add(measure_steps("spans", {**base, "catenary.spans": n}, 1, steps, device))
     for h in meshes:

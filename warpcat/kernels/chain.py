@@ -710,8 +710,11 @@ class ChainStepper:
             S=wp.array(ptr=base, dtype=self.k.scalar, shape=(V, N_FIELDS, n_pos), device=dev),
         )
         zeros = lambda shape, dtype=None: wp.zeros(shape, dtype=dtype or batch.scalar, device=dev)
-        self.work = dict(xfb=zeros((V, max(1, len(ct["xb_bar"]))), batch.vec3), c_na=zeros((V, P), int),
-                         c_nb=zeros((V, P), int), c_xi=zeros((V, P)), c_f=zeros((V, P)))
+        from warpcat.engine import own_cache_lines  # a variant's contact scratch in its own cache line
+
+        rows = lambda shape, dtype=None: own_cache_lines(shape, dtype or batch.scalar, dev)
+        self.work = dict(xfb=rows((V, max(1, len(ct["xb_bar"]))), batch.vec3), c_na=rows((V, P), int),
+                         c_nb=rows((V, P), int), c_xi=rows((V, P)), c_f=rows((V, P)))
 
     def inputs(self, step0: int, n_steps: int, v0: int = 0) -> list:
         b = self.batch
