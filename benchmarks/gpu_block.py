@@ -26,7 +26,7 @@ ap = argparse.ArgumentParser()
 ap.add_argument("--out", default=".")
 ap.add_argument("--steps", type=int, default=400)
 ap.add_argument("--batches", default="132,264,528,1056,4224")
-ap.add_argument("--block-dims", default="256,512,1024")
+ap.add_argument("--block-dims", default="256,512,1024")  # the first one first: the default
 ap.add_argument("--gather-batch", type=int, default=4096)
 ap.add_argument("--skip-full", action="store_true")
 args = ap.parse_args()
@@ -37,6 +37,14 @@ print("device:", device.name, "SMs", device.sm_count, "max shared/block", device
       "warp", wp.config.version, flush=True)
 rows = [dict(check="device", name=device.name, sm_count=device.sm_count,
              max_shared_memory_per_block=device.max_shared_memory_per_block, warp=wp.config.version)]
+os.makedirs(args.out, exist_ok=True)
+
+
+def save():
+    """Rewrite the JSON after every measurement: a run cut short keeps what it measured."""
+    with open(f"{args.out}/gpu_block.json.tmp", "w") as f:
+        json.dump(rows, f, indent=1, default=str)
+    os.replace(f"{args.out}/gpu_block.json.tmp", f"{args.out}/gpu_block.json")
 
 
 @wp.kernel
@@ -94,6 +102,7 @@ def ceilings():
 copy_bw, fp32 = ceilings()
 print(f"ceilings: copy bandwidth {copy_bw / 1e12:.2f} TB/s, FP32 FMA rate {fp32 / 1e12:.1f} TFLOP/s", flush=True)
 rows.append(dict(check="ceilings", copy_bytes_per_s=copy_bw, fp32_flop_per_s=fp32))
+save()
 
 # 1. agreement: CPU variant-loop kernel against the CUDA block layout (float32), two variants
 case = small_benchmark()
@@ -112,7 +121,15 @@ for bd in [int(x) for x in args.block_dims.split(",")]:
           flush=True)
     rows.append(dict(check="agreement", block_dim=bd, max_diff_N=float(d.max()), rms_diff_N=float(np.sqrt((d**2).mean())),
                      uplift_max_diff_m=float(du)))
+    save()
 
+if args.gather_batch:
+    for share in (True, False):
+        m = measure_steps("batch", {}, args.gather_batch, args.steps, dev, layout="gather", share_lines=share)
+        print(f"gather V={args.gather_batch} {'one line ' if share else 'own lines'}: {m.runs_per_s:8.2f} runs/s, "
+              f"{m.node_steps_per_s:.3e} node-steps/s", flush=True)
+        rows.append(dict(check="batch", block_dim=0, share_lines=share, **m.__dict__))
+        save()
 # 2. throughput against batch size and block size (full benchmark-55m line); "one line": the
 # variants share the line's arrays (a speed sweep), "own lines": one copy per variant (all differ)
 best = None
@@ -126,20 +143,13 @@ for bd in [int(x) for x in args.block_dims.split(",")]:
                   f"{m.node_steps_per_s:.3e} node-steps/s, device mem {m.device_mib:.0f} MiB, "
                   f"wall {time.perf_counter() - t:.1f} s", flush=True)
             rows.append(dict(check="batch", block_dim=bd, share_lines=share, **m.__dict__))
+            save()
             if share and (best is None or m.runs_per_s > best[1]):
                 best = (bd, m.runs_per_s)
 print("best:", best, flush=True)
-if args.gather_batch:
-    for share in (True, False):
-        m = measure_steps("batch", {}, args.gather_batch, args.steps, dev, layout="gather", share_lines=share)
-        print(f"gather V={args.gather_batch} {'one line ' if share else 'own lines'}: {m.runs_per_s:8.2f} runs/s, "
-              f"{m.node_steps_per_s:.3e} node-steps/s", flush=True)
-        rows.append(dict(check="batch", block_dim=0, share_lines=share, **m.__dict__))
 if not args.skip_full:
     eng.BLOCK_DIM = best[0]
     m = measure_full({}, dev, layout="block")
     print(f"full run, block layout: dynamics {m.dynamics_s:.2f} s, phases {m.phases_s}", flush=True)
     rows.append(dict(check="full", block_dim=best[0], **m.__dict__))
-os.makedirs(args.out, exist_ok=True)
-with open(f"{args.out}/gpu_block.json", "w") as f:
-    json.dump(rows, f, indent=1, default=str)
+save()
