@@ -18,8 +18,9 @@ whole chunk of steps:
 Only the model's per-variant constants are read from global memory (L2-resident for a speed
 sweep, whose variants share one line). The shared state costs 2 x 6 x 4 B per node: 211 kB for the
 4402 nodes of ``benchmark-55m`` at 0.25 m, within the 227 kB an H100/H200 block may opt in to.
-Longer lines, finer meshes or float64 do not fit; :func:`block_fits` says so and the engine then
-uses the node layout.
+Longer lines, finer meshes or float64 do not fit; :func:`block_fits` says so, and a Batch asked for
+the block layout then refuses with an InputError that names the node layout instead. The block
+size is fixed at compile time with the kernel's launch bound (256 threads by default).
 """
 
 import functools
