@@ -1,6 +1,4 @@
 """Statics: the closed-form cable calculation, the FE equilibrium against it, wire sag."""
-import math
-
 import numpy as np
 import pytest
 
@@ -77,3 +75,21 @@ def test_statics_are_solved_once_per_line():
     assert a.statics is b.statics
     assert c.statics is not a.statics
     assert c.statics.tension_N.max() < a.statics.tension_N.max() - 1000.0  # 20 kN instead of 22 kN
+
+
+def test_line_arrays_are_shared_read_only_by_the_variants_of_a_line():
+    """The line part of a system (bars, bending, masses, static loads, topology) is built once per
+    line and shared, read-only; it equals a build from a fresh statics object."""
+    from tests.conftest import small_benchmark
+    from warpcat.model.statics import solve_statics
+    from warpcat.model.system import build_system
+
+    case = small_benchmark()
+    a = build_system(case)
+    b = build_system(case.with_overrides({"scenario.speed_kmh": 250.0}))
+    assert a.arrays["bar_T0"] is b.arrays["bar_T0"] and a.topo is b.topo
+    assert not a.arrays["f_static"].flags.writeable
+    fresh = build_system(case, statics=solve_statics(case))  # another Statics object: rebuilt
+    assert fresh.arrays["bar_T0"] is not a.arrays["bar_T0"]
+    for k in ("bar_dX", "bar_T0", "bend_abc", "f_static", "inv_mass"):
+        assert np.array_equal(fresh.arrays[k], a.arrays[k]), k

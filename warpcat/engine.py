@@ -179,12 +179,15 @@ class Batch:
         self.model = {}
         # the distinct lines of the batch, and each variant's line
         # (share_lines=False: one copy per variant, as a batch of all-different lines would have)
+        # (systems built from one cached line share its array objects: hashed once per such group)
         keys: dict = {}
         by_id: dict = {}
-        for i, s in enumerate(self.systems):
-            if id(s) not in by_id:
-                by_id[id(s)] = _line_key(s) if share_lines else i
-        line_of = np.array([keys.setdefault(by_id[id(s)] if share_lines else i, len(keys))
+        ident = lambda s: tuple(id(s.arrays[k]) for k in _LINE)
+        if share_lines:
+            for s in self.systems:
+                if ident(s) not in by_id:
+                    by_id[ident(s)] = _line_key(s)
+        line_of = np.array([keys.setdefault(by_id[ident(s)] if share_lines else i, len(keys))
                             for i, s in enumerate(self.systems)], np.int32)
         first = [int(np.argmax(line_of == k)) for k in range(len(keys))]
         self.n_lines = len(keys)

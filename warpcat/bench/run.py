@@ -90,8 +90,6 @@ def _variants(case, n: int):
 
 def measure_full(overrides: dict, device: str, layout: Optional[str] = None) -> Measurement:
     """One complete run with the phases timed (compile, statics, dynamics, evaluation, output)."""
-    import warp as wp
-
     import warpcat
     from warpcat.engine import Batch, _init_warp
     from warpcat.model.system import build_system

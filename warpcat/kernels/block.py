@@ -54,6 +54,7 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", bl
     fn = make_funcs(precision)
     scalar, vec3, bar_force = fn.scalar, fn.vec3, fn.bar_force
     contact_locate, pantograph_advance = fn.contact_locate, fn.pantograph_advance
+    record_pantographs = fn.record_pantographs
     vec4 = wp.types.vector(4, scalar)
     vec6 = wp.types.vector(6, scalar)
     N = int(n_nodes)
@@ -211,19 +212,9 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", bl
             # head height is not finite stops the variant
             if record:  # the same for every lane: the barrier below is reached by all
                 if lane == 0 and smp < rec_force.shape[2]:
-                    inv_n = one / scalar(steps_per_sample)
-                    for p in range(NP):
-                        rec_force[v, p, smp] = acc_f[v, p] * inv_n
-                        rec_loss[v, p, smp] = acc_loss[v, p] * inv_n
-                        rec_head_z[v, p, smp] = head_z0[v] + py[v, p, 0]
-                        if not wp.isfinite(acc_f[v, p]) or not wp.isfinite(py[v, p, 0]):
-                            bad = 1
-                            fail_node[v] = -1 - p  # pantograph p
-                        acc_f[v, p] = zero
-                        acc_loss[v, p] = zero
-                        for s in range(n_stage):
-                            rec_stage[v, p, s, smp] = py[v, p, s]
-                    if bad != 0:
+                    if record_pantographs(v, smp, steps_per_sample, NP, n_stage, head_z0, acc_f, acc_loss, py,
+                                          rec_force, rec_loss, rec_head_z, rec_stage, fail_node) == 0:
+                        bad = 1
                         fail_step[v] = step
                 wp.tile_scatter_masked(stop, 0, 1, bad != 0)
                 if wp.tile_extract(stop, 0) != 0:

@@ -228,7 +228,7 @@ def make_chain_kernels(precision: str = "float32", width: int = 0):
     The pantographs use ``make_funcs(precision).contact_locate`` and ``pantograph_advance`` (the two
     halves of ``pantograph_contact``) with the contact wire's displacement read from the lanes."""
     fn = make_funcs(precision)
-    scalar, vec3, bar_force = fn.scalar, fn.vec3, fn.bar_force
+    scalar, vec3, bar_force, record_pantographs = fn.scalar, fn.vec3, fn.bar_force, fn.record_pantographs
     W = int(width) or DEFAULT_WIDTH[precision]
     vecw = wp.types.vector(W, scalar)
     Dq = wp.array3d(dtype=vecw)      # D[v, field, block]: W positions
@@ -596,19 +596,8 @@ def make_chain_kernels(precision: str = "float32", width: int = 0):
             if (step + 1) % steps_per_sample == 0:
                 smp = (step + 1) // steps_per_sample - 1
                 if smp < rec_force.shape[2]:
-                    inv_n = one / scalar(steps_per_sample)
-                    ok = int(1)
-                    for p in range(n_panto):
-                        rec_force[v, p, smp] = acc_f[v, p] * inv_n
-                        rec_loss[v, p, smp] = acc_loss[v, p] * inv_n
-                        rec_head_z[v, p, smp] = head_z0[v] + py[v, p, 0]
-                        if not wp.isfinite(acc_f[v, p]) or not wp.isfinite(py[v, p, 0]):
-                            ok = 0
-                            fail_node[v] = -1 - p  # pantograph p
-                        acc_f[v, p] = zero
-                        acc_loss[v, p] = zero
-                        for s in range(n_stage):
-                            rec_stage[v, p, s, smp] = py[v, p, s]
+                    ok = record_pantographs(v, smp, steps_per_sample, n_panto, n_stage, head_z0, acc_f, acc_loss,
+                                            py, rec_force, rec_loss, rec_head_z, rec_stage, fail_node)
                     for s in range(support_node.shape[0]):
                         rec_uplift[v, s, smp] = S[v, fud + 2, node_pos[support_node[s]]]
                     rec_slack[v, smp] = n_slack
@@ -709,8 +698,7 @@ class ChainStepper:
             Dp1=wp.array(ptr=base + it, dtype=vecw, shape=(V, N_FIELDS, n_blk), device=dev),
             S=wp.array(ptr=base, dtype=self.k.scalar, shape=(V, N_FIELDS, n_pos), device=dev),
         )
-        zeros = lambda shape, dtype=None: wp.zeros(shape, dtype=dtype or batch.scalar, device=dev)
-        from warpcat.engine import own_cache_lines  # a variant's contact scratch in its own cache line
+        from warpcat.engine import own_cache_lines  # each variant's scratch in its own cache lines
 
         rows = lambda shape, dtype=None: own_cache_lines(shape, dtype or batch.scalar, dev)
         self.work = dict(xfb=rows((V, max(1, len(ct["xb_bar"]))), batch.vec3), c_na=rows((V, P), int),

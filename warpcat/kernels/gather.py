@@ -56,6 +56,7 @@ def gather_topology(topo: dict, n_nodes: int) -> dict:
 def make_gather_kernels(precision: str = "float32"):
     fn = make_funcs(precision)
     scalar, vec3, bar_force, pantograph_contact = fn.scalar, fn.vec3, fn.bar_force, fn.pantograph_contact
+    record_pantographs = fn.record_pantographs
 
     @wp.kernel(enable_backward=False, module="unique")
     def pantograph_step(
@@ -98,19 +99,10 @@ def make_gather_kernels(precision: str = "float32"):
         if (step + 1) % steps_per_sample == 0:
             smp = (step + 1) // steps_per_sample - 1
             if smp < rec_force.shape[2]:
-                inv_n = one / scalar(steps_per_sample)
-                for p in range(n_panto):
-                    rec_force[v, p, smp] = acc_f[v, p] * inv_n
-                    rec_loss[v, p, smp] = acc_loss[v, p] * inv_n
-                    rec_head_z[v, p, smp] = head_z0[v] + py[v, p, 0]
-                    if not wp.isfinite(acc_f[v, p]) or not wp.isfinite(py[v, p, 0]):
-                        status[v] = 1
-                        fail_step[v] = step
-                        fail_node[v] = -1 - p  # pantograph p
-                    acc_f[v, p] = zero
-                    acc_loss[v, p] = zero
-                    for s in range(n_stage):
-                        rec_stage[v, p, s, smp] = py[v, p, s]
+                if record_pantographs(v, smp, steps_per_sample, n_panto, n_stage, head_z0, acc_f, acc_loss, py,
+                                      rec_force, rec_loss, rec_head_z, rec_stage, fail_node) == 0:
+                    status[v] = 1
+                    fail_step[v] = step
         step_ctr[v] = step + 1
 
     @wp.kernel(enable_backward=False, module="unique")

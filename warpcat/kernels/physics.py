@@ -116,6 +116,31 @@ def make_funcs(precision: str = "float32"):
         return fc
 
     @wp.func
+    def record_pantographs(
+        v: int, smp: int, steps_per_sample: int, n_panto: int, n_stage: int, head_z0: wp.array(dtype=scalar),
+        acc_f: wp.array2d(dtype=scalar), acc_loss: wp.array2d(dtype=scalar), py: wp.array3d(dtype=scalar),
+        rec_force: wp.array3d(dtype=scalar), rec_loss: wp.array3d(dtype=scalar),
+        rec_head_z: wp.array3d(dtype=scalar), rec_stage: wp.array4d(dtype=scalar), fail_node: wp.array(dtype=int),
+    ):
+        """Sample smp of every pantograph: the mean contact force [N] and loss-of-contact share over
+        the last steps_per_sample steps (the sums are reset), the head height [m] and the stages [m].
+        Returns 0, with fail_node = -1 - p, when pantograph p's force or head is not finite, else 1."""
+        inv_n = scalar(1.0) / scalar(steps_per_sample)
+        ok = int(1)
+        for p in range(n_panto):
+            rec_force[v, p, smp] = acc_f[v, p] * inv_n
+            rec_loss[v, p, smp] = acc_loss[v, p] * inv_n
+            rec_head_z[v, p, smp] = head_z0[v] + py[v, p, 0]
+            if not wp.isfinite(acc_f[v, p]) or not wp.isfinite(py[v, p, 0]):
+                ok = 0
+                fail_node[v] = -1 - p  # pantograph p
+            acc_f[v, p] = scalar(0.0)
+            acc_loss[v, p] = scalar(0.0)
+            for s in range(n_stage):
+                rec_stage[v, p, s, smp] = py[v, p, s]
+        return ok
+
+    @wp.func
     def pantograph_contact(
         v: int, p: int, t: scalar, dt: scalar, n_stage: int,
         cw_node: wp.array(dtype=int), cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
@@ -141,7 +166,8 @@ def make_funcs(precision: str = "float32"):
         return fc, na, nb, xi
 
     return SimpleNamespace(scalar=scalar, vec3=vec3, bar_force=bar_force, pantograph_contact=pantograph_contact,
-                           contact_locate=contact_locate, pantograph_advance=pantograph_advance)
+                           contact_locate=contact_locate, pantograph_advance=pantograph_advance,
+                           record_pantographs=record_pantographs)
 
 
 @functools.lru_cache(maxsize=None)
@@ -149,6 +175,7 @@ def make_kernels(precision: str = "float32"):
     """The variant-loop kernel for state of ``precision`` ("float32" or "float64"); compiled once."""
     fn = make_funcs(precision)
     scalar, vec3, bar_force, pantograph_contact = fn.scalar, fn.vec3, fn.bar_force, fn.pantograph_contact
+    record_pantographs = fn.record_pantographs
 
     @wp.kernel(enable_backward=False, module="unique")
     def advance(
@@ -261,19 +288,8 @@ def make_kernels(precision: str = "float32"):
             if (step + 1) % steps_per_sample == 0:
                 smp = (step + 1) // steps_per_sample - 1
                 if smp < rec_force.shape[2]:
-                    inv_n = one / scalar(steps_per_sample)
-                    ok = int(1)
-                    for p in range(n_panto):
-                        rec_force[v, p, smp] = acc_f[v, p] * inv_n
-                        rec_loss[v, p, smp] = acc_loss[v, p] * inv_n
-                        rec_head_z[v, p, smp] = head_z0[v] + py[v, p, 0]
-                        if not wp.isfinite(acc_f[v, p]) or not wp.isfinite(py[v, p, 0]):
-                            ok = 0
-                            fail_node[v] = -1 - p  # pantograph p
-                        acc_f[v, p] = zero
-                        acc_loss[v, p] = zero
-                        for s in range(n_stage):
-                            rec_stage[v, p, s, smp] = py[v, p, s]
+                    ok = record_pantographs(v, smp, steps_per_sample, n_panto, n_stage, head_z0, acc_f, acc_loss,
+                                            py, rec_force, rec_loss, rec_head_z, rec_stage, fail_node)
                     for s in range(support_node.shape[0]):
                         rec_uplift[v, s, smp] = u[v, support_node[s]][2]
                     rec_slack[v, smp] = n_slack

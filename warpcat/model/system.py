@@ -131,10 +131,17 @@ def line_statics(case: Case) -> Statics:
     return _statics_of(repr(case.catenary), case.catenary, float(case.scenario.element_length_m))
 
 
-def build_system(case: Case, statics: Statics | None = None) -> System:
-    """Engine arrays of one variant (float64, SI). Raises InputError for a too large time step."""
-    sc = case.scenario
-    st = statics if statics is not None else line_statics(case)
+_LINE_PARTS: dict = {}  # (catenary repr, element length) -> (statics, line arrays, topology)
+
+
+def _line_part(st: Statics, case: Case) -> tuple[dict, dict]:
+    """The arrays and the topology of a system that depend on the line alone (its statics and its
+    catenary), computed once per line: the variants of a speed or pantograph sweep share them (read
+    only; a process-wide cache of the last 32 lines, checked against the Statics object itself)."""
+    key = (repr(case.catenary), float(case.scenario.element_length_m))
+    hit = _LINE_PARTS.get(key)
+    if hit is not None and hit[0] is st:
+        return hit[1], hit[2]
     mesh = st.mesh
     bars = st.bars
     X = st.X_m
@@ -167,13 +174,6 @@ def build_system(case: Case, statics: Statics | None = None) -> System:
 
     inv_mass = np.where(st.fixed_dynamic, 0.0, 1.0 / st.mass_kg[:, None])
     cw = mesh.contact_nodes
-    pan = case.pantograph
-    uplift = pan.uplift_force_N(sc.speed_kmh)
-    kc = sc.contact_stiffness_N_per_m
-    line_x0, line_x1 = float(X[cw[0], 0]), float(X[cw[-1], 0])
-    # the head starts on the line's first contact-wire node, in static contact (penetration F/kc)
-    head_z0 = float(X[cw[0], 2]) + uplift / kc
-
     topo = dict(
         bar_i=bars.i.astype(np.int32), bar_j=bars.j.astype(np.int32),
         bar_tonly=bars.tension_only.astype(np.int32), bar_kind=bars.kind,
@@ -183,13 +183,40 @@ def build_system(case: Case, statics: Statics | None = None) -> System:
         dropper_bar=np.nonzero(bars.kind == BAR_DROPPER)[0].astype(np.int32),
     )
     topo["bar_dropper"] = dropper_index_of_bars(topo["dropper_bar"], len(bars.i))
-    fr = pan.friction_N or (0.0,) * pan.stages
-    arrays = dict(
+    line = dict(
         bar_dX=dX, bar_L=L, bar_T0=T0, bar_k=bars.k_N_per_m, bar_ct=ct, bar_ca=ca,
         bend_abc=abc, bend_EIw=EIw, spring_k=spring_k, spring_c=beta * spring_k,
-        inv_mass=inv_mass, mass=st.mass_kg, f_static=f_static,
-        cw_x=X[cw, 0], cw_z=X[cw, 2],
-        alpha=case.catenary.damping.rayleigh_alpha_per_s, beta=beta,
+        inv_mass=inv_mass, mass=st.mass_kg, f_static=f_static, cw_x=X[cw, 0], cw_z=X[cw, 2],
+    )
+    for a in list(line.values()) + list(topo.values()):
+        a.flags.writeable = False  # shared by the variants of the line
+    if len(_LINE_PARTS) >= 32:
+        _LINE_PARTS.pop(next(iter(_LINE_PARTS)))
+    _LINE_PARTS[key] = (st, line, topo)
+    return line, topo
+
+
+def build_system(case: Case, statics: Statics | None = None) -> System:
+    """Engine arrays of one variant (float64, SI). Raises InputError for a too large time step."""
+    sc = case.scenario
+    st = statics if statics is not None else line_statics(case)
+    mesh = st.mesh
+    X = st.X_m
+    line, topo = _line_part(st, case)
+    spring_node = topo["spring_node"]
+    bi = topo["bend_i"]
+    cw = mesh.contact_nodes
+    pan = case.pantograph
+    uplift = pan.uplift_force_N(sc.speed_kmh)
+    kc = sc.contact_stiffness_N_per_m
+    line_x0, line_x1 = float(X[cw[0], 0]), float(X[cw[-1], 0])
+    # the head starts on the line's first contact-wire node, in static contact (penetration F/kc)
+    head_z0 = float(X[cw[0], 2]) + uplift / kc
+
+    fr = pan.friction_N or (0.0,) * pan.stages
+    arrays = dict(
+        line,
+        alpha=case.catenary.damping.rayleigh_alpha_per_s, beta=case.catenary.damping.rayleigh_beta_s,
         speed=sc.speed_kmh * KMH, spacing=sc.pantograph_spacing_m, kc=kc, head_z0=head_z0,
         line_x0=line_x0, line_x1=line_x1,
         p_mass=np.asarray(pan.masses_kg, float), p_k=np.asarray(pan.stiffness_N_per_m, float),
