@@ -54,7 +54,7 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", bl
     fn = make_funcs(precision)
     scalar, vec3, bar_force = fn.scalar, fn.vec3, fn.bar_force
     contact_locate, pantograph_advance = fn.contact_locate, fn.pantograph_advance
-    record_pantographs = fn.record_pantographs
+    record_pantographs, dropper_slack = fn.record_pantographs, fn.dropper_slack
     vec4 = wp.types.vector(4, scalar)
     vec6 = wp.types.vector(6, scalar)
     N = int(n_nodes)
@@ -159,15 +159,9 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", bl
                             f = f + fb
                             d = bar_dropper[b]
                             if d >= 0:  # the dropper's first node keeps its bookkeeping
-                                slack = int(0)
-                                if T <= zero:
-                                    slack = 1
-                                    slack_time[v, d] = slack_time[v, d] + dt
+                                if dropper_slack(v, d, T, dt, slack_prev, slack_time, slack_events) == 1:
                                     if record and smp < rec_slack.shape[1]:
                                         wp.atomic_add(rec_slack, v, smp, 1)
-                                if slack == 1 and slack_prev[v, d] == 0:
-                                    slack_events[v, d] = slack_events[v, d] + 1
-                                slack_prev[v, d] = slack
                         else:
                             f = f - fb
                     for r in range(node_bend_ptr[n], node_bend_ptr[n + 1]):

@@ -228,7 +228,8 @@ def make_chain_kernels(precision: str = "float32", width: int = 0):
     The pantographs use ``make_funcs(precision).contact_locate`` and ``pantograph_advance`` (the two
     halves of ``pantograph_contact``) with the contact wire's displacement read from the lanes."""
     fn = make_funcs(precision)
-    scalar, vec3, bar_force, record_pantographs = fn.scalar, fn.vec3, fn.bar_force, fn.record_pantographs
+    scalar, vec3, bar_force = fn.scalar, fn.vec3, fn.bar_force
+    record_pantographs, dropper_slack = fn.record_pantographs, fn.dropper_slack
     W = int(width) or DEFAULT_WIDTH[precision]
     vecw = wp.types.vector(W, scalar)
     Dq = wp.array3d(dtype=vecw)      # D[v, field, block]: W positions
@@ -456,14 +457,7 @@ def make_chain_kernels(precision: str = "float32", width: int = 0):
                 set3(S, v, F_X, pj, -fb)
                 d = bar_dropper[b]
                 if d >= 0:
-                    slack = int(0)
-                    if T <= zero:
-                        slack = 1
-                        n_slack += 1
-                        slack_time[v, d] = slack_time[v, d] + dt
-                    if slack == 1 and slack_prev[v, d] == 0:
-                        slack_events[v, d] = slack_events[v, d] + 1
-                    slack_prev[v, d] = slack
+                    n_slack += dropper_slack(v, d, T, dt, slack_prev, slack_time, slack_events)
             # --- pantographs and penalty contact (from u_n)
             for p in range(n_panto):
                 fc, na, nb, xi = pantograph(v, p, t, dt, n_stage, fu + 2, S, node_pos, cw_node, cw_x, cw_z,

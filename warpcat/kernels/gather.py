@@ -56,7 +56,7 @@ def gather_topology(topo: dict, n_nodes: int) -> dict:
 def make_gather_kernels(precision: str = "float32"):
     fn = make_funcs(precision)
     scalar, vec3, bar_force, pantograph_contact = fn.scalar, fn.vec3, fn.bar_force, fn.pantograph_contact
-    record_pantographs = fn.record_pantographs
+    record_pantographs, dropper_slack = fn.record_pantographs, fn.dropper_slack
 
     @wp.kernel(enable_backward=False, module="unique")
     def pantograph_step(
@@ -155,15 +155,9 @@ def make_gather_kernels(precision: str = "float32"):
                 f = f + fb
                 d = bar_dropper[b]
                 if d >= 0:  # the dropper's first node keeps its bookkeeping
-                    slack = int(0)
-                    if T <= zero:
-                        slack = 1
-                        slack_time[v, d] = slack_time[v, d] + dt
+                    if dropper_slack(v, d, T, dt, slack_prev, slack_time, slack_events) == 1:
                         if record and smp < rec_slack.shape[1]:
                             wp.atomic_add(rec_slack, v, smp, 1)
-                    if slack == 1 and slack_prev[v, d] == 0:
-                        slack_events[v, d] = slack_events[v, d] + 1
-                    slack_prev[v, d] = slack
             else:
                 f = f - fb
         bv = beta[v]

@@ -116,6 +116,22 @@ def make_funcs(precision: str = "float32"):
         return fc
 
     @wp.func
+    def dropper_slack(
+        v: int, d: int, T: scalar, dt: scalar, slack_prev: wp.array2d(dtype=int),
+        slack_time: wp.array2d(dtype=scalar), slack_events: wp.array2d(dtype=int),
+    ):
+        """Bookkeeping of dropper d at tension T [N] in a step of dt [s]: slack time [s], slack
+        events (taut -> slack), the state for the next step. Returns 1 when the dropper is slack."""
+        slack = int(0)
+        if T <= scalar(0.0):
+            slack = 1
+            slack_time[v, d] = slack_time[v, d] + dt
+        if slack == 1 and slack_prev[v, d] == 0:
+            slack_events[v, d] = slack_events[v, d] + 1
+        slack_prev[v, d] = slack
+        return slack
+
+    @wp.func
     def record_pantographs(
         v: int, smp: int, steps_per_sample: int, n_panto: int, n_stage: int, head_z0: wp.array(dtype=scalar),
         acc_f: wp.array2d(dtype=scalar), acc_loss: wp.array2d(dtype=scalar), py: wp.array3d(dtype=scalar),
@@ -167,7 +183,7 @@ def make_funcs(precision: str = "float32"):
 
     return SimpleNamespace(scalar=scalar, vec3=vec3, bar_force=bar_force, pantograph_contact=pantograph_contact,
                            contact_locate=contact_locate, pantograph_advance=pantograph_advance,
-                           record_pantographs=record_pantographs)
+                           record_pantographs=record_pantographs, dropper_slack=dropper_slack)
 
 
 @functools.lru_cache(maxsize=None)
@@ -175,7 +191,7 @@ def make_kernels(precision: str = "float32"):
     """The variant-loop kernel for state of ``precision`` ("float32" or "float64"); compiled once."""
     fn = make_funcs(precision)
     scalar, vec3, bar_force, pantograph_contact = fn.scalar, fn.vec3, fn.bar_force, fn.pantograph_contact
-    record_pantographs = fn.record_pantographs
+    record_pantographs, dropper_slack = fn.record_pantographs, fn.dropper_slack
 
     @wp.kernel(enable_backward=False, module="unique")
     def advance(
@@ -235,14 +251,7 @@ def make_kernels(precision: str = "float32"):
                 force[v, j] = force[v, j] - fb
                 d = bar_dropper[b]
                 if d >= 0:
-                    slack = int(0)
-                    if T <= zero:
-                        slack = 1
-                        n_slack += 1
-                        slack_time[v, d] = slack_time[v, d] + dt
-                    if slack == 1 and slack_prev[v, d] == 0:
-                        slack_events[v, d] = slack_events[v, d] + 1
-                    slack_prev[v, d] = slack
+                    n_slack += dropper_slack(v, d, T, dt, slack_prev, slack_time, slack_events)
             # --- bending of the wires (transverse y, z), linear about the static shape
             for q in range(n_bend):
                 a = bend_abc[lv, q]
