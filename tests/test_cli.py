@@ -1,6 +1,7 @@
 """The command line: exit codes, messages, files."""
 import json
 
+import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
@@ -26,6 +27,11 @@ def test_run_writes_parquet_with_metadata(tmp_path, capsys):
     stats = pd.read_parquet(out / "statistics.parquet")
     assert len(stats) == 1 and 80 < stats["mean_N"].iloc[0] < 160
     assert not list(out.glob(".*.tmp"))  # atomic writes leave no temporaries
+    # --layout picks the kernels, not the result: the variant loop writes the same contact force
+    other = tmp_path / "variant"
+    assert main(["run", "en50318-2002", "--speed", "250", "--element-length", "1.0", "--out", str(other),
+                 "--layout", "variant"]) == 0
+    assert np.array_equal(pd.read_parquet(other / "contact.parquet")["contact_force_N"], df["contact_force_N"])
 
 
 def test_bad_input_exits_2_with_one_message(tmp_path, capsys):

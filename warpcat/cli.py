@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from warpcat.engine import SOLVERS
+from warpcat.engine import LAYOUTS, SOLVERS
 from warpcat.errors import InputError, WarpcatError
 from warpcat.plotting import add_parser as add_plot_parser
 from warpcat.report import add_parser as add_report_parser
@@ -127,7 +127,7 @@ def cmd_run(args) -> int:
         case = case.with_overrides(over)
     speed = args.speed if args.speed is not None else case.scenario.speed_kmh
     t0 = time.perf_counter()
-    res = warpcat.simulate(case, speed, device=args.device, solver=args.solver,
+    res = warpcat.simulate(case, speed, device=args.device, solver=args.solver, layout=args.layout,
                            progress=_progress_printer(f"{case.name} {speed:g} km/h ({args.solver})"))
     wall = time.perf_counter() - t0
     if res.status[0] != 0:
@@ -224,7 +224,7 @@ def _validate_sensitivity(args) -> int:
 def cmd_bench(args) -> int:
     from warpcat.bench.run import run_bench, to_markdown, write_report
 
-    report = run_bench(device=args.device, quick=args.quick, steps=args.steps,
+    report = run_bench(device=args.device, quick=args.quick, steps=args.steps, layout=args.layout,
                        progress=lambda line: print(line, file=sys.stderr, flush=True))
     print(to_markdown(report))
     write_report(report, args.json, args.markdown)
@@ -260,6 +260,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--pantographs", type=int)
     r.add_argument("--solver", choices=SOLVERS, default="explicit",
                    help="explicit (the Warp engine, default) or newmark (implicit reference solver, CPU)")
+    r.add_argument("--layout", choices=LAYOUTS,
+                   help="the engine's kernel layout (default: chain on the CPU, gather on GPUs; docs/engine.md)")
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("verify", help="built-in verification against analytic solutions")
     v.add_argument("--json", help="write the table to this JSON file")
@@ -286,6 +288,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--steps", type=int, help="time steps timed per step-rate workload (default 2000, quick 200)")
     b.add_argument("--json", help="write the report to this JSON file")
     b.add_argument("--markdown", help="write the table to this markdown file")
+    b.add_argument("--layout", choices=LAYOUTS,
+                   help="kernel layout of the full-run and batch workloads (default: the device's, docs/engine.md)")
     b.set_defaults(func=cmd_bench)
     add_plot_parser(sub)
     add_sweep_parser(sub)

@@ -154,7 +154,8 @@ def measure_steps(workload: str, overrides: dict, variants: int, steps: int, dev
     return Measurement(workload, "explicit", device, variants, case.catenary.spans, case.scenario.element_length_m, n,
                        steps, batch.n_steps, dyn, full, True, variants / full, variants * n * steps / dyn,
                        {"statics_s": statics_s}, _peak_host_mib(), _device_mib(device),
-                       note=f"{threads} CPU threads" if wp.get_device(device).is_cpu else f"layout {batch.layout}, {batch.n_lines} line(s)")
+                       note=(f"{threads} CPU threads, " if wp.get_device(device).is_cpu else "")
+                       + f"layout {batch.layout}, {batch.n_lines} line(s)")
 
 
 def measure_numpy(overrides: dict, steps: int) -> Measurement:
@@ -205,8 +206,12 @@ def _git_commit() -> str:
 
 
 def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = None,
-              batches=None, spans=None, meshes=None, baselines: bool = True, progress=print) -> dict:
-    """Every workload on ``device``; returns the report (see :func:`to_markdown`)."""
+              batches=None, spans=None, meshes=None, baselines: bool = True, progress=print,
+              layout: Optional[str] = None) -> dict:
+    """Every workload on ``device``; returns the report (see :func:`to_markdown`).
+
+    layout: the kernel layout of the full run and the batches (None: the device's default); the
+    spans and mesh workloads use the default (the block layout does not fit their longer lines)."""
     import warp as wp
 
     from warpcat.engine import _check_device, _init_warp
@@ -226,11 +231,11 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
             progress(f"{m.workload:12s} {m.solver:8s} V={m.variants:<6d} spans={m.spans:<4d} h={m.element_length_m:<6g} "
                      f"{m.runs_per_s:10.4g} runs/s {m.node_steps_per_s:10.4g} node-steps/s")
 
-    add(measure_full(base, device))
+    add(measure_full(base, device, layout=layout))
     if wp.get_device(device).is_cpu:  # the scalar variant-loop kernel beside the default chain layout
         add(measure_steps("variant loop", base, 1, steps, device, layout="variant"))
     for v in batches:
-        add(measure_steps("batch", base, v, steps, device))
+        add(measure_steps("batch", base, v, steps, device, layout=layout))
     if wp.get_device(device).is_cpu:
         from warpcat.engine import cpu_threads
 
