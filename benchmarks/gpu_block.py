@@ -104,7 +104,8 @@ print(f"ceilings: copy bandwidth {copy_bw / 1e12:.2f} TB/s, FP32 FMA rate {fp32 
 rows.append(dict(check="ceilings", copy_bytes_per_s=copy_bw, fp32_flop_per_s=fp32))
 save()
 
-# 1. agreement: CPU variant-loop kernel against the CUDA block layout (float32), two variants
+# 1. agreement: the CPU (default layout: chain, bit-identical to the variant loop) against the CUDA
+# block layout (float32), two variants
 case = small_benchmark()
 cases = [case, case.with_overrides({"catenary.contact_wire.tension_N": 20000.0})]
 a = warpcat.simulate(cases, 300.0, device="cpu")
