@@ -110,6 +110,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--element-length", type=float, default=None, help="element length [m] (default: the case's)")
     p.add_argument("--batch-size", type=int, default=None,
                    help="execution.max_batch_size (default: the runner's, 1024 on a GPU, 4 on the CPU)")
+    p.add_argument("--layout", choices=("variant", "chain", "gather", "block"), default=None,
+                   help="execution.layout (default: the engine's for the device)")
     p.add_argument("--device-kind", choices=("cuda", "cpu"), default="cuda",
                    help="cuda: one worker per GPU; cpu: single-threaded CPU worker processes")
     p.add_argument("--no-warmup", action="store_true", help="no warm-up run on the workers before timing")
@@ -139,7 +141,8 @@ def _axis(path: str, lo: float, hi: float, count: int, zip_group: str | None = N
     return "\n".join(lines) + "\n"
 
 
-def sweep_text(variants: int, spans: int | None, element_length: float | None, batch_size: int | None) -> str:
+def sweep_text(variants: int, spans: int | None, element_length: float | None, batch_size: int | None,
+               layout: str | None = None) -> str:
     """The generated sweep file: benchmark-55m, speed x contact-wire tension (messenger zipped)."""
     ns, nt = grid_shape(variants)
     out = ["# Written by benchmarks/multi_gpu_sweep.py: the multi-GPU scaling sweep (issue 9).",
@@ -162,8 +165,10 @@ def sweep_text(variants: int, spans: int | None, element_length: float | None, b
     out.append(_axis("catenary.messenger_wire.tension_N", *MW_TENSION_N, nt, "tensions"))
     out += ["[evaluation]", "criteria = true", "", "[output]", "timeseries = false",
             f"max_variants = {max(variants, 100_000)}", ""]
-    if batch_size is not None:
-        out += ["[execution]", f"max_batch_size = {batch_size}", ""]
+    execution = ([f"max_batch_size = {batch_size}"] if batch_size is not None else []) + \
+        ([f'layout = "{layout}"'] if layout is not None else [])
+    if execution:
+        out += ["[execution]", *execution, ""]
     return "\n".join(out)
 
 
@@ -299,24 +304,24 @@ def check_pinning(client, kind: str, n_gpus: int, per_gpu: int) -> dict:
     return dict(sorted(by_name.items()))
 
 
-def _warm_up(case, device: str) -> float:
+def _warm_up(case, device: str, layout: str | None = None) -> float:
     """Runs on a worker: one small simulation, which loads (or compiles) the Warp kernels."""
     import time as _time
 
     import warpcat
 
     t = _time.perf_counter()
-    warpcat.simulate(case, device=device)
+    warpcat.simulate(case, device=device, layout=layout)
     return _time.perf_counter() - t
 
 
-def warm_up(client, case, device: str) -> float:
+def warm_up(client, case, device: str, layout: str | None = None) -> float:
     """The warm-up on one worker first (it fills Warp's kernel cache), then on all the others at once."""
     t = time.perf_counter()
     workers = sorted(_workers(client))
-    client.run(_warm_up, case, device, workers=workers[:1])
+    client.run(_warm_up, case, device, layout, workers=workers[:1])
     if len(workers) > 1:
-        client.run(_warm_up, case, device, workers=workers[1:])
+        client.run(_warm_up, case, device, layout, workers=workers[1:])
     return time.perf_counter() - t
 
 
@@ -424,7 +429,7 @@ def run_config(spec, kind, n_gpus, per_gpu, out_dir: Path, warm_case, args) -> t
                 for w, i in row["pinning"].items()))
         row["warmup_s"] = None
         if warm_case is not None:
-            row["warmup_s"] = round(warm_up(client, warm_case, device), 3)
+            row["warmup_s"] = round(warm_up(client, warm_case, device, spec.execution.layout), 3)
             log(f"{label}: warm-up {row['warmup_s']:.1f} s")
         log(f"{label}: running the sweep into {out_dir}")
         t = time.perf_counter()
@@ -602,7 +607,8 @@ def _main(args, argv) -> int:
         spec_path = Path(args.spec)
     else:
         spec_path = out / "sweep.toml"
-        _write_atomic(spec_path, sweep_text(variants, args.spans, args.element_length, args.batch_size))
+        _write_atomic(spec_path, sweep_text(variants, args.spans, args.element_length, args.batch_size,
+                                                   args.layout))
     try:
         spec = load_sweep(spec_path)
         device = "cuda:0" if kind == "cuda" else "cpu"
