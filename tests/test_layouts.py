@@ -10,8 +10,8 @@ from tests.conftest import small_benchmark
 def test_layouts_equal_variant_layout_bit_for_bit(layout):
     """Same sums in the same order: the records agree exactly on the CPU (float64), with two
     variants of different tension so that per-variant arrays are indexed correctly. (On the CPU
-    the block layout runs one lane per block, so this checks its bookkeeping, not its barriers:
-    tests/test_cuda.py checks it on a GPU.)"""
+    the block layout runs one lane per block here; tests/test_block_kernel.py runs it with
+    multi-lane CPU blocks and tests/test_cuda.py on a GPU.)"""
     case = small_benchmark(**{"scenario.precision": "float64"})
     cases = [case, case.with_overrides({"catenary.contact_wire.tension_N": 20000.0})]
     a = warpcat.simulate(cases, 300.0, layout="variant")

@@ -1,0 +1,85 @@
+"""The block layout (warpcat.kernels.block) with real multi-lane blocks on the CPU.
+
+Warp's experimental CPU block execution (``wp.config.enable_cpu_blocks``, Warp >= 1.18) runs the
+lanes of a block as cooperative fibers, so the kernel's barriers, its split of the nodes over the
+lanes and its block-wide stop are exercised here without a GPU. The nodes add their forces in the
+same order in every layout and Warp's CPU code has no fused multiply-adds, so the records equal the
+variant loop's bit for bit, in float32 too.
+"""
+import numpy as np
+import pytest
+import warp as wp
+
+import warpcat
+import warpcat.engine as engine
+from tests.conftest import small_benchmark
+from warpcat.engine import Batch, _init_warp
+from warpcat.model.system import build_system
+
+STATE = ("u", "vel", "py", "pv", "p_elem", "acc_f", "acc_loss", "slack_prev", "status", "fail_step", "fail_node")
+LANES = 32  # fewer lanes than nodes, and nodes not a multiple of them: every lane has several nodes
+
+
+@pytest.fixture()
+def cpu_blocks(monkeypatch):
+    """CPU blocks of LANES lanes for the block layout, switched off again afterwards."""
+    _init_warp()
+    if not hasattr(wp.config, "enable_cpu_blocks"):
+        pytest.skip("this Warp has no CPU block execution (Warp >= 1.18)")
+    monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
+    monkeypatch.setattr(engine, "BLOCK_DIM", LANES)
+    monkeypatch.delenv("WARPCAT_BLOCK_DIM", raising=False)
+
+
+def _run(systems, layout, steps, chunk, inject=None):
+    b = Batch(systems, "cpu", layout=layout)
+    done = 0
+    while done < steps:
+        n = min(chunk, steps - done)
+        b.advance(done, n)
+        done += n
+        if inject is not None and done == chunk:
+            inject(b)
+    wp.synchronize()
+    out = {k: b.state[k].numpy().copy() for k in STATE}
+    out.update({k: v.numpy().copy() for k, v in b.records.items()})
+    return out
+
+
+def test_lanes_cover_the_nodes_unevenly():
+    n_nodes = build_system(small_benchmark()).statics.mesh.n_nodes
+    assert n_nodes > 4 * LANES and n_nodes % LANES != 0
+
+
+def test_multi_lane_blocks_equal_the_variant_loop_bit_for_bit(cpu_blocks):
+    case = small_benchmark()  # float32, as on a GPU
+    cases = [case, case.with_overrides({"catenary.contact_wire.tension_N": 20000.0})]
+    a = warpcat.simulate(cases, 300.0, layout="variant")
+    b = warpcat.simulate(cases, 300.0, layout="block")
+    assert not np.array_equal(a.contact_force_N[0], a.contact_force_N[1])
+    for name in ("contact_force_N", "contact_loss_fraction", "head_z_m", "stage_z_m", "uplift_m",
+                 "slack_droppers", "dropper_slack_time_s", "dropper_slack_events", "status"):
+        assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
+    assert a.slack_droppers.max() > 0  # the dropper bookkeeping (lane-local, atomic records) ran
+
+
+def test_multi_lane_blocks_stop_like_the_variant_loop(cpu_blocks):
+    """A bad node on any lane stops the whole block at the same step, at the same (lowest) node,
+    as the variant loop; a bad pantograph state (lane 0) stops it too. A lane that missed the stop
+    would leave the others waiting at a barrier: the test would hang, not pass."""
+    systems = [build_system(small_benchmark())] * 4
+
+    def inject(batch):
+        u = batch.state["u"].numpy()
+        u[0, 200] = (np.nan, 0.0, 0.0)  # a contact-wire node, lane 200 % 32 = 8
+        u[1, 0] = (0.0, 0.0, 1e3)       # lane 0
+        u[2, 500] = (0.0, 0.0, 1e3)     # two lanes at once: the lower node is the place
+        u[2, 100] = (0.0, 0.0, -1e3)
+        batch.state["py"].numpy()[3, 0, 1] = np.nan
+
+    a = _run(systems, "variant", 600, 300, inject)
+    b = _run(systems, "block", 600, 300, inject)
+    assert np.all(a["status"] == 1)
+    assert list(a["fail_node"]) == [199, 0, 99, -1]
+    for k in a:
+        assert np.array_equal(a[k], b[k], equal_nan=True), k
