@@ -29,6 +29,8 @@ ap.add_argument("--batches", default="132,264,528,1056,4224")
 ap.add_argument("--block-dims", default="256,512,1024")  # the first one first: the default
 ap.add_argument("--gather-batch", type=int, default=4096)
 ap.add_argument("--skip-full", action="store_true")
+ap.add_argument("--fast-math", action="store_true",
+                help="also measure the block kernel built with CUDA fast math (agreement and rate, best block size)")
 args = ap.parse_args()
 _init_warp()
 dev = "cuda:0"
@@ -148,6 +150,21 @@ for bd in [int(x) for x in args.block_dims.split(",")]:
             if share and (best is None or m.runs_per_s > best[1]):
                 best = (bd, m.runs_per_s)
 print("best:", best, flush=True)
+if args.fast_math:
+    eng.BLOCK_DIM = best[0]
+    eng.BLOCK_FAST_MATH = True
+    b = warpcat.simulate(cases, 300.0, device=dev, layout="block")
+    d = np.abs(a.contact_force_N - b.contact_force_N)
+    d = d[np.isfinite(d)]
+    print(f"fast math agreement: contact force max |diff| {d.max():.3g} N, rms {np.sqrt((d**2).mean()):.3g} N",
+          flush=True)
+    V = [int(x) for x in args.batches.split(",")][-1]
+    m = measure_steps("batch", {}, V, args.steps, dev, layout="block", share_lines=True)
+    print(f"fast math block_dim {best[0]} V={V}: {m.runs_per_s:8.2f} runs/s, {m.node_steps_per_s:.3e} node-steps/s",
+          flush=True)
+    rows.append(dict(check="fast_math", block_dim=best[0], max_diff_N=float(d.max()), **m.__dict__))
+    save()
+    eng.BLOCK_FAST_MATH = False
 if not args.skip_full:
     eng.BLOCK_DIM = best[0]
     m = measure_full({}, dev, layout="block")

@@ -87,14 +87,21 @@ def _init_warp():
 
 def default_layout(systems: Sequence[System], device: str) -> str:
     """The layout a batch runs with unless asked: on the CPU the chain layout (SIMD along the
-    wires) where the mesh has its structure, else the variant loop; on a GPU the node layout.
-
-    The block layout (one thread block per variant) is not a default: it is correct on the GPU
-    (tests/test_cuda.py, benchmarks/gpu_block.py) but its throughput has not been measured against
-    the node layout yet (docs/performance.md); ask for it with ``layout="block"``."""
-    if not wp.get_device(device).is_cpu:
-        return "gather"
+    wires) where the mesh has its structure, else the variant loop; on a GPU the block layout
+    (one thread block per variant, measured 1.25x the node layout on an H200,
+    docs/performance.md) where the line's state fits a block's shared memory, else the node layout."""
     s0 = systems[0]
+    if not wp.get_device(device).is_cpu:
+        from warpcat.kernels.block import block_fits, block_slots
+
+        n = s0.statics.mesh.n_nodes
+        if not block_fits(n, s0.case.scenario.pantographs, s0.case.scenario.precision, device):
+            return "gather"
+        try:
+            block_slots(s0.topo, n)
+        except ValueError:  # a node that is the first node of two droppers
+            return "gather"
+        return "block"
     chains = getattr(s0.statics.mesh, "chains", None)  # None: a hand-made system (verification)
     if chains is None:
         return "variant"
@@ -261,8 +268,8 @@ class Batch:
 
     def _init_block(self, n_nodes: int):
         """The block layout (warpcat.kernels.block): incidence lists and the kernel for this line size."""
-        from warpcat.kernels.block import block_fits, block_shared_bytes, make_block_kernel
-        from warpcat.kernels.gather import gather_topology
+        from warpcat.kernels.block import (VEC8, block_constants, block_fits, block_shared_bytes, block_slots,
+                                           make_block_kernel)
 
         precision = self.systems[0].case.scenario.precision
         if not block_fits(n_nodes, self.n_panto, precision, self.device):
@@ -272,19 +279,26 @@ class Batch:
                              f"a line whose state fits one block's shared memory ({need} B needed for "
                              f"{n_nodes} nodes in {precision}, {have} B on {self.device}); use layout \"gather\"")
         self.block_dim = block_dim()
-        self.k_block = make_block_kernel(n_nodes, self.n_panto, precision, self.block_dim)
-        topo = gather_topology(self.systems[0].topo, n_nodes)
-        self.gtopo = {k: wp.array(v, dtype=int, device=self.device) for k, v in topo.items()}
+        try:
+            topo, slot = block_slots(self.systems[0].topo, n_nodes)
+        except ValueError as e:
+            raise InputError("<api>", "layout", "block", f'a line the block layout can hold ({e}); use layout "gather"') from None
+        self.k_block = make_block_kernel(n_nodes, self.n_panto, precision, self.block_dim,
+                                         slot["max_bars"], slot["max_bends"], BLOCK_FAST_MATH)
+        int_types = {"sb_int": wp.vec4i, "se_int": wp.vec4i, "node_int": wp.vec2i}
+        self.gtopo = {k: wp.array(v, dtype=int_types[k], device=self.device) for k, v in topo.items()}
+        names = ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca", "bend_abc", "bend_EIw", "f_static",
+                 "mass", "inv_mass")
+        packed = block_constants({k: self.model[k].numpy() for k in names}, slot)
+        vec = {"sb_c": VEC8[precision], "se_c": wp.types.vector(4, self.scalar), "node_c": VEC8[precision]}
+        for k, a in packed.items():
+            self.gtopo[k] = wp.array(a, dtype=vec[k], device=self.device)
 
     def _advance_block(self, step0: int, n_steps: int):
         t, m, s, r, gt = self.topo, self.model, self.state, self.records, self.gtopo
         wp.launch_tiled(self.k_block, dim=[len(self.systems)], block_dim=self.block_dim, device=self.device, inputs=[
-            t["bar_i"], t["bar_j"], t["bar_tonly"], t["bar_dropper"], t["bend_i"], t["bend_j"], t["bend_k"],
-            t["cw_node"],
-            gt["node_bar_ptr"], gt["node_bar"], gt["node_bar_end"], gt["node_bend_ptr"], gt["node_bend"],
-            gt["node_bend_col"], gt["node_spring"], gt["node_support"],
-            m["bar_dX"], m["bar_L"], m["bar_T0"], m["bar_k"], m["bar_ct"], m["bar_ca"], m["bend_abc"],
-            m["bend_EIw"], m["spring_k"], m["spring_c"], m["inv_mass"], m["mass"], m["f_static"],
+            gt["sb_int"], gt["se_int"], gt["node_int"], t["cw_node"], gt["sb_c"], gt["se_c"], gt["node_c"],
+            m["spring_k"], m["spring_c"],
             m["cw_x"], m["cw_z"], m["alpha"], m["beta"], m["dt"], m["speed"], m["spacing"], m["kc"],
             m["head_z0"], m["line_x0"], m["line_x1"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"],
             m["p_vreg"], m["p_uplift"],
@@ -414,7 +428,8 @@ SOLVERS = ("explicit", "newmark")
 # one thread per variant (CPU) / the same with SIMD along the wires (CPU) / one thread per variant
 # and node (GPU) / one thread block per variant (GPU)
 LAYOUTS = ("variant", "chain", "gather", "block")
-BLOCK_DIM = 256  # threads per block of the block layout (more asks for spilled registers)
+BLOCK_DIM = 512  # threads per block of the block layout: the fastest of 256/512/1024 on an H200
+BLOCK_FAST_MATH = False  # CUDA fast math in the block kernel (benchmarks/gpu_block.py --fast-math)
 
 
 def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device: str = "cpu",

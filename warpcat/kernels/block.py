@@ -25,9 +25,13 @@ size is fixed at compile time with the kernel's launch bound (256 threads by def
 
 import functools
 
+import numpy as np
 import warp as wp
 
 from warpcat.kernels.physics import make_funcs
+
+
+VEC8 = {"float32": wp.types.vector(8, wp.float32), "float64": wp.types.vector(8, wp.float64)}
 
 
 def block_shared_bytes(n_nodes: int, n_panto: int, precision: str) -> int:
@@ -44,37 +48,109 @@ def block_fits(n_nodes: int, n_panto: int, precision: str, device) -> bool:
     return block_shared_bytes(n_nodes, n_panto, precision) <= int(getattr(dev, "max_shared_memory_per_block", 0))
 
 
+def block_slots(topo: dict, n_nodes: int) -> tuple[dict, dict]:
+    """The node slots of the block layout: the incidence lists of the node layout
+    (:func:`warpcat.kernels.gather.gather_topology`) padded to a fixed number of slots per node.
+
+    Node n's bars are slots ``n * MB + k`` (k < MB, the most bars at any node) in the incidence
+    order, each with the bar's other node (-1: empty slot), which end n is (0: node i), whether
+    the bar is tension-only and its dropper (-1: none, or n is not the dropper's first node); its
+    bending triplets likewise (``n * ME + k``: the triplet's three nodes, n's column in it). The
+    kernel adds the slots in this order, so its sums are the other layouts' sums.
+
+    Returns (topology arrays, slot -> bar / triplet index maps ``bar`` and ``bend``, which pick
+    the per-line constants, -1 for an empty slot); numpy int32."""
+    from warpcat.kernels.gather import gather_topology
+
+    g = gather_topology(topo, n_nodes)
+
+    def pad(ptr, entries):
+        count = np.diff(ptr)
+        width = max(int(count.max()) if len(count) else 0, 1)
+        slot = np.full((n_nodes, width), -1, np.int64)
+        rows = np.repeat(np.arange(n_nodes), count)
+        cols = np.arange(len(entries)) - np.repeat(ptr[:-1], count)
+        slot[rows, cols] = np.arange(len(entries))
+        return slot.ravel(), width
+
+    bar_i, bar_j = np.asarray(topo["bar_i"]), np.asarray(topo["bar_j"])
+    r, mb = pad(g["node_bar_ptr"], g["node_bar"])
+    full = r >= 0
+    b = np.where(full, g["node_bar"][np.maximum(r, 0)], -1)
+    end = np.where(full, g["node_bar_end"][np.maximum(r, 0)], 0)
+    bb = np.maximum(b, 0)
+    other = np.where(full, np.where(end == 0, bar_j[bb], bar_i[bb]), -1)
+    dropper = np.where(full & (end == 0), np.asarray(topo["bar_dropper"])[bb], -1)
+    first = np.asarray(topo["bar_i"])[np.asarray(topo["bar_dropper"]) >= 0]
+    if len(np.unique(first)) != len(first):
+        raise ValueError("the block layout allows each node to be the first node of at most one dropper")
+    q, me = pad(g["node_bend_ptr"], g["node_bend"])
+    full_e = q >= 0
+    e = np.where(full_e, g["node_bend"][np.maximum(q, 0)], -1)
+    ee = np.maximum(e, 0)
+    tri = {k: np.where(full_e, np.asarray(topo[f"bend_{k}"])[ee], -1) for k in "ijk"}
+    col = np.where(full_e, g["node_bend_col"][np.maximum(q, 0)], 0)
+    i32 = lambda *cols: np.ascontiguousarray(np.stack(cols, axis=-1), np.int32)
+    tonly = np.where(full, np.asarray(topo["bar_tonly"])[bb], 0)
+    arrays = dict(sb_int=i32(other, end, tonly, dropper), se_int=i32(tri["i"], tri["j"], tri["k"], col),
+                  node_int=i32(g["node_spring"], g["node_support"]))
+    return arrays, dict(bar=b.astype(np.int32), bend=e.astype(np.int32), max_bars=mb, max_bends=me)
+
+
+def block_constants(model: dict, slot: dict) -> dict:
+    """The per-line constants of the block kernel, packed so that a node slot is one load:
+    ``sb_c`` (lines, nodes x MB, 8) = bar dX [m] (3), L [m], T0 [N], k [N/m], ct, ca [N s/m];
+    ``se_c`` (lines, nodes x ME, 4) = the triplet's curvature weights a, b, c [1/m^2] and EI/w;
+    ``node_c`` (lines, nodes, 8) = static load [N] (3), mass [kg], 1/mass [1/kg] (3), 0.
+    ``model``: the Batch's line arrays as numpy (bar_dX, bar_L, ..., f_static, mass, inv_mass);
+    ``slot``: the slot maps of :func:`block_slots`. Empty slots hold zeros (the kernel skips them)."""
+    def pick(name, index):
+        a = np.asarray(model[name])
+        a = a.reshape(a.shape[0], a.shape[1], -1)
+        return np.where((index >= 0)[None, :, None], a[:, np.maximum(index, 0)], 0)
+
+    bar, bend = slot["bar"], slot["bend"]
+    sb_c = np.concatenate([pick(k, bar) for k in ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca")], axis=-1)
+    se_c = np.concatenate([pick("bend_abc", bend), pick("bend_EIw", bend)], axis=-1)
+    fs, m, im = (np.asarray(model[k]).reshape(len(model[k]), -1, 1 if k == "mass" else 3)
+                 for k in ("f_static", "mass", "inv_mass"))
+    node_c = np.concatenate([fs, m, im, np.zeros_like(m)], axis=-1)
+    dtype = np.asarray(model["bar_L"]).dtype
+    return {k: np.ascontiguousarray(v, dtype) for k, v in dict(sb_c=sb_c, se_c=se_c, node_c=node_c).items()}
+
+
 @functools.lru_cache(maxsize=None)
-def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", block_dim: int = 256):
+def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", block_dim: int = 512,
+                      max_bars: int = 3, max_bends: int = 3, fast_math: bool = False):
     """The block kernel for lines of ``n_nodes`` nodes and ``n_panto`` pantographs, launched with
-    ``block_dim`` threads per block (tile shapes are compile-time constants, so one kernel per line
-    size; Warp caches the compiled module). The block size is also the kernel's CUDA launch bound,
+    ``block_dim`` threads per block, with ``max_bars`` and ``max_bends`` node slots
+    (:func:`block_slots`) (tile shapes and slot counts are compile-time constants, so one kernel per
+    line size; Warp caches the compiled module). The block size is also the kernel's CUDA launch bound,
     so that the compiler keeps the registers per thread within what a block of that size may use
-    (without it, 512 threads ask for more registers than an SM has)."""
+    (without it, 512 threads ask for more registers than an SM has). ``fast_math``: CUDA's
+    approximate division and square root (a benchmark option, see benchmarks/gpu_block.py)."""
     fn = make_funcs(precision)
     scalar, vec3, bar_force = fn.scalar, fn.vec3, fn.bar_force
     contact_locate, pantograph_advance = fn.contact_locate, fn.pantograph_advance
     record_pantographs, dropper_slack = fn.record_pantographs, fn.dropper_slack
     vec4 = wp.types.vector(4, scalar)
     vec6 = wp.types.vector(6, scalar)
+    vec8 = VEC8[precision]
     N = int(n_nodes)
     NP = int(n_panto)
+    MB = int(max_bars)
+    ME = int(max_bends)
 
-    @wp.kernel(enable_backward=False, module="unique", launch_bounds=int(block_dim))
+    @wp.kernel(enable_backward=False, module="unique", launch_bounds=int(block_dim),
+               module_options={"fast_math": bool(fast_math)})
     def advance_block(
-        # Model (topology, shared by the batch):
-        bar_i: wp.array(dtype=int), bar_j: wp.array(dtype=int), bar_tonly: wp.array(dtype=int),
-        bar_dropper: wp.array(dtype=int), bend_i: wp.array(dtype=int), bend_j: wp.array(dtype=int),
-        bend_k: wp.array(dtype=int), cw_node: wp.array(dtype=int),
-        node_bar_ptr: wp.array(dtype=int), node_bar: wp.array(dtype=int), node_bar_end: wp.array(dtype=int),
-        node_bend_ptr: wp.array(dtype=int), node_bend: wp.array(dtype=int), node_bend_col: wp.array(dtype=int),
-        node_spring: wp.array(dtype=int), node_support: wp.array(dtype=int),
-        # Model (per variant):
-        bar_dX: wp.array2d(dtype=vec3), bar_L: wp.array2d(dtype=scalar), bar_T0: wp.array2d(dtype=scalar),
-        bar_k: wp.array2d(dtype=scalar), bar_ct: wp.array2d(dtype=scalar), bar_ca: wp.array2d(dtype=scalar),
-        bend_abc: wp.array2d(dtype=vec3), bend_EIw: wp.array2d(dtype=scalar),
+        # Model (topology, shared by the batch; node slots packed, see block_slots):
+        sb_int: wp.array(dtype=wp.vec4i), se_int: wp.array(dtype=wp.vec4i), node_int: wp.array(dtype=wp.vec2i),
+        cw_node: wp.array(dtype=int),
+        # Model (per line, packed: bar and bending constants by node slot, node constants):
+        sb_c: wp.array2d(dtype=vec8), se_c: wp.array2d(dtype=vec4), node_c: wp.array2d(dtype=vec8),
+        # Model (per line or per variant):
         spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
-        inv_mass: wp.array2d(dtype=vec3), mass: wp.array2d(dtype=scalar), f_static: wp.array2d(dtype=vec3),
         cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
         alpha: wp.array(dtype=scalar), beta: wp.array(dtype=scalar), dt_arr: wp.array(dtype=scalar),
         speed: wp.array(dtype=scalar), spacing: wp.array(dtype=scalar), kc: wp.array(dtype=scalar),
@@ -147,47 +223,73 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", bl
                     sn = wp.tile_extract(S, par, n)
                     un = vec3(sn[0], sn[1], sn[2])
                     vn = vec3(sn[3], sn[4], sn[5])
-                    f = f_static[lv, n] - av * mass[lv, n] * vn
-                    for r in range(node_bar_ptr[n], node_bar_ptr[n + 1]):
-                        b = node_bar[r]
-                        si = wp.tile_extract(S, par, bar_i[b])
-                        sj = wp.tile_extract(S, par, bar_j[b])
-                        fb, T = bar_force(bar_dX[lv, b], vec3(sj[0] - si[0], sj[1] - si[1], sj[2] - si[2]),
-                                          vec3(sj[3] - si[3], sj[4] - si[4], sj[5] - si[5]), bar_L[lv, b],
-                                          bar_T0[lv, b], bar_k[lv, b], bar_ct[lv, b], bar_ca[lv, b], bar_tonly[b])
-                        if node_bar_end[r] == 0:
-                            f = f + fb
-                            d = bar_dropper[b]
-                            if d >= 0:  # the dropper's first node keeps its bookkeeping
-                                if dropper_slack(v, d, T, dt, slack_prev, slack_time, slack_events) == 1:
-                                    if record and smp < rec_slack.shape[1]:
-                                        wp.atomic_add(rec_slack, v, smp, 1)
-                        else:
-                            f = f - fb
-                    for r in range(node_bend_ptr[n], node_bend_ptr[n + 1]):
-                        e = node_bend[r]
-                        a = bend_abc[lv, e]
-                        si = wp.tile_extract(S, par, bend_i[e])
-                        sj = wp.tile_extract(S, par, bend_j[e])
-                        sk = wp.tile_extract(S, par, bend_k[e])
-                        kap = (a[0] * (vec3(si[0], si[1], si[2]) + bv * vec3(si[3], si[4], si[5]))
-                               + a[1] * (vec3(sj[0], sj[1], sj[2]) + bv * vec3(sj[3], sj[4], sj[5]))
-                               + a[2] * (vec3(sk[0], sk[1], sk[2]) + bv * vec3(sk[3], sk[4], sk[5])))
-                        m = bend_EIw[lv, e] * vec3(zero, kap[1], kap[2])
-                        f = f - a[node_bend_col[r]] * m
-                    sp = node_spring[n]
-                    if sp >= 0:
-                        f = f + vec3(zero, zero, -spring_k[lv, sp] * un[2] - spring_c[lv, sp] * vn[2])
+                    # lv re-read here: otherwise the compiler keeps every per-line array's row
+                    # address in registers across the step loop, and spills (ptxas -v)
+                    lv = line_of[v]
+                    nc = node_c[lv, n]  # f_static (3), mass, 1 / mass (3)
+                    f = vec3(nc[0], nc[1], nc[2]) - av * nc[3] * vn
+                    # the slots are unrolled (MB, ME are constants) and every load in them depends
+                    # on n alone, so the compiler issues them together instead of one chain of
+                    # dependent loads per incidence entry; the dropper bookkeeping (stores) waits
+                    # until the forces are summed so that no store sits between the loads
+                    pend_d = int(-1)
+                    pend_T = zero
+                    for k in range(MB):
+                        sl = n * MB + k
+                        si4 = sb_int[sl]  # other node (-1: empty), end, tension-only, dropper
+                        if si4[0] >= 0:
+                            so = wp.tile_extract(S, par, si4[0])
+                            si = sn
+                            sj = so
+                            if si4[1] != 0:
+                                si = so
+                                sj = sn
+                            c8 = sb_c[lv, sl]  # dX (3), L, T0, k, ct, ca
+                            fb, T = bar_force(vec3(c8[0], c8[1], c8[2]), vec3(sj[0] - si[0], sj[1] - si[1], sj[2] - si[2]),
+                                              vec3(sj[3] - si[3], sj[4] - si[4], sj[5] - si[5]), c8[3], c8[4], c8[5],
+                                              c8[6], c8[7], si4[2])
+                            if si4[1] == 0:
+                                f = f + fb
+                                if si4[3] >= 0:  # the dropper's first node keeps its bookkeeping
+                                    pend_d = si4[3]
+                                    pend_T = T
+                            else:
+                                f = f - fb
+                    for k in range(ME):
+                        sl = n * ME + k
+                        e4 = se_int[sl]  # the triplet's nodes i, j, k (-1: empty), n's column
+                        if e4[0] >= 0:
+                            c4 = se_c[lv, sl]  # a, b, c, EI / w
+                            si = wp.tile_extract(S, par, e4[0])
+                            sj = wp.tile_extract(S, par, e4[1])
+                            sk = wp.tile_extract(S, par, e4[2])
+                            kap = (c4[0] * (vec3(si[0], si[1], si[2]) + bv * vec3(si[3], si[4], si[5]))
+                                   + c4[1] * (vec3(sj[0], sj[1], sj[2]) + bv * vec3(sj[3], sj[4], sj[5]))
+                                   + c4[2] * (vec3(sk[0], sk[1], sk[2]) + bv * vec3(sk[3], sk[4], sk[5])))
+                            m = c4[3] * vec3(zero, kap[1], kap[2])
+                            acol = c4[0]
+                            if e4[3] == 1:
+                                acol = c4[1]
+                            if e4[3] == 2:
+                                acol = c4[2]
+                            f = f - acol * m
+                    if pend_d >= 0:
+                        if dropper_slack(v, pend_d, pend_T, dt, slack_prev, slack_time, slack_events) == 1:
+                            if record and smp < rec_slack.shape[1]:
+                                wp.atomic_add(rec_slack, v, smp, 1)
+                    ni = node_int[n]  # support spring, support (-1: none)
+                    if ni[0] >= 0:
+                        f = f + vec3(zero, zero, -spring_k[lv, ni[0]] * un[2] - spring_c[lv, ni[0]] * vn[2])
                     for p in range(NP):
                         c = wp.tile_extract(contact, p)
                         if int(c[0]) == n:
                             f = f + vec3(zero, zero, (one - c[2]) * c[3])
                         if int(c[1]) == n:
                             f = f + vec3(zero, zero, c[2] * c[3])
-                    v_new = vn + dt * wp.cw_mul(inv_mass[lv, n], f)
+                    v_new = vn + dt * wp.cw_mul(vec3(nc[4], nc[5], nc[6]), f)
                     u_new = un + dt * v_new
                     s_new = vec6(u_new[0], u_new[1], u_new[2], v_new[0], v_new[1], v_new[2])
-                    sup = node_support[n]
+                    sup = ni[1]
                     if sup >= 0 and record and smp < rec_uplift.shape[2]:
                         rec_uplift[v, sup, smp] = u_new[2]
                     # a displacement above 10 m or not finite stops the variant; the lowest such
