@@ -261,7 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--solver", choices=SOLVERS, default="explicit",
                    help="explicit (the Warp engine, default) or newmark (implicit reference solver, CPU)")
     r.add_argument("--layout", choices=LAYOUTS,
-                   help="the engine's kernel layout (default: chain on the CPU, block on GPUs where the line fits, else gather; docs/engine.md)")
+                   help="the engine's kernel layout (default: chain on the CPU; on GPUs block for float32 "
+                        "lines that fit, else gather; docs/engine.md)")
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("verify", help="built-in verification against analytic solutions")
     v.add_argument("--json", help="write the table to this JSON file")

@@ -89,13 +89,16 @@ def default_layout(systems: Sequence[System], device: str) -> str:
     """The layout a batch runs with unless asked: on the CPU the chain layout (SIMD along the
     wires) where the mesh has its structure, else the variant loop; on a GPU the block layout
     (one thread block per variant, measured 1.25x the node layout on an H200,
-    docs/performance.md) where the line's state fits a block's shared memory, else the node layout."""
+    docs/performance.md) for float32 lines whose state fits a block's shared memory, else the node
+    layout."""
     s0 = systems[0]
     if not wp.get_device(device).is_cpu:
         from warpcat.kernels.block import block_fits, block_slots
 
         n = s0.statics.mesh.n_nodes
-        if not block_fits(n, s0.case.scenario.pantographs, s0.case.scenario.precision, device):
+        precision = s0.case.scenario.precision
+        # float32 only: the block layout's GPU speed and agreement are measured in float32
+        if precision != "float32" or not block_fits(n, s0.case.scenario.pantographs, precision, device):
             return "gather"
         try:
             block_slots(s0.topo, n)
@@ -282,7 +285,8 @@ class Batch:
         try:
             topo, slot = block_slots(self.systems[0].topo, n_nodes)
         except ValueError as e:
-            raise InputError("<api>", "layout", "block", f'a line the block layout can hold ({e}); use layout "gather"') from None
+            raise InputError("<api>", "layout", "block",
+                             f'a line the block layout can hold ({e}); use layout "gather"') from None
         self.k_block = make_block_kernel(n_nodes, self.n_panto, precision, self.block_dim,
                                          slot["max_bars"], slot["max_bends"], BLOCK_FAST_MATH)
         int_types = {"sb_int": wp.vec4i, "se_int": wp.vec4i, "node_int": wp.vec2i}

@@ -9,18 +9,22 @@ whole chunk of steps:
   so neighbours read u_n while u_{n+1} is written (the same double buffer as the node layout).
 - Lane 0 advances the pantographs from u_n (:func:`contact_locate`, :func:`pantograph_advance`) and
   broadcasts each contact (nodes, weight, force) through a small shared tile.
-- Every lane then updates the nodes lane, lane + block_dim, ... with the node layout's gather
-  (the same incidence lists and summation order, so it agrees with the other layouts to rounding;
-  bit-identical on the CPU, where Warp runs one lane per block).
+- Every lane then updates the nodes lane, lane + block_dim, ... by gathering the forces of the
+  node's bars and bending triplets, which sit in a fixed number of slots per node
+  (:func:`block_slots`, the node layout's incidence lists padded; constants packed by slot,
+  :func:`block_constants`), so that a node's loads do not depend on each other. The summation
+  order is the other layouts': bit-identical to them on the CPU (also with multi-lane CPU blocks,
+  tests/test_block_kernel.py), equal to rounding on a GPU.
 - Writes go through ``wp.tile_scatter_masked``, which ends with a block barrier; a one-element flag
   tile carries "some node ran away" to every lane so that the block stops as one.
 
-Only the model's per-variant constants are read from global memory (L2-resident for a speed
-sweep, whose variants share one line). The shared state costs 2 x 6 x 4 B per node: 211 kB for the
+Only the model's per-line and per-variant constants are read from global memory (L2-resident for
+a speed sweep, whose variants share one line). The shared state costs 2 x 6 x 4 B per node: 211 kB for the
 4402 nodes of ``benchmark-55m`` at 0.25 m, within the 227 kB an H100/H200 block may opt in to.
 Longer lines, finer meshes or float64 do not fit; :func:`block_fits` says so, and a Batch asked for
 the block layout then refuses with an InputError that names the node layout instead. The block
-size is fixed at compile time with the kernel's launch bound (256 threads by default).
+size is fixed at compile time with the kernel's launch bound (512 threads by default: the
+fastest of 256/512/1024 on an H200, docs/performance.md).
 """
 
 import functools
@@ -245,9 +249,10 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", bl
                                 si = so
                                 sj = sn
                             c8 = sb_c[lv, sl]  # dX (3), L, T0, k, ct, ca
-                            fb, T = bar_force(vec3(c8[0], c8[1], c8[2]), vec3(sj[0] - si[0], sj[1] - si[1], sj[2] - si[2]),
-                                              vec3(sj[3] - si[3], sj[4] - si[4], sj[5] - si[5]), c8[3], c8[4], c8[5],
-                                              c8[6], c8[7], si4[2])
+                            du = vec3(sj[0] - si[0], sj[1] - si[1], sj[2] - si[2])
+                            dv = vec3(sj[3] - si[3], sj[4] - si[4], sj[5] - si[5])
+                            fb, T = bar_force(vec3(c8[0], c8[1], c8[2]), du, dv, c8[3], c8[4], c8[5], c8[6], c8[7],
+                                              si4[2])
                             if si4[1] == 0:
                                 f = f + fb
                                 if si4[3] >= 0:  # the dropper's first node keeps its bookkeeping
