@@ -270,7 +270,7 @@ class Batch:
         self._steps_done = 0
 
     def _init_block(self, n_nodes: int):
-        """The block layout (warpcat.kernels.block): incidence lists and the kernel for this line size."""
+        """The block layout (warpcat.kernels.block): node slots, packed constants, the kernel for this line size."""
         from warpcat.kernels.block import (VEC8, block_constants, block_fits, block_shared_bytes, block_slots,
                                            make_block_kernel)
 
