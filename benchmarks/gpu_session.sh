@@ -3,7 +3,8 @@
 # ../shared/device/README.md); results under $OUT (default ./gpu_out).
 #   1. benchmarks/gpu_block.py: ceilings, agreement, block layout against node layout side by side
 #      (512, 384 and 1024 threads, 528 variants), fast math
-#   2. sweeps/gpu_10k.toml end to end with the default GPU layout, with the first TENSIONS of its
+#   2. benchmarks/gpu_block_parts.py: where a block-layout step spends its time (parts switched off)
+#   3. sweeps/gpu_10k.toml end to end with the default GPU layout, with the first TENSIONS of its
 #      100 contact-wire tensions (x 100 speeds), bounded to SECONDS; the manifest (per-batch
 #      timings) is kept, the Parquet output removed.
 # Usage: OUT=DIR bash benchmarks/gpu_session.sh [TENSIONS (default 11)] [SECONDS (default 200)]
@@ -14,6 +15,7 @@ LIMIT=${2:-200}
 mkdir -p "$OUT"
 timeout 150 python benchmarks/gpu_block.py --out "$OUT" --steps 300 --batches 528 --block-dims 512,384,1024 \
     --gather-batch 528 --skip-full --fast-math 2>&1 | grep -v "^Module\|^Warp"
+timeout 120 python benchmarks/gpu_block_parts.py --out "$OUT" --steps 300 --variants 132 2>&1 | grep -v "^Module\|^Warp"
 spec="$OUT/gpu_sweep.toml"
 # the first axis of gpu_10k.toml is the contact-wire tension: keep TENSIONS of its 100 values
 sed "0,/count = 100/s//count = $TENSIONS/" sweeps/gpu_10k.toml | \
