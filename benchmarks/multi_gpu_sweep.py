@@ -608,7 +608,7 @@ def _main(args, argv) -> int:
     else:
         spec_path = out / "sweep.toml"
         _write_atomic(spec_path, sweep_text(variants, args.spans, args.element_length, args.batch_size,
-                                                   args.layout))
+                                            args.layout))
     try:
         spec = load_sweep(spec_path)
         device = "cuda:0" if kind == "cuda" else "cpu"
