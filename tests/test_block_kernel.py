@@ -83,3 +83,28 @@ def test_multi_lane_blocks_stop_like_the_variant_loop(cpu_blocks):
     assert list(a["fail_node"]) == [199, 0, 99, -1]
     for k in a:
         assert np.array_equal(a[k], b[k], equal_nan=True), k
+
+
+class _FakeGPU:
+    """What default_layout and block_fits read of a CUDA device (an H100/H200 block's opt-in)."""
+
+    is_cpu = False
+    max_shared_memory_per_block = 232448
+
+
+def test_gpu_default_layout_is_block_for_float32_lines_that_fit(monkeypatch):
+    """On a GPU the default is the block layout for a float32 line whose state fits a block's
+    shared memory; the node layout for float64 (block speed measured in float32 only) and for a
+    line too large for one block (the 3-span test line at 0.0625 m: 5282 nodes, 254 kB)."""
+    from warpcat.engine import default_layout
+    from warpcat.kernels.block import block_shared_bytes
+
+    _init_warp()
+    monkeypatch.setattr(wp, "get_device", lambda device=None: _FakeGPU())
+    fits = build_system(small_benchmark())
+    assert block_shared_bytes(fits.statics.mesh.n_nodes, 1, "float32") <= _FakeGPU.max_shared_memory_per_block
+    assert default_layout([fits], "cuda:0") == "block"
+    assert default_layout([build_system(small_benchmark(**{"scenario.precision": "float64"}))], "cuda:0") == "gather"
+    big = build_system(small_benchmark(**{"scenario.element_length_m": 0.0625}))
+    assert block_shared_bytes(big.statics.mesh.n_nodes, 1, "float32") > _FakeGPU.max_shared_memory_per_block
+    assert default_layout([big], "cuda:0") == "gather"
