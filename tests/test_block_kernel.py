@@ -1,8 +1,11 @@
-"""The block layout (warpcat.kernels.block) with real multi-lane blocks on the CPU.
+"""The block layout (warpcat.kernels.block, both schemes: element-once and node) with real
+multi-lane blocks on the CPU.
 
 Warp's experimental CPU block execution (``wp.config.enable_cpu_blocks``, Warp >= 1.18) runs the
-lanes of a block as cooperative fibers, so the kernel's barriers, its split of the nodes over the
-lanes and its block-wide stop are exercised here without a GPU. The nodes add their forces in the
+lanes of a block as cooperative fibers, so the kernel's barriers, its split of the nodes and
+elements over the lanes and its block-wide stop are exercised here without a GPU. A barrier that
+some lanes skip desynchronises the fibers (lanes then read state of the wrong step): the records
+then differ from the variant loop's within a few steps. The nodes add their forces in the
 same order in every layout and Warp's CPU code has no fused multiply-adds, so the records equal the
 variant loop's bit for bit, in float32 too.
 """
@@ -20,14 +23,15 @@ STATE = ("u", "vel", "py", "pv", "p_elem", "acc_f", "acc_loss", "slack_prev", "s
 LANES = 32  # fewer lanes than nodes, and nodes not a multiple of them: every lane has several nodes
 
 
-@pytest.fixture()
-def cpu_blocks(monkeypatch):
-    """CPU blocks of LANES lanes for the block layout, switched off again afterwards."""
+@pytest.fixture(params=["element", "node"])
+def cpu_blocks(monkeypatch, request):
+    """CPU blocks of LANES lanes for the block layout (each scheme), switched off again afterwards."""
     _init_warp()
     if not hasattr(wp.config, "enable_cpu_blocks"):
         pytest.skip("this Warp has no CPU block execution (Warp >= 1.18)")
     monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
     monkeypatch.setattr(engine, "BLOCK_DIM", LANES)
+    monkeypatch.setattr(engine, "BLOCK_SCHEME", request.param)
     monkeypatch.delenv("WARPCAT_BLOCK_DIM", raising=False)
 
 
@@ -95,16 +99,18 @@ class _FakeGPU:
 def test_gpu_default_layout_is_block_for_float32_lines_that_fit(monkeypatch):
     """On a GPU the default is the block layout for a float32 line whose state fits a block's
     shared memory; the node layout for float64 (block speed measured in float32 only) and for a
-    line too large for one block (the 3-span test line at 0.0625 m: 5282 nodes, 254 kB)."""
-    from warpcat.engine import default_layout
+    line too large for one block (the 3-span test line at 0.0625 m: 5282 nodes, 233 kB in the
+    element-once scheme, 254 kB in the node scheme)."""
+    from warpcat.engine import BLOCK_SCHEME, _block_items, default_layout
     from warpcat.kernels.block import block_shared_bytes
 
     _init_warp()
     monkeypatch.setattr(wp, "get_device", lambda device=None: _FakeGPU())
     fits = build_system(small_benchmark())
-    assert block_shared_bytes(fits.statics.mesh.n_nodes, 1, "float32") <= _FakeGPU.max_shared_memory_per_block
+    need = lambda s: block_shared_bytes(s.statics.mesh.n_nodes, 1, "float32", _block_items(s.topo), BLOCK_SCHEME)
+    assert need(fits) <= _FakeGPU.max_shared_memory_per_block
     assert default_layout([fits], "cuda:0") == "block"
     assert default_layout([build_system(small_benchmark(**{"scenario.precision": "float64"}))], "cuda:0") == "gather"
     big = build_system(small_benchmark(**{"scenario.element_length_m": 0.0625}))
-    assert block_shared_bytes(big.statics.mesh.n_nodes, 1, "float32") > _FakeGPU.max_shared_memory_per_block
+    assert need(big) > _FakeGPU.max_shared_memory_per_block
     assert default_layout([big], "cuda:0") == "gather"

@@ -98,7 +98,8 @@ def default_layout(systems: Sequence[System], device: str) -> str:
         n = s0.statics.mesh.n_nodes
         precision = s0.case.scenario.precision
         # float32 only: the block layout's GPU speed and agreement are measured in float32
-        if precision != "float32" or not block_fits(n, s0.case.scenario.pantographs, precision, device):
+        if precision != "float32" or not block_fits(n, s0.case.scenario.pantographs, precision, device,
+                                                    _block_items(s0.topo), BLOCK_SCHEME):
             return "gather"
         try:
             block_slots(s0.topo, n)
@@ -270,39 +271,54 @@ class Batch:
         self._steps_done = 0
 
     def _init_block(self, n_nodes: int):
-        """The block layout (warpcat.kernels.block): node slots, packed constants, the kernel for this line size."""
+        """The block layout (warpcat.kernels.block, scheme :data:`BLOCK_SCHEME`): node slots, packed
+        constants, the kernel for this line size."""
         from warpcat.kernels.block import (VEC8, block_constants, block_fits, block_shared_bytes, block_slots,
                                            make_block_kernel)
+        from warpcat.kernels.block_element import element_arrays, element_constants, make_element_kernel
 
         precision = self.systems[0].case.scenario.precision
-        if not block_fits(n_nodes, self.n_panto, precision, self.device):
-            need = block_shared_bytes(n_nodes, self.n_panto, precision)
+        topo0 = self.systems[0].topo
+        items = _block_items(topo0)
+        if not block_fits(n_nodes, self.n_panto, precision, self.device, items, BLOCK_SCHEME):
+            need = block_shared_bytes(n_nodes, self.n_panto, precision, items, BLOCK_SCHEME)
             have = getattr(wp.get_device(self.device), "max_shared_memory_per_block", 0)
             raise InputError("<api>", "layout", "block",
                              f"a line whose state fits one block's shared memory ({need} B needed for "
                              f"{n_nodes} nodes in {precision}, {have} B on {self.device}); use layout \"gather\"")
         self.block_dim = block_dim()
         try:
-            topo, slot = block_slots(self.systems[0].topo, n_nodes)
+            topo, slot = block_slots(topo0, n_nodes)
         except ValueError as e:
             raise InputError("<api>", "layout", "block",
                              f'a line the block layout can hold ({e}); use layout "gather"') from None
-        self.k_block = make_block_kernel(n_nodes, self.n_panto, precision, self.block_dim,
-                                         slot["max_bars"], slot["max_bends"], BLOCK_FAST_MATH)
-        int_types = {"sb_int": wp.vec4i, "se_int": wp.vec4i, "node_int": wp.vec2i}
-        self.gtopo = {k: wp.array(v, dtype=int_types[k], device=self.device) for k, v in topo.items()}
-        names = ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca", "bend_abc", "bend_EIw", "f_static",
-                 "mass", "inv_mass")
-        packed = block_constants({k: self.model[k].numpy() for k in names}, slot)
-        vec = {"sb_c": VEC8[precision], "se_c": wp.types.vector(4, self.scalar), "node_c": VEC8[precision]}
-        for k, a in packed.items():
-            self.gtopo[k] = wp.array(a, dtype=vec[k], device=self.device)
+        model = {k: self.model[k].numpy() for k in ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca",
+                                                      "bend_abc", "bend_EIw", "f_static", "mass", "inv_mass")}
+        vec4 = wp.types.vector(4, self.scalar)
+        if BLOCK_SCHEME == "element":
+            self.k_block = make_element_kernel(n_nodes, items[0], items[1], self.n_panto, precision,
+                                               self.block_dim, BLOCK_FAST_MATH)
+            ints = element_arrays(topo0, topo, slot)
+            packed = element_constants(model, slot, topo["se_int"][:, 3])
+            types = {"bar_int": wp.vec4i, "bend_int": wp.vec4i, "ns_int": wp.types.vector(8, wp.int32),
+                     "bar_c": VEC8[precision], "bend_c": vec4, "node_c": VEC8[precision], "ns_c": vec4}
+            order = ("bar_int", "bend_int", "ns_int", "cw_node", "bar_c", "bend_c", "node_c", "ns_c")
+        else:
+            self.k_block = make_block_kernel(n_nodes, self.n_panto, precision, self.block_dim,
+                                             slot["max_bars"], slot["max_bends"], BLOCK_FAST_MATH)
+            ints = topo
+            packed = block_constants(model, slot)
+            types = {"sb_int": wp.vec4i, "se_int": wp.vec4i, "node_int": wp.vec2i,
+                     "sb_c": VEC8[precision], "se_c": vec4, "node_c": VEC8[precision]}
+            order = ("sb_int", "se_int", "node_int", "cw_node", "sb_c", "se_c", "node_c")
+        self.gtopo = {k: wp.array(a, dtype=types[k], device=self.device) for k, a in {**ints, **packed}.items()}
+        self.gtopo["cw_node"] = self.topo["cw_node"]
+        self.block_args = [self.gtopo[k] for k in order]
 
     def _advance_block(self, step0: int, n_steps: int):
-        t, m, s, r, gt = self.topo, self.model, self.state, self.records, self.gtopo
+        m, s, r = self.model, self.state, self.records
         wp.launch_tiled(self.k_block, dim=[len(self.systems)], block_dim=self.block_dim, device=self.device, inputs=[
-            gt["sb_int"], gt["se_int"], gt["node_int"], t["cw_node"], gt["sb_c"], gt["se_c"], gt["node_c"],
-            m["spring_k"], m["spring_c"],
+            *self.block_args, m["spring_k"], m["spring_c"],
             m["cw_x"], m["cw_z"], m["alpha"], m["beta"], m["dt"], m["speed"], m["spacing"], m["kc"],
             m["head_z0"], m["line_x0"], m["line_x1"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"],
             m["p_vreg"], m["p_uplift"],
@@ -434,6 +450,14 @@ SOLVERS = ("explicit", "newmark")
 LAYOUTS = ("variant", "chain", "gather", "block")
 BLOCK_DIM = 512  # threads per block of the block layout: the fastest of 256/512/1024 on an H200
 BLOCK_FAST_MATH = False  # CUDA fast math in the block kernel (benchmarks/gpu_block.py --fast-math)
+# the block layout's scheme: "element" (each bar and triplet once per step, warpcat.kernels.block_element)
+# or "node" (each node computes the elements it touches, warpcat.kernels.block)
+BLOCK_SCHEME = "element"
+
+
+def _block_items(topo: dict) -> tuple[int, int]:
+    """(bars, bending triplets) of a system's topology: the element-once scheme holds one slot each."""
+    return len(topo["bar_i"]), len(topo["bend_i"])
 
 
 def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device: str = "cpu",

@@ -38,18 +38,27 @@ from warpcat.kernels.physics import make_funcs
 VEC8 = {"float32": wp.types.vector(8, wp.float32), "float64": wp.types.vector(8, wp.float64)}
 
 
-def block_shared_bytes(n_nodes: int, n_panto: int, precision: str) -> int:
-    """Shared memory [B] of the block kernel for a line of ``n_nodes`` nodes."""
+def block_shared_bytes(n_nodes: int, n_panto: int, precision: str, items: tuple = (0, 0),
+                       scheme: str = "node") -> int:
+    """Shared memory [B] of the block kernel for a line of ``n_nodes`` nodes and ``items`` = (bars,
+    bending triplets): the node scheme's two state buffers, or the element-once scheme's one state
+    buffer and element tiles (:func:`warpcat.kernels.block_element.element_shared_bytes`)."""
+    if scheme == "element":
+        from warpcat.kernels.block_element import element_shared_bytes
+
+        return element_shared_bytes(n_nodes, items[0], items[1], n_panto, precision)
     size = 4 if precision == "float32" else 8
     return 2 * n_nodes * 6 * size + n_panto * 4 * size + 64
 
 
-def block_fits(n_nodes: int, n_panto: int, precision: str, device) -> bool:
+def block_fits(n_nodes: int, n_panto: int, precision: str, device, items: tuple = (0, 0),
+               scheme: str = "node") -> bool:
     """True when the block kernel's shared state fits one block of ``device`` (a CUDA device)."""
     dev = wp.get_device(device)
     if dev.is_cpu:
         return True
-    return block_shared_bytes(n_nodes, n_panto, precision) <= int(getattr(dev, "max_shared_memory_per_block", 0))
+    need = block_shared_bytes(n_nodes, n_panto, precision, items, scheme)
+    return need <= int(getattr(dev, "max_shared_memory_per_block", 0))
 
 
 def block_slots(topo: dict, n_nodes: int) -> tuple[dict, dict]:

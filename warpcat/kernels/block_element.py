@@ -1,0 +1,285 @@
+"""The block layout's element-once scheme: each bar and bending triplet computed once per step.
+
+The node scheme of :mod:`warpcat.kernels.block` lets every node compute the bars and bending
+triplets it touches, so each bar is computed twice per step and each triplet three times. Here one
+thread block still holds one variant's state in shared memory for a chunk of steps, but a step has
+two phases:
+
+1. **Elements.** Lane 0 advances the pantographs from u_n and broadcasts their contacts through a
+   small shared tile. Then every lane computes items i = lane, lane + block_dim, ...: bar i (its
+   force on its first node, its tension, the dropper bookkeeping) and bending triplet i (its
+   moment), from u_n, v_n, into the shared tile ``E`` (one slot per item: no two lanes write the
+   same place, no atomics).
+2. **Nodes.** Every lane gathers its nodes' forces from ``E`` in the node slots of
+   :func:`warpcat.kernels.block.block_slots` (the incidence order of the other layouts, so the
+   sums are bit-identical to them on the CPU and equal to rounding on a GPU), adds the static
+   load, mass damping, support spring and contact, and updates (u, v) in place (a node reads only
+   its own state in this phase; every other read of the state happened in phase 1). A barrier that
+   also carries "some node ran away" ends the step.
+
+The state is held once (the node scheme holds two buffers), which makes room for ``E``: 4402
+nodes x 24 B + 4490 items x 20 B = 195 kB for ``benchmark-55m`` at 0.25 m, within the 227 kB an
+H100/H200 block may opt in to.
+
+Every write into a shared tile goes through ``wp.tile_scatter_masked``, called by every lane with
+a mask: Warp's tile writes (also ``T[i] = x``) end with a block barrier, which every lane must reach
+the same number of times (on the CPU, where lanes are fibers, a barrier reached by some lanes only
+silently desynchronises them; on a GPU it is undefined). So a phase costs one barrier per round of
+block_dim items: (bars or triplets) / block_dim + nodes / block_dim + 2 per step, 20 for
+``benchmark-55m`` at 512 threads (the node scheme: nodes / block_dim + 2).
+"""
+
+import functools
+
+import numpy as np
+import warp as wp
+
+from warpcat.kernels.block import VEC8
+from warpcat.kernels.physics import make_funcs
+
+
+def element_shared_bytes(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, precision: str) -> int:
+    """Shared memory [B] of the element-once kernel: state (6 numbers per node), bar force and
+    bending moment (5 per item, max(bars, triplets) items), contacts (4 per pantograph)."""
+    size = 4 if precision == "float32" else 8
+    return (n_nodes * 6 + max(n_bars, n_bends, 1) * 5 + n_panto * 4) * size + 64
+
+
+def element_arrays(topo: dict, arrays: dict, slot: dict) -> dict:
+    """The integer arrays of the element-once kernel, numpy int32:
+    ``bar_int`` (bars, 4) = i, j, tension-only, dropper (-1: none); ``bend_int`` (triplets, 4) =
+    i, j, k, 0; ``ns_int`` (nodes, 8) = the node's bar slots (bar x 2 + which end the node is, -1:
+    empty) padded to 3, its triplet slots (triplet x 3 + the node's column, -1: empty) padded to 3,
+    its support spring and support (-1: none). ``arrays``, ``slot``: :func:`block_slots`'s output."""
+    mb, me = slot["max_bars"], slot["max_bends"]
+    if mb > 3 or me > 3:
+        raise ValueError(f"the element-once scheme holds 3 bars and 3 bending triplets per node, not {mb} and {me}")
+    n = len(arrays["node_int"])
+    bar = slot["bar"].reshape(n, mb)
+    end = arrays["sb_int"][:, 1].reshape(n, mb)
+    bend = slot["bend"].reshape(n, me)
+    col = arrays["se_int"][:, 3].reshape(n, me)
+    ns = np.full((n, 8), -1, np.int64)
+    ns[:, :mb] = np.where(bar >= 0, bar * 2 + end, -1)
+    ns[:, 3:3 + me] = np.where(bend >= 0, bend * 3 + col, -1)
+    ns[:, 6:8] = arrays["node_int"]
+    i32 = lambda *cols: np.ascontiguousarray(np.stack(cols, axis=-1), np.int32)
+    return dict(bar_int=i32(topo["bar_i"], topo["bar_j"], topo["bar_tonly"], topo["bar_dropper"]),
+                bend_int=i32(topo["bend_i"], topo["bend_j"], topo["bend_k"], np.zeros(len(topo["bend_i"]), int)),
+                ns_int=np.ascontiguousarray(ns, np.int32))
+
+
+def element_constants(model: dict, slot: dict, col: np.ndarray) -> dict:
+    """The per-line constants of the element-once kernel, packed so that an item is one load:
+    ``bar_c`` (lines, bars, 8) = dX [m] (3), L [m], T0 [N], k [N/m], ct, ca [N s/m];
+    ``bend_c`` (lines, triplets, 4) = curvature weights a, b, c [1/m^2] and EI/w;
+    ``node_c`` (lines, nodes, 8) = static load [N] (3), mass [kg], 1/mass [1/kg] (3), 0;
+    ``ns_c`` (lines, nodes, 4) = the weight of the node's column in each of its triplet slots
+    [1/m^2] (0: empty), 0. ``model``: the Batch's line arrays as numpy; ``slot``: block_slots's maps;
+    ``col``: the node's column in each triplet slot (block_slots's ``se_int[:, 3]``)."""
+    lines = len(model["bar_L"])
+    r = lambda k, w: np.asarray(model[k]).reshape(lines, -1, w)
+    bar_c = np.concatenate([r("bar_dX", 3), r("bar_L", 1), r("bar_T0", 1), r("bar_k", 1), r("bar_ct", 1),
+                            r("bar_ca", 1)], axis=-1)
+    abc = r("bend_abc", 3)
+    bend_c = np.concatenate([abc, r("bend_EIw", 1)], axis=-1)
+    node_c = np.concatenate([r("f_static", 3), r("mass", 1), r("inv_mass", 3), np.zeros_like(r("mass", 1))], axis=-1)
+    me = slot["max_bends"]
+    n = node_c.shape[1]
+    bend = slot["bend"].reshape(n, me)
+    col = np.asarray(col).reshape(n, me)
+    ns_c = np.zeros((lines, n, 4))
+    ns_c[:, :, :me] = np.where(bend >= 0, abc[:, np.maximum(bend, 0), col], 0.0)
+    dtype = np.asarray(model["bar_L"]).dtype
+    return {k: np.ascontiguousarray(v, dtype) for k, v in dict(bar_c=bar_c, bend_c=bend_c, node_c=node_c,
+                                                               ns_c=ns_c).items()}
+
+
+@functools.lru_cache(maxsize=None)
+def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, precision: str = "float32",
+                        block_dim: int = 512, fast_math: bool = False):
+    """The element-once block kernel for lines of ``n_nodes`` nodes, ``n_bars`` bars, ``n_bends``
+    bending triplets and ``n_panto`` pantographs, launched with ``block_dim`` threads per block
+    (also the CUDA launch bound). Tile shapes are compile-time constants: one kernel per line size,
+    cached by Warp. ``fast_math``: CUDA's approximate division and square root."""
+    fn = make_funcs(precision)
+    scalar, vec3, bar_force = fn.scalar, fn.vec3, fn.bar_force
+    contact_locate, pantograph_advance = fn.contact_locate, fn.pantograph_advance
+    record_pantographs, dropper_slack = fn.record_pantographs, fn.dropper_slack
+    vec5 = wp.types.vector(5, scalar)
+    vec4 = wp.types.vector(4, scalar)
+    vec6 = wp.types.vector(6, scalar)
+    vec8 = VEC8[precision]
+    vec8i = wp.types.vector(8, wp.int32)
+    N, NB, NE, NP = int(n_nodes), int(n_bars), int(n_bends), int(n_panto)
+    NI = max(NB, NE, 1)  # items: bar i and triplet i share a slot
+
+    @wp.kernel(enable_backward=False, module="unique", launch_bounds=int(block_dim),
+               module_options={"fast_math": bool(fast_math)})
+    def advance_element(
+        # Model (topology, shared by the batch):
+        bar_int: wp.array(dtype=wp.vec4i), bend_int: wp.array(dtype=wp.vec4i), ns_int: wp.array(dtype=vec8i),
+        cw_node: wp.array(dtype=int),
+        # Model (per line, packed: see element_constants):
+        bar_c: wp.array2d(dtype=vec8), bend_c: wp.array2d(dtype=vec4), node_c: wp.array2d(dtype=vec8),
+        ns_c: wp.array2d(dtype=vec4),
+        # Model (per line or per variant):
+        spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
+        cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
+        alpha: wp.array(dtype=scalar), beta: wp.array(dtype=scalar), dt_arr: wp.array(dtype=scalar),
+        speed: wp.array(dtype=scalar), spacing: wp.array(dtype=scalar), kc: wp.array(dtype=scalar),
+        head_z0: wp.array(dtype=scalar), line_x0: wp.array(dtype=scalar), line_x1: wp.array(dtype=scalar),
+        p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
+        p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
+        n_stage: int, step0: int, n_steps: int, steps_per_sample: int, line_of: wp.array(dtype=int),
+        # Data in/out (state):
+        u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3),
+        py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
+        acc_f: wp.array2d(dtype=scalar), acc_loss: wp.array2d(dtype=scalar),
+        slack_prev: wp.array2d(dtype=int), status: wp.array(dtype=int), fail_step: wp.array(dtype=int),
+        fail_node: wp.array(dtype=int),
+        # Data out (records, per sample):
+        rec_force: wp.array3d(dtype=scalar), rec_loss: wp.array3d(dtype=scalar),
+        rec_head_z: wp.array3d(dtype=scalar), rec_stage: wp.array4d(dtype=scalar),
+        rec_uplift: wp.array3d(dtype=scalar), rec_slack: wp.array2d(dtype=int),
+        slack_time: wp.array2d(dtype=scalar), slack_events: wp.array2d(dtype=int),
+    ):
+        v, lane = wp.tid()
+        if status[v] != 0:  # the same for every lane of the block: no barrier is skipped
+            return
+        nb_lanes = wp.block_dim()
+        zero = scalar(0.0)
+        one = scalar(1.0)
+        dt = dt_arr[v]
+        av = alpha[v]
+        bv = beta[v]
+        S = wp.tile_zeros(shape=N, dtype=vec6, storage="shared")  # (u, v) of every node
+        # item i: (force of bar i on its node i [N], moment (y, z) of triplet i x EI/w [N])
+        E = wp.tile_zeros(shape=NI, dtype=vec5, storage="shared")
+        contact = wp.tile_zeros(shape=NP, dtype=vec4, storage="shared")  # (node a, node b, xi, force)
+        stop = wp.tile_zeros(shape=1, dtype=int, storage="shared")
+        for q in range((N + nb_lanes - 1) // nb_lanes):
+            n = q * nb_lanes + lane
+            x = u[v, wp.min(n, N - 1)]
+            y = vel[v, wp.min(n, N - 1)]
+            wp.tile_scatter_masked(S, wp.min(n, N - 1), vec6(x[0], x[1], x[2], y[0], y[1], y[2]), n < N)
+        for step in range(step0, step0 + n_steps):
+            t = scalar(step) * dt
+            record = (step + 1) % steps_per_sample == 0
+            smp = (step + 1) // steps_per_sample - 1
+            # --- phase 1: pantographs (lane 0), then bars and triplets, all from u_n, v_n
+            for p in range(NP):
+                c = vec4(-one, -one, zero, zero)
+                if lane == 0:
+                    fc = zero
+                    e, xi = contact_locate(v, p, t, cw_x, line_x0, line_x1, speed, spacing, p_elem)
+                    if e >= 0:
+                        na = cw_node[e]
+                        nb = cw_node[e + 1]
+                        fc = pantograph_advance(v, p, e, xi, wp.tile_extract(S, na)[2], wp.tile_extract(S, nb)[2],
+                                                dt, n_stage, cw_z, kc, head_z0, p_mass, p_k, p_c, p_mu, p_vreg,
+                                                p_uplift, py, pv)
+                        c = vec4(scalar(na), scalar(nb), xi, fc)
+                    acc_f[v, p] = acc_f[v, p] + fc
+                    if fc <= zero:
+                        acc_loss[v, p] = acc_loss[v, p] + one
+                wp.tile_scatter_masked(contact, p, c, lane == 0)
+            for q in range((NI + nb_lanes - 1) // nb_lanes):
+                i = q * nb_lanes + lane
+                fb = vec3()
+                mz = vec3()
+                if i < NB:
+                    bi = bar_int[i]  # i, j, tension-only, dropper
+                    c8 = bar_c[line_of[v], i]  # dX (3), L, T0, k, ct, ca
+                    si = wp.tile_extract(S, bi[0])
+                    sj = wp.tile_extract(S, bi[1])
+                    du = vec3(sj[0] - si[0], sj[1] - si[1], sj[2] - si[2])
+                    dv = vec3(sj[3] - si[3], sj[4] - si[4], sj[5] - si[5])
+                    fb, T = bar_force(vec3(c8[0], c8[1], c8[2]), du, dv, c8[3], c8[4], c8[5], c8[6], c8[7], bi[2])
+                    if bi[3] >= 0:
+                        if dropper_slack(v, bi[3], T, dt, slack_prev, slack_time, slack_events) == 1:
+                            if record and smp < rec_slack.shape[1]:
+                                wp.atomic_add(rec_slack, v, smp, 1)
+                if i < NE:
+                    ei = bend_int[i]  # i, j, k
+                    c4 = bend_c[line_of[v], i]  # a, b, c, EI / w
+                    ti = wp.tile_extract(S, ei[0])
+                    tj = wp.tile_extract(S, ei[1])
+                    tk = wp.tile_extract(S, ei[2])
+                    kap = (c4[0] * (vec3(ti[0], ti[1], ti[2]) + bv * vec3(ti[3], ti[4], ti[5]))
+                           + c4[1] * (vec3(tj[0], tj[1], tj[2]) + bv * vec3(tj[3], tj[4], tj[5]))
+                           + c4[2] * (vec3(tk[0], tk[1], tk[2]) + bv * vec3(tk[3], tk[4], tk[5])))
+                    mz = c4[3] * vec3(zero, kap[1], kap[2])
+                # the scatter ends with a barrier: after the last round every read of S is done
+                wp.tile_scatter_masked(E, wp.min(i, NI - 1), vec5(fb[0], fb[1], fb[2], mz[1], mz[2]), i < NI)
+            # --- phase 2: nodes gather E and the contacts; (u, v) updated in place (a node reads
+            # only its own state here)
+            bad = int(0)
+            for q in range((N + nb_lanes - 1) // nb_lanes):
+                n = q * nb_lanes + lane
+                s_new = vec6()
+                if n < N:
+                    sn = wp.tile_extract(S, n)
+                    un = vec3(sn[0], sn[1], sn[2])
+                    vn = vec3(sn[3], sn[4], sn[5])
+                    lv = line_of[v]
+                    nc = node_c[lv, n]  # f_static (3), mass, 1 / mass (3)
+                    ni = ns_int[n]  # bar slots (3), triplet slots (3), spring, support
+                    wc = ns_c[lv, n]  # the node's weight in each triplet slot
+                    f = vec3(nc[0], nc[1], nc[2]) - av * nc[3] * vn
+                    for k in range(3):
+                        if ni[k] >= 0:
+                            eb = wp.tile_extract(E, ni[k] // 2)
+                            if ni[k] % 2 == 0:
+                                f = f + vec3(eb[0], eb[1], eb[2])
+                            else:
+                                f = f - vec3(eb[0], eb[1], eb[2])
+                    for k in range(3):
+                        if ni[3 + k] >= 0:
+                            em = wp.tile_extract(E, ni[3 + k] // 3)
+                            f = f - wc[k] * vec3(zero, em[3], em[4])
+                    if ni[6] >= 0:
+                        f = f + vec3(zero, zero, -spring_k[lv, ni[6]] * un[2] - spring_c[lv, ni[6]] * vn[2])
+                    for p in range(NP):
+                        cn = wp.tile_extract(contact, p)
+                        if int(cn[0]) == n:
+                            f = f + vec3(zero, zero, (one - cn[2]) * cn[3])
+                        if int(cn[1]) == n:
+                            f = f + vec3(zero, zero, cn[2] * cn[3])
+                    v_new = vn + dt * wp.cw_mul(vec3(nc[4], nc[5], nc[6]), f)
+                    u_new = un + dt * v_new
+                    s_new = vec6(u_new[0], u_new[1], u_new[2], v_new[0], v_new[1], v_new[2])
+                    if ni[7] >= 0 and record and smp < rec_uplift.shape[2]:
+                        rec_uplift[v, ni[7], smp] = u_new[2]
+                    # a displacement above 10 m or not finite stops the variant; the lowest such
+                    # node is the place (atomic min: deterministic whichever lane comes first)
+                    if not (wp.dot(u_new, u_new) <= scalar(100.0)):
+                        bad = 1
+                        fail_step[v] = step
+                        wp.atomic_min(fail_node, v, n)
+                wp.tile_scatter_masked(S, wp.min(n, N - 1), s_new, n < N)
+            wp.tile_scatter_masked(stop, 0, 1, bad != 0)  # a barrier; raises the flag
+            if wp.tile_extract(stop, 0) != 0:
+                status[v] = 1
+                break
+            # --- records (lane 0), every steps_per_sample steps; a pantograph whose force or
+            # head height is not finite stops the variant
+            if record:  # the same for every lane: the barrier below is reached by all
+                if lane == 0 and smp < rec_force.shape[2]:
+                    if record_pantographs(v, smp, steps_per_sample, NP, n_stage, head_z0, acc_f, acc_loss, py,
+                                          rec_force, rec_loss, rec_head_z, rec_stage, fail_node) == 0:
+                        bad = 1
+                        fail_step[v] = step
+                wp.tile_scatter_masked(stop, 0, 1, bad != 0)
+                if wp.tile_extract(stop, 0) != 0:
+                    status[v] = 1
+                    break
+        # --- the state back to global memory
+        for q in range((N + nb_lanes - 1) // nb_lanes):
+            n = q * nb_lanes + lane
+            if n < N:
+                sn = wp.tile_extract(S, n)
+                u[v, n] = vec3(sn[0], sn[1], sn[2])
+                vel[v, n] = vec3(sn[3], sn[4], sn[5])
+
+    return advance_element
