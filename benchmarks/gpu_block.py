@@ -30,6 +30,7 @@ ap.add_argument("--batches", default="132,264,528,1056,4224")
 ap.add_argument("--block-dims", default="256,512,1024")  # the first one first: the default
 ap.add_argument("--gather-batch", type=int, default=4096)
 ap.add_argument("--schemes", default="element,node", help="block-layout schemes (engine.BLOCK_SCHEME), side by side")
+ap.add_argument("--prefetch", default="1,0", help="element scheme: with and without loads of the next round (1/0)")
 ap.add_argument("--skip-full", action="store_true")
 ap.add_argument("--fast-math", action="store_true",
                 help="also measure the block kernel built with CUDA fast math (agreement and rate, best block size)")
@@ -142,24 +143,29 @@ if args.gather_batch:
 # 2. throughput against batch size and block size (full benchmark-55m line); "one line": the
 # variants share the line's arrays (a speed sweep), "own lines": one copy per variant (all differ)
 best = None
-for scheme in schemes:
+configs = [(sc, pf) for sc in schemes for pf in ([bool(int(x)) for x in args.prefetch.split(",")]
+                                                   if sc == "element" else [True])]
+for scheme, prefetch in configs:
     eng.BLOCK_SCHEME = scheme
+    eng.BLOCK_PREFETCH = prefetch
     for bd in [int(x) for x in args.block_dims.split(",")]:
         eng.BLOCK_DIM = bd
         for V in [int(x) for x in args.batches.split(",")]:
             for share in (True, False):
                 t = time.perf_counter()
                 m = measure_steps("batch", {}, V, args.steps, dev, layout="block", share_lines=share)
-                print(f"{scheme:8s} block_dim {bd:5d} V={V:6d} {'one line ' if share else 'own lines'}: "
+                print(f"{scheme:8s}{'' if prefetch else ' no-pf'} block_dim {bd:5d} V={V:6d} "
+                      f"{'one line ' if share else 'own lines'}: "
                       f"{m.runs_per_s:8.2f} runs/s, {m.node_steps_per_s:.3e} node-steps/s, "
                       f"device mem {m.device_mib:.0f} MiB, wall {time.perf_counter() - t:.1f} s", flush=True)
-                rows.append(dict(check="batch", scheme=scheme, block_dim=bd, share_lines=share, **m.__dict__))
+                rows.append(dict(check="batch", scheme=scheme, prefetch=prefetch, block_dim=bd, share_lines=share,
+                                 **m.__dict__))
                 save()
-                if share and (best is None or m.runs_per_s > best[2]):
-                    best = (scheme, bd, m.runs_per_s)
+                if share and (best is None or m.runs_per_s > best[3]):
+                    best = (scheme, prefetch, bd, m.runs_per_s)
 print("best:", best, flush=True)
-eng.BLOCK_SCHEME = best[0]
-best = best[1:]
+eng.BLOCK_SCHEME, eng.BLOCK_PREFETCH = best[:2]
+best = best[2:]
 if args.fast_math:
     eng.BLOCK_DIM = best[0]
     eng.BLOCK_FAST_MATH = True

@@ -15,9 +15,9 @@ OUT=${OUT:-./gpu_out}
 TENSIONS=${1:-11}
 LIMIT=${2:-200}
 mkdir -p "$OUT"
-timeout 240 python benchmarks/gpu_block.py --out "$OUT" --steps 300 --batches 528 --block-dims 512,256,384,1024 \
-    --schemes element,node --gather-batch 528 --fast-math 2>&1 | grep -v "^Module\|^Warp"
-timeout 120 python benchmarks/gpu_block_parts.py --out "$OUT" --steps 300 --variants 132 --schemes element,node \
+timeout 240 python benchmarks/gpu_block.py --out "$OUT" --steps 300 --batches 528 --block-dims 512,384,1024 \
+    --schemes element,node --prefetch 1,0 --gather-batch 528 --fast-math 2>&1 | grep -v "^Module\|^Warp"
+timeout 120 python benchmarks/gpu_block_parts.py --out "$OUT" --steps 300 --variants 132 --schemes element \
     2>&1 | grep -v "^Module\|^Warp"
 spec="$OUT/gpu_sweep.toml"
 # the first axis of gpu_10k.toml is the contact-wire tension: keep TENSIONS of its 100 values

@@ -99,7 +99,10 @@ def test_uplift_and_head_data(result, stats):
     assert uplift_data(result, support=3).support_x_m == 165.0
     hd = head_trajectory_data(result)
     (h,) = hd.pantographs
-    assert h.max_mm - h.min_mm == pytest.approx(stats["vertical_range_mm"], abs=1e-6)
+    # the evaluation takes the range of the absolute head height, recorded in float32 (this case's
+    # precision): the two ranges agree to its resolution, 2 ulp of the height
+    resolution_mm = 2e3 * float(np.spacing(np.float32(np.nanmax(result.head_z_m))))
+    assert h.max_mm - h.min_mm == pytest.approx(stats["vertical_range_mm"], abs=resolution_mm)
     assert abs(h.dz_mm[0]) < 1.0  # starts at its static height
 
 

@@ -296,10 +296,12 @@ class Batch:
                                                       "bend_abc", "bend_EIw", "f_static", "mass", "inv_mass")}
         vec4 = wp.types.vector(4, self.scalar)
         if BLOCK_SCHEME == "element":
-            self.k_block = make_element_kernel(n_nodes, items[0], items[1], self.n_panto, precision,
-                                               self.block_dim, BLOCK_FAST_MATH)
+            self.k_block = make_element_kernel(n_nodes, items[0], items[1], self.n_panto, self.n_stage, precision,
+                                               self.block_dim, BLOCK_FAST_MATH, BLOCK_PREFETCH)
             ints = element_arrays(topo0, topo, slot)
-            packed = element_constants(model, slot, topo["se_int"][:, 3])
+            packed = element_constants({**model, "spring_k": self.model["spring_k"].numpy(),
+                                        "spring_c": self.model["spring_c"].numpy()}, slot, topo["se_int"][:, 3],
+                                       topo["node_int"][:, 0])
             types = {"bar_int": wp.vec4i, "bend_int": wp.vec4i, "ns_int": wp.types.vector(8, wp.int32),
                      "bar_c": VEC8[precision], "bend_c": vec4, "node_c": VEC8[precision], "ns_c": vec4}
             order = ("bar_int", "bend_int", "ns_int", "cw_node", "bar_c", "bend_c", "node_c", "ns_c")
@@ -453,6 +455,7 @@ BLOCK_FAST_MATH = False  # CUDA fast math in the block kernel (benchmarks/gpu_bl
 # the block layout's scheme: "element" (each bar and triplet once per step, warpcat.kernels.block_element)
 # or "node" (each node computes the elements it touches, warpcat.kernels.block)
 BLOCK_SCHEME = "element"
+BLOCK_PREFETCH = True  # element-once scheme: each round issues the next round's loads (benchmarks/gpu_block.py)
 
 
 def _block_items(topo: dict) -> tuple[int, int]:

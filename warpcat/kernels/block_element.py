@@ -69,50 +69,110 @@ def element_arrays(topo: dict, arrays: dict, slot: dict) -> dict:
                 ns_int=np.ascontiguousarray(ns, np.int32))
 
 
-def element_constants(model: dict, slot: dict, col: np.ndarray) -> dict:
-    """The per-line constants of the element-once kernel, packed so that an item is one load:
+def element_constants(model: dict, slot: dict, col: np.ndarray, node_spring: np.ndarray) -> dict:
+    """The per-line constants of the element-once kernel, packed so that an item is one load and
+    a node's loads do not depend on each other:
     ``bar_c`` (lines, bars, 8) = dX [m] (3), L [m], T0 [N], k [N/m], ct, ca [N s/m];
     ``bend_c`` (lines, triplets, 4) = curvature weights a, b, c [1/m^2] and EI/w;
-    ``node_c`` (lines, nodes, 8) = static load [N] (3), mass [kg], 1/mass [1/kg] (3), 0;
+    ``node_c`` (lines, nodes, 8) = static load [N] (3), mass [kg], 1/mass [1/kg] (3), the
+    stiffness of the node's support spring [N/m] (0: none);
     ``ns_c`` (lines, nodes, 4) = the weight of the node's column in each of its triplet slots
-    [1/m^2] (0: empty), 0. ``model``: the Batch's line arrays as numpy; ``slot``: block_slots's maps;
-    ``col``: the node's column in each triplet slot (block_slots's ``se_int[:, 3]``)."""
+    [1/m^2] (0: empty), the damping of its support spring [N s/m].
+    ``model``: the Batch's line arrays as numpy; ``slot``: block_slots's maps; ``col``: the node's
+    column in each triplet slot (block_slots's ``se_int[:, 3]``); ``node_spring``: the node's
+    support spring (-1: none, block_slots's ``node_int[:, 0]``)."""
     lines = len(model["bar_L"])
     r = lambda k, w: np.asarray(model[k]).reshape(lines, -1, w)
     bar_c = np.concatenate([r("bar_dX", 3), r("bar_L", 1), r("bar_T0", 1), r("bar_k", 1), r("bar_ct", 1),
                             r("bar_ca", 1)], axis=-1)
     abc = r("bend_abc", 3)
     bend_c = np.concatenate([abc, r("bend_EIw", 1)], axis=-1)
-    node_c = np.concatenate([r("f_static", 3), r("mass", 1), r("inv_mass", 3), np.zeros_like(r("mass", 1))], axis=-1)
+    node_spring = np.asarray(node_spring)
+    spring = lambda k: np.where(node_spring >= 0, np.asarray(model[k]).reshape(lines, -1)[:, np.maximum(node_spring, 0)],
+                                0.0)
+    node_c = np.concatenate([r("f_static", 3), r("mass", 1), r("inv_mass", 3), spring("spring_k")[..., None]], axis=-1)
     me = slot["max_bends"]
     n = node_c.shape[1]
     bend = slot["bend"].reshape(n, me)
     col = np.asarray(col).reshape(n, me)
     ns_c = np.zeros((lines, n, 4))
     ns_c[:, :, :me] = np.where(bend >= 0, abc[:, np.maximum(bend, 0), col], 0.0)
+    ns_c[:, :, 3] = spring("spring_c")
     dtype = np.asarray(model["bar_L"]).dtype
     return {k: np.ascontiguousarray(v, dtype) for k, v in dict(bar_c=bar_c, bend_c=bend_c, node_c=node_c,
                                                                ns_c=ns_c).items()}
 
 
 @functools.lru_cache(maxsize=None)
-def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, precision: str = "float32",
-                        block_dim: int = 512, fast_math: bool = False):
+def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n_stages: int,
+                        precision: str = "float32", block_dim: int = 512, fast_math: bool = False,
+                        prefetch: bool = True):
     """The element-once block kernel for lines of ``n_nodes`` nodes, ``n_bars`` bars, ``n_bends``
-    bending triplets and ``n_panto`` pantographs, launched with ``block_dim`` threads per block
-    (also the CUDA launch bound). Tile shapes are compile-time constants: one kernel per line size,
-    cached by Warp. ``fast_math``: CUDA's approximate division and square root."""
+    bending triplets and ``n_panto`` pantographs of ``n_stages`` stages, launched with
+    ``block_dim`` threads per block (also the CUDA launch bound). Tile shapes and the pantograph
+    registers are compile-time constants: one kernel per line and pantograph size, cached by Warp.
+    ``fast_math``: CUDA's approximate division and square root. ``prefetch``: each round issues
+    the next round's loads of topology and constants (a benchmark option, benchmarks/gpu_block.py).
+
+    Lane 0 keeps the pantographs' state (stage heights and speeds, contact element, sums), their
+    constants and the contact-wire data of the element under each head in registers for the whole
+    launch, with the same operations as :func:`warpcat.kernels.physics.make_funcs`'s
+    ``contact_locate``, ``pantograph_advance`` and ``record_pantographs`` (bit-identical on the
+    CPU): the serial part of a step then reads no global memory, except when a head enters the
+    next element (every 0.25 m, about 50 steps at 320 km/h)."""
     fn = make_funcs(precision)
     scalar, vec3, bar_force = fn.scalar, fn.vec3, fn.bar_force
-    contact_locate, pantograph_advance = fn.contact_locate, fn.pantograph_advance
-    record_pantographs, dropper_slack = fn.record_pantographs, fn.dropper_slack
+    dropper_slack = fn.dropper_slack
     vec5 = wp.types.vector(5, scalar)
     vec4 = wp.types.vector(4, scalar)
     vec6 = wp.types.vector(6, scalar)
     vec8 = VEC8[precision]
     vec8i = wp.types.vector(8, wp.int32)
-    N, NB, NE, NP = int(n_nodes), int(n_bars), int(n_bends), int(n_panto)
+    N, NB, NE, NP, NS = int(n_nodes), int(n_bars), int(n_bends), int(n_panto), int(n_stages)
     NI = max(NB, NE, 1)  # items: bar i and triplet i share a slot
+    PREFETCH = bool(prefetch)
+
+    vS = wp.types.vector(NS, scalar)  # one pantograph's stages
+    mPS = wp.types.matrix(shape=(NP, NS), dtype=scalar)  # every pantograph's stages
+    vP = wp.types.vector(NP, scalar)
+    vPi = wp.types.vector(NP, wp.int32)
+
+    @wp.func
+    def wire_at(v: int, e: int, cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
+                cw_node: wp.array(dtype=int)):
+        """Contact-wire element e: its nodes' x [m] and static heights [m], and the nodes."""
+        return cw_x[v, e], cw_x[v, e + 1], cw_z[v, e], cw_z[v, e + 1], cw_node[e], cw_node[e + 1]
+
+    @wp.func
+    def stages_advance(y: vS, w: vS, fc: scalar, dt: scalar, ks: vS, cs: vS, mus: vS, ms: vS, vreg: scalar,
+                       uplift: scalar):
+        """One pantograph's stage heights y [m] and speeds w [m/s] advanced by dt [s] under the
+        contact force fc [N]: pantograph_advance's stage loops, on registers."""
+        zero = scalar(0.0)
+        one = scalar(1.0)
+        yy = y
+        ww = w
+        fup = -fc
+        for s in range(NS):
+            y_below = zero
+            v_below = zero
+            if s + 1 < NS:
+                y_below = yy[wp.min(s + 1, NS - 1)]
+                v_below = ww[wp.min(s + 1, NS - 1)]
+            rel = yy[s] - y_below
+            relv = ww[s] - v_below
+            preload = uplift
+            if s + 1 == NS:
+                preload = zero
+            fs = preload - ks[s] * rel - cs[s] * relv - mus[s] * wp.clamp(relv / vreg, -one, one)
+            ftot = fup + fs
+            if s + 1 == NS:
+                ftot = ftot + uplift
+            ww[s] = ww[s] + dt * ftot / ms[s]
+            fup = -fs  # reaction on the stage below
+        for s in range(NS):
+            yy[s] = yy[s] + dt * ww[s]
+        return yy, ww
 
     @wp.kernel(enable_backward=False, module="unique", launch_bounds=int(block_dim),
                module_options={"fast_math": bool(fast_math)})
@@ -163,6 +223,46 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, p
             x = u[v, wp.min(n, N - 1)]
             y = vel[v, wp.min(n, N - 1)]
             wp.tile_scatter_masked(S, wp.min(n, N - 1), vec6(x[0], x[1], x[2], y[0], y[1], y[2]), n < N)
+        # lane 0's pantograph registers (see make_element_kernel); the other lanes hold zeros
+        Y = mPS()  # stage heights [m]
+        Wv = mPS()  # stage speeds [m/s]
+        pe = vPi()  # contact element under each head
+        ce = vPi()  # the element whose contact-wire data xa .. nbw hold
+        xa = vP()
+        xb = vP()
+        za = vP()
+        zb = vP()
+        naw = vPi()
+        nbw = vPi()
+        accf = vP()
+        accl = vP()
+        ks = vS()
+        cs = vS()
+        mus = vS()
+        ms = vS()
+        x0 = line_x0[v]
+        x1 = line_x1[v]
+        spd = speed[v]
+        spc = spacing[v]
+        kcv = kc[v]
+        hz0 = head_z0[v]
+        vreg = p_vreg[v]
+        upl = p_uplift[v]
+        n_cw = cw_x.shape[1]
+        if lane == 0:
+            for s in range(NS):
+                ks[s] = p_k[v, s]
+                cs[s] = p_c[v, s]
+                mus[s] = p_mu[v, s]
+                ms[s] = p_mass[v, s]
+            for p in range(NP):
+                for s in range(NS):
+                    Y[p, s] = py[v, p, s]
+                    Wv[p, s] = pv[v, p, s]
+                pe[p] = p_elem[v, p]
+                ce[p] = -1
+                accf[p] = acc_f[v, p]
+                accl[p] = acc_loss[v, p]
         for step in range(step0, step0 + n_steps):
             t = scalar(step) * dt
             record = (step + 1) % steps_per_sample == 0
@@ -172,25 +272,77 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, p
                 c = vec4(-one, -one, zero, zero)
                 if lane == 0:
                     fc = zero
-                    e, xi = contact_locate(v, p, t, cw_x, line_x0, line_x1, speed, spacing, p_elem)
-                    if e >= 0:
-                        na = cw_node[e]
-                        nb = cw_node[e + 1]
-                        fc = pantograph_advance(v, p, e, xi, wp.tile_extract(S, na)[2], wp.tile_extract(S, nb)[2],
-                                                dt, n_stage, cw_z, kc, head_z0, p_mass, p_k, p_c, p_mu, p_vreg,
-                                                p_uplift, py, pv)
-                        c = vec4(scalar(na), scalar(nb), xi, fc)
-                    acc_f[v, p] = acc_f[v, p] + fc
+                    # contact_locate, on registers
+                    xh = x0 + spd * t - scalar(int(p)) * spc  # the head's place [m] (int(): p stays an int)
+                    if xh >= x0 and xh <= x1:
+                        e = pe[p]
+                        if e != ce[p]:
+                            w0, w1, w2, w3, w4, w5 = wire_at(v, e, cw_x, cw_z, cw_node)
+                            xa[p] = w0
+                            xb[p] = w1
+                            za[p] = w2
+                            zb[p] = w3
+                            naw[p] = w4
+                            nbw[p] = w5
+                        while e < n_cw - 2 and xb[p] <= xh:
+                            e += 1
+                            w0, w1, w2, w3, w4, w5 = wire_at(v, e, cw_x, cw_z, cw_node)
+                            xa[p] = w0
+                            xb[p] = w1
+                            za[p] = w2
+                            zb[p] = w3
+                            naw[p] = w4
+                            nbw[p] = w5
+                        ce[p] = e
+                        pe[p] = e
+                        xi = (xh - xa[p]) / (xb[p] - xa[p])
+                        # pantograph_advance, on registers
+                        zw = (one - xi) * (za[p] + wp.tile_extract(S, naw[p])[2]) + xi * (
+                            zb[p] + wp.tile_extract(S, nbw[p])[2])
+                        pen = hz0 + Y[p, 0] - zw
+                        if pen > zero:
+                            fc = kcv * pen
+                        yy, ww = stages_advance(Y[p], Wv[p], fc, dt, ks, cs, mus, ms, vreg, upl)
+                        Y[p] = yy
+                        Wv[p] = ww
+                        c = vec4(scalar(naw[p]), scalar(nbw[p]), xi, fc)
+                    elif xh < x0:
+                        pe[p] = 0
+                    accf[p] = accf[p] + fc
                     if fc <= zero:
-                        acc_loss[v, p] = acc_loss[v, p] + one
+                        accl[p] = accl[p] + one
                 wp.tile_scatter_masked(contact, p, c, lane == 0)
+            lve = line_of[v]
+            ib = wp.min(lane, NB - 1)
+            ie = wp.min(lane, NE - 1)
+            bi_n = bar_int[ib]
+            c8_n = bar_c[lve, ib]
+            ei_n = bend_int[ie]
+            c4_n = bend_c[lve, ie]
             for q in range((NI + nb_lanes - 1) // nb_lanes):
                 i = q * nb_lanes + lane
+                if wp.static(PREFETCH):
+                    # this round's loads were issued in the last round; the next round's go out
+                    # now, so that their latency overlaps this round's work and barrier
+                    bi = bi_n
+                    c8 = c8_n
+                    ei = ei_n
+                    c4 = c4_n
+                    ib = wp.min(i + nb_lanes, NB - 1)
+                    ie = wp.min(i + nb_lanes, NE - 1)
+                    bi_n = bar_int[ib]
+                    c8_n = bar_c[lve, ib]
+                    ei_n = bend_int[ie]
+                    c4_n = bend_c[lve, ie]
+                else:
+                    bi = bar_int[wp.min(i, NB - 1)]
+                    c8 = bar_c[lve, wp.min(i, NB - 1)]
+                    ei = bend_int[wp.min(i, NE - 1)]
+                    c4 = bend_c[lve, wp.min(i, NE - 1)]
                 fb = vec3()
                 mz = vec3()
                 if i < NB:
-                    bi = bar_int[i]  # i, j, tension-only, dropper
-                    c8 = bar_c[line_of[v], i]  # dX (3), L, T0, k, ct, ca
+                    # bi: i, j, tension-only, dropper; c8: dX (3), L, T0, k, ct, ca
                     si = wp.tile_extract(S, bi[0])
                     sj = wp.tile_extract(S, bi[1])
                     du = vec3(sj[0] - si[0], sj[1] - si[1], sj[2] - si[2])
@@ -201,8 +353,7 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, p
                             if record and smp < rec_slack.shape[1]:
                                 wp.atomic_add(rec_slack, v, smp, 1)
                 if i < NE:
-                    ei = bend_int[i]  # i, j, k
-                    c4 = bend_c[line_of[v], i]  # a, b, c, EI / w
+                    # ei: i, j, k; c4: a, b, c, EI / w
                     ti = wp.tile_extract(S, ei[0])
                     tj = wp.tile_extract(S, ei[1])
                     tk = wp.tile_extract(S, ei[2])
@@ -215,17 +366,33 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, p
             # --- phase 2: nodes gather E and the contacts; (u, v) updated in place (a node reads
             # only its own state here)
             bad = int(0)
+            lv = line_of[v]
+            nn = wp.min(lane, N - 1)
+            nc_n = node_c[lv, nn]
+            ni_n = ns_int[nn]
+            wc_n = ns_c[lv, nn]
             for q in range((N + nb_lanes - 1) // nb_lanes):
                 n = q * nb_lanes + lane
+                # nc: f_static (3), mass, 1 / mass (3), spring stiffness; ni: bar slots (3),
+                # triplet slots (3), spring, support; wc: the node's weight in each triplet slot
+                # (3), spring damping
+                if wp.static(PREFETCH):  # as in the element rounds
+                    nc = nc_n
+                    ni = ni_n
+                    wc = wc_n
+                    nn = wp.min(n + nb_lanes, N - 1)
+                    nc_n = node_c[lv, nn]
+                    ni_n = ns_int[nn]
+                    wc_n = ns_c[lv, nn]
+                else:
+                    nc = node_c[lv, wp.min(n, N - 1)]
+                    ni = ns_int[wp.min(n, N - 1)]
+                    wc = ns_c[lv, wp.min(n, N - 1)]
                 s_new = vec6()
                 if n < N:
                     sn = wp.tile_extract(S, n)
                     un = vec3(sn[0], sn[1], sn[2])
                     vn = vec3(sn[3], sn[4], sn[5])
-                    lv = line_of[v]
-                    nc = node_c[lv, n]  # f_static (3), mass, 1 / mass (3)
-                    ni = ns_int[n]  # bar slots (3), triplet slots (3), spring, support
-                    wc = ns_c[lv, n]  # the node's weight in each triplet slot
                     f = vec3(nc[0], nc[1], nc[2]) - av * nc[3] * vn
                     for k in range(3):
                         if ni[k] >= 0:
@@ -239,7 +406,7 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, p
                             em = wp.tile_extract(E, ni[3 + k] // 3)
                             f = f - wc[k] * vec3(zero, em[3], em[4])
                     if ni[6] >= 0:
-                        f = f + vec3(zero, zero, -spring_k[lv, ni[6]] * un[2] - spring_c[lv, ni[6]] * vn[2])
+                        f = f + vec3(zero, zero, -nc[7] * un[2] - wc[3] * vn[2])
                     for p in range(NP):
                         cn = wp.tile_extract(contact, p)
                         if int(cn[0]) == n:
@@ -266,15 +433,34 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, p
             # head height is not finite stops the variant
             if record:  # the same for every lane: the barrier below is reached by all
                 if lane == 0 and smp < rec_force.shape[2]:
-                    if record_pantographs(v, smp, steps_per_sample, NP, n_stage, head_z0, acc_f, acc_loss, py,
-                                          rec_force, rec_loss, rec_head_z, rec_stage, fail_node) == 0:
-                        bad = 1
+                    # record_pantographs, on registers
+                    inv_n = one / scalar(steps_per_sample)
+                    for p in range(NP):
+                        rec_force[v, p, smp] = accf[p] * inv_n
+                        rec_loss[v, p, smp] = accl[p] * inv_n
+                        rec_head_z[v, p, smp] = hz0 + Y[p, 0]
+                        if not wp.isfinite(accf[p]) or not wp.isfinite(Y[p, 0]):
+                            bad = 1
+                            fail_node[v] = -1 - p  # pantograph p
+                        accf[p] = zero
+                        accl[p] = zero
+                        for s in range(NS):
+                            rec_stage[v, p, s, smp] = Y[p, s]
+                    if bad != 0:
                         fail_step[v] = step
                 wp.tile_scatter_masked(stop, 0, 1, bad != 0)
                 if wp.tile_extract(stop, 0) != 0:
                     status[v] = 1
                     break
         # --- the state back to global memory
+        if lane == 0:
+            for p in range(NP):
+                for s in range(NS):
+                    py[v, p, s] = Y[p, s]
+                    pv[v, p, s] = Wv[p, s]
+                p_elem[v, p] = pe[p]
+                acc_f[v, p] = accf[p]
+                acc_loss[v, p] = accl[p]
         for q in range((N + nb_lanes - 1) // nb_lanes):
             n = q * nb_lanes + lane
             if n < N:

@@ -35,17 +35,21 @@ def make_funcs(precision: str = "float32"):
         ct, ca: transverse and axial damping coefficients [N s/m].
         Force on i is T d/l minus its static value T0 dX/L (which the static loads balance).
         """
-        dl = (scalar(2.0) * wp.dot(dX, du) + wp.dot(du, du)) / (wp.length(dX + du) + L)
+        d = dX + du
+        dl = (scalar(2.0) * wp.dot(dX, du) + wp.dot(du, du)) / (wp.length(d) + L)
         l = L + dl
         T = T0 + k * dl
-        e0 = dX / L
+        # two reciprocals instead of nine divisions: a division costs several times a
+        # multiplication on a GPU (docs/performance.md); chain.py's bar_lanes does the same
+        il = scalar(1.0) / l
+        iL = scalar(1.0) / L
+        e0 = dX * iL
         taut = scalar(1.0)
         if tension_only != 0 and T < scalar(0.0):
             T = scalar(0.0)
             taut = scalar(0.0)
-        d = dX + du
         # T d/l - T0 dX/L = (T - T0) d/l + T0 (du/l - dX dl/(l L))
-        f = (T - T0) * d / l + T0 * (du / l - dX * (dl / (l * L)))
+        f = ((T - T0) * il) * d + T0 * (du * il - dX * ((dl * il) * iL))
         dva = wp.dot(dv, e0)
         f = f + ct * (dv - dva * e0) + taut * ca * dva * e0
         return f, T
