@@ -114,3 +114,32 @@ def test_gpu_default_layout_is_block_for_float32_lines_that_fit(monkeypatch):
     big = build_system(small_benchmark(**{"scenario.element_length_m": 0.0625}))
     assert need(big) > _FakeGPU.max_shared_memory_per_block
     assert default_layout([big], "cuda:0") == "gather"
+
+
+def test_element_scheme_packs_its_integers_and_falls_back_to_the_node_scheme():
+    """The element-once scheme's 16-bit fields unpack to the topology and the node slots; a line it
+    cannot hold (a node with 4 bars) runs in the node scheme."""
+    from warpcat.engine import block_scheme
+    from warpcat.kernels.block import block_slots
+    from warpcat.kernels.block_element import element_arrays
+
+    s = build_system(small_benchmark())
+    n, t = s.statics.mesh.n_nodes, s.topo
+    arrays, slot = block_slots(t, n)
+    p = {k: v.astype(np.int64) for k, v in element_arrays(t, arrays, slot).items()}
+    assert np.array_equal(p["bar_int"][:, 0] & 0xFFFF, t["bar_i"])
+    assert np.array_equal(p["bar_int"][:, 0] >> 16, t["bar_j"])
+    assert np.array_equal(p["bar_int"][:, 1] & 1, t["bar_tonly"])
+    assert np.array_equal((p["bar_int"][:, 1] >> 1) - 1, t["bar_dropper"])
+    assert np.array_equal(p["bend_int"][:, 0] & 0xFFFF, t["bend_i"])
+    assert np.array_equal(p["bend_int"][:, 0] >> 16, t["bend_j"])
+    assert np.array_equal(p["bend_int"][:, 1], t["bend_k"])
+    slots = np.stack([((p["ns_int"][:, k // 2] >> (16 * (k % 2))) & 0xFFFF) - 1 for k in range(8)], axis=1)
+    bar = slot["bar"].reshape(n, 3)
+    assert np.array_equal(slots[:, :3], np.where(bar >= 0, 2 * bar + arrays["sb_int"][:, 1].reshape(n, 3), -1))
+    bend = slot["bend"].reshape(n, 3)
+    assert np.array_equal(slots[:, 3:6], np.where(bend >= 0, 3 * bend + arrays["se_int"][:, 3].reshape(n, 3), -1))
+    assert np.array_equal(slots[:, 6:], arrays["node_int"])
+    assert (slots[:, 6] >= 0).any() and (slots[:, 7] >= 0).any()  # springs and supports are there
+    assert block_scheme(t, n, slot) == "element"
+    assert block_scheme(t, n, {**slot, "max_bars": 4}) == "node"

@@ -88,7 +88,7 @@ def _init_warp():
 def default_layout(systems: Sequence[System], device: str) -> str:
     """The layout a batch runs with unless asked: on the CPU the chain layout (SIMD along the
     wires) where the mesh has its structure, else the variant loop; on a GPU the block layout
-    (one thread block per variant, measured 1.25x the node layout on an H200,
+    (one thread block per variant; element-once scheme: 3.6x the node layout on an H100,
     docs/performance.md) for float32 lines whose state fits a block's shared memory, else the node
     layout."""
     s0 = systems[0]
@@ -97,13 +97,14 @@ def default_layout(systems: Sequence[System], device: str) -> str:
 
         n = s0.statics.mesh.n_nodes
         precision = s0.case.scenario.precision
-        # float32 only: the block layout's GPU speed and agreement are measured in float32
-        if precision != "float32" or not block_fits(n, s0.case.scenario.pantographs, precision, device,
-                                                    _block_items(s0.topo), BLOCK_SCHEME):
+        if precision != "float32":  # the block layout's GPU speed and agreement are measured in float32
             return "gather"
         try:
-            block_slots(s0.topo, n)
+            _, slot = block_slots(s0.topo, n)
         except ValueError:  # a node that is the first node of two droppers
+            return "gather"
+        scheme = block_scheme(s0.topo, n, slot)
+        if not block_fits(n, s0.case.scenario.pantographs, precision, device, _block_items(s0.topo), scheme):
             return "gather"
         return "block"
     chains = getattr(s0.statics.mesh, "chains", None)  # None: a hand-made system (verification)
@@ -280,29 +281,30 @@ class Batch:
         precision = self.systems[0].case.scenario.precision
         topo0 = self.systems[0].topo
         items = _block_items(topo0)
-        if not block_fits(n_nodes, self.n_panto, precision, self.device, items, BLOCK_SCHEME):
-            need = block_shared_bytes(n_nodes, self.n_panto, precision, items, BLOCK_SCHEME)
-            have = getattr(wp.get_device(self.device), "max_shared_memory_per_block", 0)
-            raise InputError("<api>", "layout", "block",
-                             f"a line whose state fits one block's shared memory ({need} B needed for "
-                             f"{n_nodes} nodes in {precision}, {have} B on {self.device}); use layout \"gather\"")
-        self.block_dim = block_dim()
         try:
             topo, slot = block_slots(topo0, n_nodes)
         except ValueError as e:
             raise InputError("<api>", "layout", "block",
                              f'a line the block layout can hold ({e}); use layout "gather"') from None
+        self.block_scheme = block_scheme(topo0, n_nodes, slot)
+        if not block_fits(n_nodes, self.n_panto, precision, self.device, items, self.block_scheme):
+            need = block_shared_bytes(n_nodes, self.n_panto, precision, items, self.block_scheme)
+            have = getattr(wp.get_device(self.device), "max_shared_memory_per_block", 0)
+            raise InputError("<api>", "layout", "block",
+                             f"a line whose state fits one block's shared memory ({need} B needed for "
+                             f"{n_nodes} nodes in {precision}, {have} B on {self.device}); use layout \"gather\"")
+        self.block_dim = block_dim()
         model = {k: self.model[k].numpy() for k in ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca",
                                                       "bend_abc", "bend_EIw", "f_static", "mass", "inv_mass")}
         vec4 = wp.types.vector(4, self.scalar)
-        if BLOCK_SCHEME == "element":
+        if self.block_scheme == "element":
             self.k_block = make_element_kernel(n_nodes, items[0], items[1], self.n_panto, self.n_stage, precision,
                                                self.block_dim, BLOCK_FAST_MATH, BLOCK_PREFETCH)
             ints = element_arrays(topo0, topo, slot)
             packed = element_constants({**model, "spring_k": self.model["spring_k"].numpy(),
                                         "spring_c": self.model["spring_c"].numpy()}, slot, topo["se_int"][:, 3],
                                        topo["node_int"][:, 0])
-            types = {"bar_int": wp.vec4i, "bend_int": wp.vec4i, "ns_int": wp.types.vector(8, wp.int32),
+            types = {"bar_int": wp.vec2i, "bend_int": wp.vec2i, "ns_int": wp.vec4i,
                      "bar_c": VEC8[precision], "bend_c": vec4, "node_c": VEC8[precision], "ns_c": vec4}
             order = ("bar_int", "bend_int", "ns_int", "cw_node", "bar_c", "bend_c", "node_c", "ns_c")
         else:
@@ -456,6 +458,18 @@ BLOCK_FAST_MATH = False  # CUDA fast math in the block kernel (benchmarks/gpu_bl
 # or "node" (each node computes the elements it touches, warpcat.kernels.block)
 BLOCK_SCHEME = "element"
 BLOCK_PREFETCH = True  # element-once scheme: each round issues the next round's loads (benchmarks/gpu_block.py)
+
+
+def block_scheme(topo: dict, n_nodes: int, slot: dict) -> str:
+    """The block layout's scheme for a line: :data:`BLOCK_SCHEME`, except "node" for a line the
+    element-once scheme cannot hold (more than 3 bars or triplets at a node, or indices beyond its
+    16-bit fields: :func:`warpcat.kernels.block_element.element_scheme_fits`). ``slot``: the
+    slot maps of :func:`warpcat.kernels.block.block_slots`."""
+    from warpcat.kernels.block_element import element_scheme_fits
+
+    if BLOCK_SCHEME == "element" and element_scheme_fits(n_nodes, *_block_items(topo), slot):
+        return "element"
+    return "node"
 
 
 def _block_items(topo: dict) -> tuple[int, int]:

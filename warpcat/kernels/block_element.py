@@ -45,16 +45,34 @@ def element_shared_bytes(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, 
     return (n_nodes * 6 + max(n_bars, n_bends, 1) * 5 + n_panto * 4) * size + 64
 
 
+MAX_SLOTS = 3  # bars and bending triplets per node that the element-once scheme holds
+MAX_INDEX = 32767  # nodes, bar slots (2 x bars) and triplet slots (3 x triplets): 15 bits each
+
+
+def element_scheme_fits(n_nodes: int, n_bars: int, n_bends: int, slot: dict) -> bool:
+    """True when the element-once scheme can hold the line: at most :data:`MAX_SLOTS` bars and
+    triplets at a node, and every node, bar and triplet index within its 16-bit field."""
+    return (slot["max_bars"] <= MAX_SLOTS and slot["max_bends"] <= MAX_SLOTS
+            and max(n_nodes, 2 * n_bars + 2, 3 * n_bends + 3) <= MAX_INDEX)
+
+
 def element_arrays(topo: dict, arrays: dict, slot: dict) -> dict:
-    """The integer arrays of the element-once kernel, numpy int32:
-    ``bar_int`` (bars, 4) = i, j, tension-only, dropper (-1: none); ``bend_int`` (triplets, 4) =
-    i, j, k, 0; ``ns_int`` (nodes, 8) = the node's bar slots (bar x 2 + which end the node is, -1:
-    empty) padded to 3, its triplet slots (triplet x 3 + the node's column, -1: empty) padded to 3,
-    its support spring and support (-1: none). ``arrays``, ``slot``: :func:`block_slots`'s output."""
-    mb, me = slot["max_bars"], slot["max_bends"]
-    if mb > 3 or me > 3:
-        raise ValueError(f"the element-once scheme holds 3 bars and 3 bending triplets per node, not {mb} and {me}")
+    """The integer arrays of the element-once kernel, two 16-bit fields per int32 (half the bytes
+    the kernel streams per step; numpy int32):
+
+    - ``bar_int`` (bars, 2) = (i | j << 16, tension-only | (dropper + 1) << 1), dropper -1: none;
+    - ``bend_int`` (triplets, 2) = (i | j << 16, k);
+    - ``ns_int`` (nodes, 4) = the node's 8 slots plus one, 16 bits each, two per int: 3 bar slots
+      (bar x 2 + which end the node is), 3 triplet slots (triplet x 3 + the node's column), its
+      support spring and its support; 0 marks an empty slot (-1 after unpacking).
+
+    ``arrays``, ``slot``: :func:`block_slots`'s output; the line must pass
+    :func:`element_scheme_fits` (ValueError otherwise)."""
     n = len(arrays["node_int"])
+    if not element_scheme_fits(n, len(topo["bar_i"]), len(topo["bend_i"]), slot):
+        raise ValueError(f"the element-once scheme holds {MAX_SLOTS} bars and triplets per node and "
+                         f"{MAX_INDEX} nodes, bar and triplet slots")
+    mb, me = slot["max_bars"], slot["max_bends"]
     bar = slot["bar"].reshape(n, mb)
     end = arrays["sb_int"][:, 1].reshape(n, mb)
     bend = slot["bend"].reshape(n, me)
@@ -63,10 +81,13 @@ def element_arrays(topo: dict, arrays: dict, slot: dict) -> dict:
     ns[:, :mb] = np.where(bar >= 0, bar * 2 + end, -1)
     ns[:, 3:3 + me] = np.where(bend >= 0, bend * 3 + col, -1)
     ns[:, 6:8] = arrays["node_int"]
+    ns = ns + 1
+    pack = lambda lo, hi: np.asarray(lo, np.int64) | (np.asarray(hi, np.int64) << 16)
     i32 = lambda *cols: np.ascontiguousarray(np.stack(cols, axis=-1), np.int32)
-    return dict(bar_int=i32(topo["bar_i"], topo["bar_j"], topo["bar_tonly"], topo["bar_dropper"]),
-                bend_int=i32(topo["bend_i"], topo["bend_j"], topo["bend_k"], np.zeros(len(topo["bend_i"]), int)),
-                ns_int=np.ascontiguousarray(ns, np.int32))
+    return dict(bar_int=i32(pack(topo["bar_i"], topo["bar_j"]),
+                            np.asarray(topo["bar_tonly"], np.int64) | ((np.asarray(topo["bar_dropper"]) + 1) << 1)),
+                bend_int=i32(pack(topo["bend_i"], topo["bend_j"]), topo["bend_k"]),
+                ns_int=i32(*(pack(ns[:, 2 * w], ns[:, 2 * w + 1]) for w in range(4))))
 
 
 def element_constants(model: dict, slot: dict, col: np.ndarray, node_spring: np.ndarray) -> dict:
@@ -127,7 +148,6 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
     vec4 = wp.types.vector(4, scalar)
     vec6 = wp.types.vector(6, scalar)
     vec8 = VEC8[precision]
-    vec8i = wp.types.vector(8, wp.int32)
     N, NB, NE, NP, NS = int(n_nodes), int(n_bars), int(n_bends), int(n_panto), int(n_stages)
     NI = max(NB, NE, 1)  # items: bar i and triplet i share a slot
     PREFETCH = bool(prefetch)
@@ -142,6 +162,11 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
                 cw_node: wp.array(dtype=int)):
         """Contact-wire element e: its nodes' x [m] and static heights [m], and the nodes."""
         return cw_x[v, e], cw_x[v, e + 1], cw_z[v, e], cw_z[v, e + 1], cw_node[e], cw_node[e + 1]
+
+    @wp.func
+    def slot16(ni: wp.vec4i, k: int):
+        """Slot k (0..7) of a node's packed slots (element_arrays' ``ns_int``): -1 when empty."""
+        return ((ni[k // 2] >> (16 * (k % 2))) & 65535) - 1
 
     @wp.func
     def stages_advance(y: vS, w: vS, fc: scalar, dt: scalar, ks: vS, cs: vS, mus: vS, ms: vS, vreg: scalar,
@@ -178,7 +203,7 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
                module_options={"fast_math": bool(fast_math)})
     def advance_element(
         # Model (topology, shared by the batch):
-        bar_int: wp.array(dtype=wp.vec4i), bend_int: wp.array(dtype=wp.vec4i), ns_int: wp.array(dtype=vec8i),
+        bar_int: wp.array(dtype=wp.vec2i), bend_int: wp.array(dtype=wp.vec2i), ns_int: wp.array(dtype=wp.vec4i),
         cw_node: wp.array(dtype=int),
         # Model (per line, packed: see element_constants):
         bar_c: wp.array2d(dtype=vec8), bend_c: wp.array2d(dtype=vec4), node_c: wp.array2d(dtype=vec8),
@@ -342,21 +367,23 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
                 fb = vec3()
                 mz = vec3()
                 if i < NB:
-                    # bi: i, j, tension-only, dropper; c8: dX (3), L, T0, k, ct, ca
-                    si = wp.tile_extract(S, bi[0])
-                    sj = wp.tile_extract(S, bi[1])
+                    # bi: i | j << 16, tension-only | (dropper + 1) << 1; c8: dX (3), L, T0, k, ct, ca
+                    si = wp.tile_extract(S, bi[0] & 65535)
+                    sj = wp.tile_extract(S, bi[0] >> 16)
                     du = vec3(sj[0] - si[0], sj[1] - si[1], sj[2] - si[2])
                     dv = vec3(sj[3] - si[3], sj[4] - si[4], sj[5] - si[5])
-                    fb, T = bar_force(vec3(c8[0], c8[1], c8[2]), du, dv, c8[3], c8[4], c8[5], c8[6], c8[7], bi[2])
-                    if bi[3] >= 0:
-                        if dropper_slack(v, bi[3], T, dt, slack_prev, slack_time, slack_events) == 1:
+                    fb, T = bar_force(vec3(c8[0], c8[1], c8[2]), du, dv, c8[3], c8[4], c8[5], c8[6], c8[7],
+                                      bi[1] & 1)
+                    drop = (bi[1] >> 1) - 1
+                    if drop >= 0:
+                        if dropper_slack(v, drop, T, dt, slack_prev, slack_time, slack_events) == 1:
                             if record and smp < rec_slack.shape[1]:
                                 wp.atomic_add(rec_slack, v, smp, 1)
                 if i < NE:
-                    # ei: i, j, k; c4: a, b, c, EI / w
-                    ti = wp.tile_extract(S, ei[0])
-                    tj = wp.tile_extract(S, ei[1])
-                    tk = wp.tile_extract(S, ei[2])
+                    # ei: i | j << 16, k; c4: a, b, c, EI / w
+                    ti = wp.tile_extract(S, ei[0] & 65535)
+                    tj = wp.tile_extract(S, ei[0] >> 16)
+                    tk = wp.tile_extract(S, ei[1])
                     kap = (c4[0] * (vec3(ti[0], ti[1], ti[2]) + bv * vec3(ti[3], ti[4], ti[5]))
                            + c4[1] * (vec3(tj[0], tj[1], tj[2]) + bv * vec3(tj[3], tj[4], tj[5]))
                            + c4[2] * (vec3(tk[0], tk[1], tk[2]) + bv * vec3(tk[3], tk[4], tk[5])))
@@ -374,7 +401,7 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
             for q in range((N + nb_lanes - 1) // nb_lanes):
                 n = q * nb_lanes + lane
                 # nc: f_static (3), mass, 1 / mass (3), spring stiffness; ni: bar slots (3),
-                # triplet slots (3), spring, support; wc: the node's weight in each triplet slot
+                # triplet slots (3), spring, support (packed, slot16); wc: the node's weight in each triplet slot
                 # (3), spring damping
                 if wp.static(PREFETCH):  # as in the element rounds
                     nc = nc_n
@@ -395,17 +422,19 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
                     vn = vec3(sn[3], sn[4], sn[5])
                     f = vec3(nc[0], nc[1], nc[2]) - av * nc[3] * vn
                     for k in range(3):
-                        if ni[k] >= 0:
-                            eb = wp.tile_extract(E, ni[k] // 2)
-                            if ni[k] % 2 == 0:
+                        bs = slot16(ni, k)
+                        if bs >= 0:
+                            eb = wp.tile_extract(E, bs // 2)
+                            if bs % 2 == 0:
                                 f = f + vec3(eb[0], eb[1], eb[2])
                             else:
                                 f = f - vec3(eb[0], eb[1], eb[2])
                     for k in range(3):
-                        if ni[3 + k] >= 0:
-                            em = wp.tile_extract(E, ni[3 + k] // 3)
+                        es = slot16(ni, 3 + k)
+                        if es >= 0:
+                            em = wp.tile_extract(E, es // 3)
                             f = f - wc[k] * vec3(zero, em[3], em[4])
-                    if ni[6] >= 0:
+                    if slot16(ni, 6) >= 0:
                         f = f + vec3(zero, zero, -nc[7] * un[2] - wc[3] * vn[2])
                     for p in range(NP):
                         cn = wp.tile_extract(contact, p)
@@ -416,8 +445,9 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
                     v_new = vn + dt * wp.cw_mul(vec3(nc[4], nc[5], nc[6]), f)
                     u_new = un + dt * v_new
                     s_new = vec6(u_new[0], u_new[1], u_new[2], v_new[0], v_new[1], v_new[2])
-                    if ni[7] >= 0 and record and smp < rec_uplift.shape[2]:
-                        rec_uplift[v, ni[7], smp] = u_new[2]
+                    sup = slot16(ni, 7)
+                    if sup >= 0 and record and smp < rec_uplift.shape[2]:
+                        rec_uplift[v, sup, smp] = u_new[2]
                     # a displacement above 10 m or not finite stops the variant; the lowest such
                     # node is the place (atomic min: deterministic whichever lane comes first)
                     if not (wp.dot(u_new, u_new) <= scalar(100.0)):
