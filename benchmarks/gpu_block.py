@@ -127,10 +127,13 @@ for scheme in schemes:
         du = np.abs(a.uplift_m - b.uplift_m).max()
         print(f"agreement {scheme} block_dim {bd}: contact force max |diff| {d.max():.3g} N, "
               f"rms {np.sqrt((d**2).mean()):.3g} N, uplift max |diff| {du * 1e3:.3g} mm, "
-              f"slack counts equal {np.array_equal(a.slack_droppers, b.slack_droppers)}, "
+              f"slack counts differ in {int((a.slack_droppers != b.slack_droppers).sum())} of "
+              f"{a.slack_droppers.size} samples (by at most "
+              f"{int(np.abs(a.slack_droppers.astype(int) - b.slack_droppers).max())}), "
               f"status {list(b.status)}", flush=True)
         rows.append(dict(check="agreement", scheme=scheme, block_dim=bd, max_diff_N=float(d.max()),
-                         rms_diff_N=float(np.sqrt((d**2).mean())), uplift_max_diff_m=float(du)))
+                         rms_diff_N=float(np.sqrt((d**2).mean())), uplift_max_diff_m=float(du),
+                         slack_samples_differing=int((a.slack_droppers != b.slack_droppers).sum())))
         save()
 
 if args.gather_batch:
