@@ -143,3 +143,28 @@ def test_element_scheme_packs_its_integers_and_falls_back_to_the_node_scheme():
     assert (slots[:, 6] >= 0).any() and (slots[:, 7] >= 0).any()  # springs and supports are there
     assert block_scheme(t, n, slot) == "element"
     assert block_scheme(t, n, {**slot, "max_bars": 4}) == "node"
+
+
+def test_element_constants_pack_the_springs_by_node():
+    """Each node's support-spring stiffness and damping sit in its node constants (0 without a
+    spring), also for a line without springs."""
+    from warpcat.kernels.block import block_slots
+    from warpcat.kernels.block_element import element_constants
+
+    s = build_system(small_benchmark())
+    n = s.statics.mesh.n_nodes
+    b = Batch([s], "cpu", layout="variant")
+    names = ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca", "bend_abc", "bend_EIw", "f_static", "mass",
+             "inv_mass", "spring_k", "spring_c")
+    model = {k: b.model[k].numpy() for k in names}
+    arrays, slot = block_slots(s.topo, n)
+    node_spring = arrays["node_int"][:, 0]
+    c = element_constants(model, slot, arrays["se_int"][:, 3], node_spring)
+    has = node_spring >= 0
+    assert has.any()
+    assert np.array_equal(c["node_c"][0, has, 7], model["spring_k"][0, node_spring[has]])
+    assert np.array_equal(c["ns_c"][0, has, 3], model["spring_c"][0, node_spring[has]])
+    assert not c["node_c"][0, ~has, 7].any() and not c["ns_c"][0, ~has, 3].any()
+    none = {**model, "spring_k": model["spring_k"][:, :0], "spring_c": model["spring_c"][:, :0]}
+    c0 = element_constants(none, slot, arrays["se_int"][:, 3], np.full(n, -1))
+    assert not c0["node_c"][..., 7].any() and not c0["ns_c"][..., 3].any()

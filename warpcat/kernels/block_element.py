@@ -57,8 +57,8 @@ def element_scheme_fits(n_nodes: int, n_bars: int, n_bends: int, slot: dict) -> 
 
 
 def element_arrays(topo: dict, arrays: dict, slot: dict) -> dict:
-    """The integer arrays of the element-once kernel, two 16-bit fields per int32 (half the bytes
-    the kernel streams per step; numpy int32):
+    """The integer arrays of the element-once kernel, two 16-bit fields per int32 (half the
+    integer bytes it would stream per step otherwise; numpy int32):
 
     - ``bar_int`` (bars, 2) = (i | j << 16, tension-only | (dropper + 1) << 1), dropper -1: none;
     - ``bend_int`` (triplets, 2) = (i | j << 16, k);
@@ -109,8 +109,13 @@ def element_constants(model: dict, slot: dict, col: np.ndarray, node_spring: np.
     abc = r("bend_abc", 3)
     bend_c = np.concatenate([abc, r("bend_EIw", 1)], axis=-1)
     node_spring = np.asarray(node_spring)
-    spring = lambda k: np.where(node_spring >= 0, np.asarray(model[k]).reshape(lines, -1)[:, np.maximum(node_spring, 0)],
-                                0.0)
+
+    def spring(name):  # a spring constant per node, 0 at nodes without a support spring
+        values = np.asarray(model[name]).reshape(lines, -1)
+        if values.shape[1] == 0:
+            return np.zeros((lines, len(node_spring)))
+        return np.where(node_spring >= 0, values[:, np.maximum(node_spring, 0)], 0.0)
+
     node_c = np.concatenate([r("f_static", 3), r("mass", 1), r("inv_mass", 3), spring("spring_k")[..., None]], axis=-1)
     me = slot["max_bends"]
     n = node_c.shape[1]
@@ -208,7 +213,8 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
         # Model (per line, packed: see element_constants):
         bar_c: wp.array2d(dtype=vec8), bend_c: wp.array2d(dtype=vec4), node_c: wp.array2d(dtype=vec8),
         ns_c: wp.array2d(dtype=vec4),
-        # Model (per line or per variant):
+        # Model (per line or per variant; spring_k, spring_c and n_stage are not read here: the
+        # springs are packed into node_c and ns_c, the stages are the kernel's NS):
         spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
         cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
         alpha: wp.array(dtype=scalar), beta: wp.array(dtype=scalar), dt_arr: wp.array(dtype=scalar),
@@ -239,7 +245,8 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
         av = alpha[v]
         bv = beta[v]
         S = wp.tile_zeros(shape=N, dtype=vec6, storage="shared")  # (u, v) of every node
-        # item i: (force of bar i on its node i [N], moment (y, z) of triplet i x EI/w [N])
+        # item i: force of bar i on its first node [N] (3), then triplet i's EI/w x curvature (y, z),
+        # which times a node's curvature weight is the bending force on it [N] (2)
         E = wp.tile_zeros(shape=NI, dtype=vec5, storage="shared")
         contact = wp.tile_zeros(shape=NP, dtype=vec4, storage="shared")  # (node a, node b, xi, force)
         stop = wp.tile_zeros(shape=1, dtype=int, storage="shared")
@@ -401,8 +408,8 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
             for q in range((N + nb_lanes - 1) // nb_lanes):
                 n = q * nb_lanes + lane
                 # nc: f_static (3), mass, 1 / mass (3), spring stiffness; ni: bar slots (3),
-                # triplet slots (3), spring, support (packed, slot16); wc: the node's weight in each triplet slot
-                # (3), spring damping
+                # triplet slots (3), spring, support (packed, see slot16); wc: the node's weight
+                # in each triplet slot (3), spring damping
                 if wp.static(PREFETCH):  # as in the element rounds
                     nc = nc_n
                     ni = ni_n
