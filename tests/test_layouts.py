@@ -42,3 +42,27 @@ def test_variants_of_one_line_share_its_arrays_and_give_their_own_runs(layout):
         alone = warpcat.simulate(c, layout=layout)
         assert np.array_equal(both.contact_force_N[v], alone.contact_force_N[0])
         assert np.array_equal(both.uplift_m[v], alone.uplift_m[0])
+
+
+@pytest.mark.parametrize("layout", ["variant", "chain", "gather", "block"])
+def test_a_faster_variant_stops_at_its_own_end(layout):
+    """A batch runs as long as its slowest variant. A faster one stops at its own end: every
+    record of its own run and its slack totals equal its run alone bit for bit (before, it went
+    on stepping and its slack totals grew with the batch), and its channels after its end are NaN."""
+    case = small_benchmark(**{"scenario.precision": "float64"})
+    fast = case.with_overrides({"scenario.speed_kmh": 320.0})
+    slow = case.with_overrides({"scenario.speed_kmh": 250.0})
+    alone = warpcat.simulate(fast, layout=layout)
+    both = warpcat.simulate([fast, slow], layout=layout)
+    n = alone.contact_force_N.shape[-1]
+    assert both.contact_force_N.shape[-1] > n
+    for name in ("contact_force_N", "contact_loss_fraction", "head_z_m", "stage_z_m", "uplift_m", "slack_droppers"):
+        assert np.array_equal(getattr(both, name)[0][..., :n], getattr(alone, name)[0]), name
+    for name in ("dropper_slack_time_s", "dropper_slack_events", "status"):
+        assert np.array_equal(getattr(both, name)[0], getattr(alone, name)[0]), name
+    assert alone.dropper_slack_events[0].sum() > 0
+    assert np.array_equal(both.head_x_m[0][..., :n], alone.head_x_m[0], equal_nan=True)
+    for name in ("head_x_m", "contact_force_N", "head_z_m", "stage_z_m", "uplift_m"):
+        assert np.isnan(getattr(both, name)[0][..., n:]).all(), name
+    assert not both.slack_droppers[0, n:].any()
+    assert np.isfinite(both.contact_force_N[1]).all()  # the slow one runs to its end

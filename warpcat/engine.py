@@ -214,6 +214,10 @@ class Batch:
             vals = [self.dt] * V if name == "dt" else [s.arrays[name] for s in self.systems]
             self.model[name] = arr(np.asarray(vals, f), self.scalar)
         self.model["line_of"] = arr(line_of, int)
+        # each variant's own end [steps]: a batch runs as long as its slowest variant, the others stop
+        # at theirs, so that a variant's results do not depend on its batch
+        self.own_samples = np.array([s.n_steps // s.steps_per_sample for s in self.systems])
+        self.model["end_step"] = arr(self.own_samples * self.steps_per_sample, int)
         P, S, N = self.n_panto, self.n_stage, len(s0.topo["support_node"])
         nd = len(s0.topo["dropper_bar"])
         zeros = lambda shape, dtype=None: wp.zeros(shape, dtype=dtype or self.scalar, device=device)
@@ -326,7 +330,7 @@ class Batch:
             m["cw_x"], m["cw_z"], m["alpha"], m["beta"], m["dt"], m["speed"], m["spacing"], m["kc"],
             m["head_z0"], m["line_x0"], m["line_x1"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"],
             m["p_vreg"], m["p_uplift"],
-            self.n_stage, int(step0), int(n_steps), self.steps_per_sample, m["line_of"],
+            self.n_stage, int(step0), int(n_steps), self.steps_per_sample, m["line_of"], m["end_step"],
             s["u"], s["vel"], s["py"], s["pv"], s["p_elem"], s["acc_f"], s["acc_loss"],
             s["slack_prev"], s["status"], s["fail_step"], s["fail_node"],
             r["rec_force"], r["rec_loss"], r["rec_head_z"], r["rec_stage"], r["rec_uplift"], r["rec_slack"],
@@ -338,7 +342,7 @@ class Batch:
         wp.launch(self.k_panto, dim=V, device=self.device, inputs=[
             t["cw_node"], m["cw_x"], m["cw_z"], m["dt"], m["line_x0"], m["line_x1"], m["speed"], m["spacing"],
             m["kc"], m["head_z0"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"], m["p_vreg"], m["p_uplift"],
-            self.n_panto, self.n_stage, self.steps_per_sample, self.n_steps,
+            self.n_panto, self.n_stage, self.steps_per_sample, m["end_step"],
             u, s["py"], s["pv"], s["p_elem"], s["acc_f"], s["acc_loss"], g["step_ctr"], s["status"],
             s["fail_step"], s["fail_node"], g["active"], g["c_na"], g["c_nb"], g["c_xi"], g["c_f"],
             r["rec_force"], r["rec_loss"], r["rec_head_z"], r["rec_stage"]])
@@ -398,7 +402,7 @@ class Batch:
             m["cw_x"], m["cw_z"], m["alpha"], m["beta"], m["dt"], m["speed"], m["spacing"], m["kc"],
             m["head_z0"], m["line_x0"], m["line_x1"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"],
             m["p_vreg"], m["p_uplift"],
-            self.n_panto, self.n_stage, int(step0), int(n_steps), self.steps_per_sample, int(v0), m["line_of"],
+            self.n_panto, self.n_stage, int(step0), int(n_steps), self.steps_per_sample, int(v0), m["line_of"], m["end_step"],
             s["u"], s["vel"], s["force"], s["py"], s["pv"], s["p_elem"], s["acc_f"], s["acc_loss"],
             s["slack_prev"], s["status"], s["fail_step"], s["fail_node"],
             r["rec_force"], r["rec_loss"], r["rec_head_z"], r["rec_stage"], r["rec_uplift"], r["rec_slack"],
@@ -452,7 +456,7 @@ SOLVERS = ("explicit", "newmark")
 # one thread per variant (CPU) / the same with SIMD along the wires (CPU) / one thread per variant
 # and node (GPU) / one thread block per variant (GPU)
 LAYOUTS = ("variant", "chain", "gather", "block")
-BLOCK_DIM = 512  # threads per block of the block layout: the fastest of 256/512/1024 on an H200
+BLOCK_DIM = 512  # threads per block of the block layout: the fastest of 384/512/1024 on an H100 (element-once)
 BLOCK_FAST_MATH = False  # CUDA fast math in the block kernel (benchmarks/gpu_block.py --fast-math)
 # the block layout's scheme: "element" (each bar and triplet once per step, warpcat.kernels.block_element)
 # or "node" (each node computes the elements it touches, warpcat.kernels.block)

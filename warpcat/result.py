@@ -35,7 +35,9 @@ def failure_place(mesh, node: int, time_s: float, system=None) -> str:
 class Result:
     """Recorded channels of V variants.
 
-    time_s: sample times [s], shape (n,) (end of each sample interval)
+    time_s: sample times [s], shape (n,) (end of each sample interval); n is the batch's longest
+        run: a variant that ends earlier (a faster one) has NaN in its channels after its own end
+        (0 in slack_droppers), and its slack totals cover its own run only
     sample_rate_hz: recording rate [Hz]
     head_x_m: head position along the line [m], (V, P, n), NaN when off the line
     contact_force_N: contact force, mean over each sample interval [N], (V, P, n)
@@ -86,6 +88,13 @@ class Result:
         st = batch.state
         V, P = len(batch.systems), batch.n_panto
         n = batch.n_samples
+        # a batch runs as long as its slowest variant; the others stop at their own end, and
+        # their samples after it hold no data: NaN (the slack count: 0; the head position too, as
+        # in the variant's run alone, which has no such samples)
+        own = getattr(batch, "own_samples", np.full(V, n))
+        for v in np.nonzero(own < n)[0]:
+            for k in ("rec_force", "rec_loss", "rec_head_z", "rec_stage", "rec_uplift"):
+                rec[k][v, ..., own[v]:] = np.nan
         t = (np.arange(n) + 1) * batch.sample_dt
         # head position at the middle of each sample interval (the force is its interval mean)
         tm = t - batch.sample_dt / 2
@@ -94,7 +103,7 @@ class Result:
             a = s.arrays
             for p in range(P):
                 x = a["line_x0"] + a["speed"] * tm - p * a["spacing"]
-                on = (x >= a["line_x0"]) & (x <= a["line_x1"])
+                on = (x >= a["line_x0"]) & (x <= a["line_x1"]) & (np.arange(n) < own[v])
                 head_x[v, p, on] = x[on]
         status = st["status"].numpy().copy()
         fail = np.where(status != 0, (st["fail_step"].numpy() + 1) * batch.dt, np.nan)

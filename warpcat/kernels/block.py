@@ -171,6 +171,7 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", bl
         p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
         p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
         n_stage: int, step0: int, n_steps: int, steps_per_sample: int, line_of: wp.array(dtype=int),
+        end_step: wp.array(dtype=int),
         # Data in/out (state):
         u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3),
         py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
@@ -205,7 +206,7 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", bl
             y = vel[v, nn]
             wp.tile_scatter_masked(S, 0, nn, vec6(x[0], x[1], x[2], y[0], y[1], y[2]), ok)
         par = int(0)
-        for step in range(step0, step0 + n_steps):
+        for step in range(step0, wp.min(step0 + n_steps, end_step[v])):  # the variant's own end (uniform per block)
             t = scalar(step) * dt
             record = (step + 1) % steps_per_sample == 0
             smp = (step + 1) // steps_per_sample - 1

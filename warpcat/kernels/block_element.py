@@ -223,6 +223,7 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
         p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
         p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
         n_stage: int, step0: int, n_steps: int, steps_per_sample: int, line_of: wp.array(dtype=int),
+        end_step: wp.array(dtype=int),
         # Data in/out (state):
         u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3),
         py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
@@ -295,7 +296,7 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
                 ce[p] = -1
                 accf[p] = acc_f[v, p]
                 accl[p] = acc_loss[v, p]
-        for step in range(step0, step0 + n_steps):
+        for step in range(step0, wp.min(step0 + n_steps, end_step[v])):  # the variant's own end (uniform per block)
             t = scalar(step) * dt
             record = (step + 1) % steps_per_sample == 0
             smp = (step + 1) // steps_per_sample - 1

@@ -402,7 +402,7 @@ def make_chain_kernels(precision: str = "float32", width: int = 0):
         p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
         p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
         n_panto: int, n_stage: int, step0: int, n_steps: int, steps_per_sample: int, v0: int, lag: int,
-        line_of: wp.array(dtype=int),
+        line_of: wp.array(dtype=int), end_step: wp.array(dtype=int),
         # Data in/out (state, as in Batch.state; u and vel are read at the start and written at the end):
         u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3),
         py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
@@ -441,7 +441,7 @@ def make_chain_kernels(precision: str = "float32", width: int = 0):
             set3(S, v, F_U, p, uu)
             set3(S, v, F_V, p, vv)
         cur = int(0)
-        for step in range(step0, step0 + n_steps):
+        for step in range(step0, wp.min(step0 + n_steps, end_step[v])):  # a variant stops at its own end
             fu = F_U + 6 * cur        # old state: u at fu, vel at fu + 3
             fud = F_U + 6 * (1 - cur)  # new state
             t = scalar(step) * dt
@@ -711,7 +711,7 @@ class ChainStepper:
             m["cw_x"], m["cw_z"], m["alpha"], m["beta"], m["dt"], m["speed"], m["spacing"], m["kc"],
             m["head_z0"], m["line_x0"], m["line_x1"], m["p_mass"], m["p_k"], m["p_c"], m["p_mu"],
             m["p_vreg"], m["p_uplift"],
-            b.n_panto, b.n_stage, int(step0), int(n_steps), b.steps_per_sample, int(v0), self.lag, self.line_of,
+            b.n_panto, b.n_stage, int(step0), int(n_steps), b.steps_per_sample, int(v0), self.lag, self.line_of, b.model["end_step"],
             s["u"], s["vel"], s["py"], s["pv"], s["p_elem"], s["acc_f"], s["acc_loss"],
             s["slack_prev"], s["status"], s["fail_step"], s["fail_node"],
             ln["D"], ln["Dm1"], ln["Dp1"], ln["S"],

@@ -65,7 +65,7 @@ def make_gather_kernels(precision: str = "float32"):
         speed: wp.array(dtype=scalar), spacing: wp.array(dtype=scalar), kc: wp.array(dtype=scalar),
         head_z0: wp.array(dtype=scalar), p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar),
         p_c: wp.array2d(dtype=scalar), p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar),
-        p_uplift: wp.array(dtype=scalar), n_panto: int, n_stage: int, steps_per_sample: int, last_step: int,
+        p_uplift: wp.array(dtype=scalar), n_panto: int, n_stage: int, steps_per_sample: int, end_step: wp.array(dtype=int),
         u: wp.array2d(dtype=vec3), py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar),
         p_elem: wp.array2d(dtype=int), acc_f: wp.array2d(dtype=scalar), acc_loss: wp.array2d(dtype=scalar),
         step_ctr: wp.array(dtype=int), status: wp.array(dtype=int), fail_step: wp.array(dtype=int),
@@ -77,7 +77,7 @@ def make_gather_kernels(precision: str = "float32"):
     ):
         v = wp.tid()
         step = step_ctr[v]
-        if status[v] != 0 or step >= last_step:
+        if status[v] != 0 or step >= end_step[v]:  # stopped, or at the variant's own end
             active[v] = 0
             return
         active[v] = 1

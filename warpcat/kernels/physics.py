@@ -217,6 +217,7 @@ def make_kernels(precision: str = "float32"):
         p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
         p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
         n_panto: int, n_stage: int, step0: int, n_steps: int, steps_per_sample: int, v0: int, line_of: wp.array(dtype=int),
+        end_step: wp.array(dtype=int),
         # Data in/out (state):
         u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3), force: wp.array2d(dtype=vec3),
         py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
@@ -239,7 +240,7 @@ def make_kernels(precision: str = "float32"):
         n_bend = bend_i.shape[0]
         zero = scalar(0.0)
         one = scalar(1.0)
-        for step in range(step0, step0 + n_steps):
+        for step in range(step0, wp.min(step0 + n_steps, end_step[v])):  # a variant stops at its own end
             t = scalar(step) * dt
             # --- constant loads (gravity, compensation, preloads) minus the static bar forces
             for n in range(n_nodes):
