@@ -168,3 +168,16 @@ def test_element_constants_pack_the_springs_by_node():
     none = {**model, "spring_k": model["spring_k"][:, :0], "spring_c": model["spring_c"][:, :0]}
     c0 = element_constants(none, slot, arrays["se_int"][:, 3], np.full(n, -1))
     assert not c0["node_c"][..., 7].any() and not c0["ns_c"][..., 3].any()
+
+
+def test_multi_lane_blocks_with_two_pantographs_equal_the_variant_loop(cpu_blocks):
+    """Lane 0 holds each pantograph's state and contact-wire data in its own registers (rows of
+    the element-once kernel's matrices): two pantographs 20 m apart give the variant loop's
+    records bit for bit."""
+    case = small_benchmark(**{"scenario.pantographs": 2, "scenario.pantograph_spacing_m": 20.0})
+    a = warpcat.simulate([case], 300.0, layout="variant")
+    b = warpcat.simulate([case], 300.0, layout="block")
+    assert np.nanmax(a.contact_force_N[0, 1]) > 0  # the second pantograph is on the line
+    for name in ("contact_force_N", "contact_loss_fraction", "head_z_m", "stage_z_m", "uplift_m",
+                 "slack_droppers", "dropper_slack_time_s", "dropper_slack_events", "status"):
+        assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name

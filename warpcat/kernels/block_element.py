@@ -159,14 +159,16 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
 
     vS = wp.types.vector(NS, scalar)  # one pantograph's stages
     mPS = wp.types.matrix(shape=(NP, NS), dtype=scalar)  # every pantograph's stages
+    mP4 = wp.types.matrix(shape=(NP, 4), dtype=scalar)  # every pantograph's contact-wire data
     vP = wp.types.vector(NP, scalar)
     vPi = wp.types.vector(NP, wp.int32)
 
     @wp.func
     def wire_at(v: int, e: int, cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
                 cw_node: wp.array(dtype=int)):
-        """Contact-wire element e: its nodes' x [m] and static heights [m], and the nodes."""
-        return cw_x[v, e], cw_x[v, e + 1], cw_z[v, e], cw_z[v, e + 1], cw_node[e], cw_node[e + 1]
+        """Contact-wire element e: its nodes' x [m] and static heights [m] (x_a, x_b, z_a, z_b),
+        and its nodes (a, b)."""
+        return vec4(cw_x[v, e], cw_x[v, e + 1], cw_z[v, e], cw_z[v, e + 1]), wp.vec2i(cw_node[e], cw_node[e + 1])
 
     @wp.func
     def slot16(ni: wp.vec4i, k: int):
@@ -260,12 +262,9 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
         Y = mPS()  # stage heights [m]
         Wv = mPS()  # stage speeds [m/s]
         pe = vPi()  # contact element under each head
-        ce = vPi()  # the element whose contact-wire data xa .. nbw hold
-        xa = vP()
-        xb = vP()
-        za = vP()
-        zb = vP()
-        naw = vPi()
+        ce = vPi()  # the element whose contact-wire data WX, naw, nbw hold
+        WX = mP4()  # per pantograph: x_a, x_b, z_a, z_b of the element under the head [m]
+        naw = vPi()  # its nodes
         nbw = vPi()
         accf = vP()
         accl = vP()
@@ -310,28 +309,22 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
                     if xh >= x0 and xh <= x1:
                         e = pe[p]
                         if e != ce[p]:
-                            w0, w1, w2, w3, w4, w5 = wire_at(v, e, cw_x, cw_z, cw_node)
-                            xa[p] = w0
-                            xb[p] = w1
-                            za[p] = w2
-                            zb[p] = w3
-                            naw[p] = w4
-                            nbw[p] = w5
-                        while e < n_cw - 2 and xb[p] <= xh:
+                            wxz, wn = wire_at(v, e, cw_x, cw_z, cw_node)
+                            WX[p] = wxz
+                            naw[p] = wn[0]
+                            nbw[p] = wn[1]
+                        while e < n_cw - 2 and WX[p, 1] <= xh:
                             e += 1
-                            w0, w1, w2, w3, w4, w5 = wire_at(v, e, cw_x, cw_z, cw_node)
-                            xa[p] = w0
-                            xb[p] = w1
-                            za[p] = w2
-                            zb[p] = w3
-                            naw[p] = w4
-                            nbw[p] = w5
+                            wxz, wn = wire_at(v, e, cw_x, cw_z, cw_node)
+                            WX[p] = wxz
+                            naw[p] = wn[0]
+                            nbw[p] = wn[1]
                         ce[p] = e
                         pe[p] = e
-                        xi = (xh - xa[p]) / (xb[p] - xa[p])
+                        xi = (xh - WX[p, 0]) / (WX[p, 1] - WX[p, 0])
                         # pantograph_advance, on registers
-                        zw = (one - xi) * (za[p] + wp.tile_extract(S, naw[p])[2]) + xi * (
-                            zb[p] + wp.tile_extract(S, nbw[p])[2])
+                        zw = (one - xi) * (WX[p, 2] + wp.tile_extract(S, naw[p])[2]) + xi * (
+                            WX[p, 3] + wp.tile_extract(S, nbw[p])[2])
                         pen = hz0 + Y[p, 0] - zw
                         if pen > zero:
                             fc = kcv * pen
