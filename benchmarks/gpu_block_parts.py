@@ -11,7 +11,14 @@ copy of its source, and each copy's step rate is measured like ``benchmarks/gpu_
   triplet items, whose moments stay zero);
 - ``no_bars``: the bars are skipped likewise;
 - ``nodes_only``: neither elements nor pantograph: the rounds of node updates and their barriers
-  (element scheme: also its element rounds, with nothing computed in them).
+  (element scheme: also its element rounds, with nothing computed in them);
+- ``frozen`` (element scheme): everything computed and loaded, but each node's force scaled by
+  1e-30 before it moves the node, so the line stays at rest (its forces stay finite, whatever
+  the constants) while every operation of the step is still done;
+- ``frozen_cached`` (element scheme): ``frozen``, and every round loads the topology and
+  constants of the items and nodes of its first round (32 kB per block, which stays in L1):
+  ``frozen`` minus this is the cost of streaming the line's data;
+- ``nodes_only_cached`` (element scheme): ``nodes_only`` with those cached loads.
 
 The records of the edited kernels are wrong by construction; only their speed is of interest.
 Over the few hundred steps timed, no variant runs away (no internal forces: about a millimetre of
@@ -45,11 +52,21 @@ EDITS = {  # scheme: (module, kernel maker, bar edit, bend edit)
 }
 
 
+CACHED = [("ib = wp.min(i + nb_lanes, NB - 1)", "ib = wp.min(lane, NB - 1)"),
+          ("ie = wp.min(i + nb_lanes, NE - 1)", "ie = wp.min(lane, NE - 1)"),
+          ("nn = wp.min(n + nb_lanes, N - 1)", "nn = wp.min(lane, N - 1)")]
+FROZEN = [("v_new = vn + dt * wp.cw_mul(vec3(nc[4], nc[5], nc[6]), f)",
+           "v_new = vn + dt * wp.cw_mul(vec3(nc[4], nc[5], nc[6]), f * scalar(1e-30))")]
+
+
 def parts(scheme: str) -> dict:
     """Part name -> the source edits that switch the rest off, for ``scheme``."""
     _, _, bars, bends = EDITS[scheme]
-    return {"full": [], "no_pantograph": [PANTOGRAPH], "no_bends": [bends], "no_bars": [bars],
-            "nodes_only": [PANTOGRAPH, bars, bends]}
+    out = {"full": [], "no_pantograph": [PANTOGRAPH], "no_bends": [bends], "no_bars": [bars],
+           "nodes_only": [PANTOGRAPH, bars, bends]}
+    if scheme == "element":
+        out.update(frozen=FROZEN, frozen_cached=FROZEN + CACHED, nodes_only_cached=out["nodes_only"] + CACHED)
+    return out
 
 
 def edited_kernel_maker(scheme: str, name: str, edits: list[tuple[str, str]], workdir: str):
@@ -76,6 +93,7 @@ def main() -> int:
     ap.add_argument("--block-dim", type=int, default=eng.BLOCK_DIM)
     ap.add_argument("--device", default="cuda:0", help="cpu: a check of the script (one lane per block)")
     ap.add_argument("--schemes", default="element,node")
+    ap.add_argument("--parts", default="", help="comma-separated part names (default: all)")
     args = ap.parse_args()
     _init_warp()
     eng.BLOCK_DIM = args.block_dim
@@ -86,6 +104,8 @@ def main() -> int:
             original = getattr(module, maker)
             eng.BLOCK_SCHEME = scheme
             for name, edits in parts(scheme).items():
+                if args.parts and name not in args.parts.split(","):
+                    continue
                 # the Batch imports the kernel maker from its module when it is built
                 setattr(module, maker, edited_kernel_maker(scheme, name, edits, workdir) if edits else original)
                 for V in [int(x) for x in args.variants.split(",")]:

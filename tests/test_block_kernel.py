@@ -134,11 +134,14 @@ def test_element_scheme_packs_its_integers_and_falls_back_to_the_node_scheme():
     assert np.array_equal(p["bend_int"][:, 0] & 0xFFFF, t["bend_i"])
     assert np.array_equal(p["bend_int"][:, 0] >> 16, t["bend_j"])
     assert np.array_equal(p["bend_int"][:, 1], t["bend_k"])
-    slots = np.stack([((p["ns_int"][:, k // 2] >> (16 * (k % 2))) & 0xFFFF) - 1 for k in range(8)], axis=1)
+    slots = np.stack([(p["ns_int"][:, k // 2] >> (16 * (k % 2))) & 0xFFFF for k in range(8)], axis=1)
+    zero_item = max(len(t["bar_i"]), len(t["bend_i"]))  # empty slots point to it
     bar = slot["bar"].reshape(n, 3)
-    assert np.array_equal(slots[:, :3], np.where(bar >= 0, 2 * bar + arrays["sb_int"][:, 1].reshape(n, 3), -1))
+    assert np.array_equal(slots[:, :3], np.where(bar >= 0, 2 * bar + arrays["sb_int"][:, 1].reshape(n, 3),
+                                                 2 * zero_item))
     bend = slot["bend"].reshape(n, 3)
-    assert np.array_equal(slots[:, 3:6], np.where(bend >= 0, 3 * bend + arrays["se_int"][:, 3].reshape(n, 3), -1))
+    assert np.array_equal(slots[:, 3:6], np.where(bend >= 0, bend, zero_item))
+    slots[:, 6:] -= 1
     assert np.array_equal(slots[:, 6:], arrays["node_int"])
     assert (slots[:, 6] >= 0).any() and (slots[:, 7] >= 0).any()  # springs and supports are there
     assert block_scheme(t, n, slot) == "element"

@@ -35,25 +35,27 @@ import numpy as np
 import warp as wp
 
 from warpcat.kernels.block import VEC8
+from warpcat.kernels.native import LOADERS, load2_i32, load4_i32
 from warpcat.kernels.physics import make_funcs
 
 
 def element_shared_bytes(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, precision: str) -> int:
     """Shared memory [B] of the element-once kernel: state (6 numbers per node), bar force and
-    bending moment (5 per item, max(bars, triplets) items), contacts (4 per pantograph)."""
+    bending moment (5 per item, max(bars, triplets) items and an item that stays zero, which empty
+    node slots point to), contacts (4 per pantograph)."""
     size = 4 if precision == "float32" else 8
-    return (n_nodes * 6 + max(n_bars, n_bends, 1) * 5 + n_panto * 4) * size + 64
+    return (n_nodes * 6 + (max(n_bars, n_bends, 1) + 1) * 5 + n_panto * 4) * size + 64
 
 
 MAX_SLOTS = 3  # bars and bending triplets per node that the element-once scheme holds
-MAX_INDEX = 32767  # nodes, bar slots (2 x bars) and triplet slots (3 x triplets): 15 bits each
+MAX_INDEX = 32767  # nodes and bar slots (2 x (items + 1)): 15 bits each
 
 
 def element_scheme_fits(n_nodes: int, n_bars: int, n_bends: int, slot: dict) -> bool:
     """True when the element-once scheme can hold the line: at most :data:`MAX_SLOTS` bars and
     triplets at a node, and every node, bar and triplet index within its 16-bit field."""
     return (slot["max_bars"] <= MAX_SLOTS and slot["max_bends"] <= MAX_SLOTS
-            and max(n_nodes, 2 * n_bars + 2, 3 * n_bends + 3) <= MAX_INDEX)
+            and max(n_nodes, 2 * max(n_bars, n_bends, 1) + 1) <= MAX_INDEX)
 
 
 def element_arrays(topo: dict, arrays: dict, slot: dict) -> dict:
@@ -62,26 +64,30 @@ def element_arrays(topo: dict, arrays: dict, slot: dict) -> dict:
 
     - ``bar_int`` (bars, 2) = (i | j << 16, tension-only | (dropper + 1) << 1), dropper -1: none;
     - ``bend_int`` (triplets, 2) = (i | j << 16, k);
-    - ``ns_int`` (nodes, 4) = the node's 8 slots plus one, 16 bits each, two per int: 3 bar slots
-      (bar x 2 + which end the node is), 3 triplet slots (triplet x 3 + the node's column), its
-      support spring and its support; 0 marks an empty slot (-1 after unpacking).
+    - ``ns_int`` (nodes, 4) = the node's 8 slots, 16 bits each, two per int: 3 bar slots (bar x 2
+      + which end the node is), 3 triplet slots (the triplet; its weight at the node is in
+      ``ns_c``), then its support spring + 1 and its support + 1 (0: none). An empty bar or
+      triplet slot points to the item ``max(bars, triplets)``, which stays zero: a node adds
+      all its slots without a branch.
 
     ``arrays``, ``slot``: :func:`block_slots`'s output; the line must pass
     :func:`element_scheme_fits` (ValueError otherwise)."""
     n = len(arrays["node_int"])
-    if not element_scheme_fits(n, len(topo["bar_i"]), len(topo["bend_i"]), slot):
+    n_bars, n_bends = len(topo["bar_i"]), len(topo["bend_i"])
+    if not element_scheme_fits(n, n_bars, n_bends, slot):
         raise ValueError(f"the element-once scheme holds {MAX_SLOTS} bars and triplets per node and "
-                         f"{MAX_INDEX} nodes, bar and triplet slots")
+                         f"{MAX_INDEX} nodes and bar slots")
+    zero_item = max(n_bars, n_bends, 1)
     mb, me = slot["max_bars"], slot["max_bends"]
     bar = slot["bar"].reshape(n, mb)
     end = arrays["sb_int"][:, 1].reshape(n, mb)
     bend = slot["bend"].reshape(n, me)
-    col = arrays["se_int"][:, 3].reshape(n, me)
-    ns = np.full((n, 8), -1, np.int64)
-    ns[:, :mb] = np.where(bar >= 0, bar * 2 + end, -1)
-    ns[:, 3:3 + me] = np.where(bend >= 0, bend * 3 + col, -1)
-    ns[:, 6:8] = arrays["node_int"]
-    ns = ns + 1
+    ns = np.empty((n, 8), np.int64)
+    ns[:, :3] = 2 * zero_item
+    ns[:, 3:6] = zero_item
+    ns[:, :mb] = np.where(bar >= 0, bar * 2 + end, 2 * zero_item)
+    ns[:, 3:3 + me] = np.where(bend >= 0, bend, zero_item)
+    ns[:, 6:8] = np.asarray(arrays["node_int"]) + 1
     pack = lambda lo, hi: np.asarray(lo, np.int64) | (np.asarray(hi, np.int64) << 16)
     i32 = lambda *cols: np.ascontiguousarray(np.stack(cols, axis=-1), np.int32)
     return dict(bar_int=i32(pack(topo["bar_i"], topo["bar_j"]),
@@ -154,8 +160,10 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
     vec6 = wp.types.vector(6, scalar)
     vec8 = VEC8[precision]
     N, NB, NE, NP, NS = int(n_nodes), int(n_bars), int(n_bends), int(n_panto), int(n_stages)
-    NI = max(NB, NE, 1)  # items: bar i and triplet i share a slot
+    NI = max(NB, NE, 1)  # items: bar i and triplet i share a slot; item NI stays zero
+    NI1 = NI + 1
     PREFETCH = bool(prefetch)
+    load8, load4 = LOADERS[precision]
 
     vS = wp.types.vector(NS, scalar)  # one pantograph's stages
     mPS = wp.types.matrix(shape=(NP, NS), dtype=scalar)  # every pantograph's stages
@@ -172,8 +180,8 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
 
     @wp.func
     def slot16(ni: wp.vec4i, k: int):
-        """Slot k (0..7) of a node's packed slots (element_arrays' ``ns_int``): -1 when empty."""
-        return ((ni[k // 2] >> (16 * (k % 2))) & 65535) - 1
+        """Field k (0..7) of a node's packed slots (element_arrays' ``ns_int``)."""
+        return (ni[k // 2] >> (16 * (k % 2))) & 65535
 
     @wp.func
     def stages_advance(y: vS, w: vS, fc: scalar, dt: scalar, ks: vS, cs: vS, mus: vS, ms: vS, vreg: scalar,
@@ -250,7 +258,7 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
         S = wp.tile_zeros(shape=N, dtype=vec6, storage="shared")  # (u, v) of every node
         # item i: force of bar i on its first node [N] (3), then triplet i's EI/w x curvature (y, z),
         # which times a node's curvature weight is the bending force on it [N] (2)
-        E = wp.tile_zeros(shape=NI, dtype=vec5, storage="shared")
+        E = wp.tile_zeros(shape=NI1, dtype=vec5, storage="shared")
         contact = wp.tile_zeros(shape=NP, dtype=vec4, storage="shared")  # (node a, node b, xi, force)
         stop = wp.tile_zeros(shape=1, dtype=int, storage="shared")
         for q in range((N + nb_lanes - 1) // nb_lanes):
@@ -341,10 +349,10 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
             lve = line_of[v]
             ib = wp.min(lane, NB - 1)
             ie = wp.min(lane, NE - 1)
-            bi_n = bar_int[ib]
-            c8_n = bar_c[lve, ib]
-            ei_n = bend_int[ie]
-            c4_n = bend_c[lve, ie]
+            bi_n = load2_i32(bar_int, ib)
+            c8_n = load8(bar_c, lve, ib)
+            ei_n = load2_i32(bend_int, ie)
+            c4_n = load4(bend_c, lve, ie)
             for q in range((NI + nb_lanes - 1) // nb_lanes):
                 i = q * nb_lanes + lane
                 if wp.static(PREFETCH):
@@ -356,15 +364,15 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
                     c4 = c4_n
                     ib = wp.min(i + nb_lanes, NB - 1)
                     ie = wp.min(i + nb_lanes, NE - 1)
-                    bi_n = bar_int[ib]
-                    c8_n = bar_c[lve, ib]
-                    ei_n = bend_int[ie]
-                    c4_n = bend_c[lve, ie]
+                    bi_n = load2_i32(bar_int, ib)
+                    c8_n = load8(bar_c, lve, ib)
+                    ei_n = load2_i32(bend_int, ie)
+                    c4_n = load4(bend_c, lve, ie)
                 else:
-                    bi = bar_int[wp.min(i, NB - 1)]
-                    c8 = bar_c[lve, wp.min(i, NB - 1)]
-                    ei = bend_int[wp.min(i, NE - 1)]
-                    c4 = bend_c[lve, wp.min(i, NE - 1)]
+                    bi = load2_i32(bar_int, wp.min(i, NB - 1))
+                    c8 = load8(bar_c, lve, wp.min(i, NB - 1))
+                    ei = load2_i32(bend_int, wp.min(i, NE - 1))
+                    c4 = load4(bend_c, lve, wp.min(i, NE - 1))
                 fb = vec3()
                 mz = vec3()
                 if i < NB:
@@ -396,9 +404,9 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
             bad = int(0)
             lv = line_of[v]
             nn = wp.min(lane, N - 1)
-            nc_n = node_c[lv, nn]
-            ni_n = ns_int[nn]
-            wc_n = ns_c[lv, nn]
+            nc_n = load8(node_c, lv, nn)
+            ni_n = load4_i32(ns_int, nn)
+            wc_n = load4(ns_c, lv, nn)
             for q in range((N + nb_lanes - 1) // nb_lanes):
                 n = q * nb_lanes + lane
                 # nc: f_static (3), mass, 1 / mass (3), spring stiffness; ni: bar slots (3),
@@ -409,34 +417,31 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
                     ni = ni_n
                     wc = wc_n
                     nn = wp.min(n + nb_lanes, N - 1)
-                    nc_n = node_c[lv, nn]
-                    ni_n = ns_int[nn]
-                    wc_n = ns_c[lv, nn]
+                    nc_n = load8(node_c, lv, nn)
+                    ni_n = load4_i32(ns_int, nn)
+                    wc_n = load4(ns_c, lv, nn)
                 else:
-                    nc = node_c[lv, wp.min(n, N - 1)]
-                    ni = ns_int[wp.min(n, N - 1)]
-                    wc = ns_c[lv, wp.min(n, N - 1)]
+                    nc = load8(node_c, lv, wp.min(n, N - 1))
+                    ni = load4_i32(ns_int, wp.min(n, N - 1))
+                    wc = load4(ns_c, lv, wp.min(n, N - 1))
                 s_new = vec6()
                 if n < N:
                     sn = wp.tile_extract(S, n)
                     un = vec3(sn[0], sn[1], sn[2])
                     vn = vec3(sn[3], sn[4], sn[5])
                     f = vec3(nc[0], nc[1], nc[2]) - av * nc[3] * vn
+                    # every slot is added, an empty one from the zero item with weight 0: no
+                    # branches, and the same sums as the other layouts' (x + 0 = x, and
+                    # x + (-1) y = x - y exactly)
                     for k in range(3):
                         bs = slot16(ni, k)
-                        if bs >= 0:
-                            eb = wp.tile_extract(E, bs // 2)
-                            if bs % 2 == 0:
-                                f = f + vec3(eb[0], eb[1], eb[2])
-                            else:
-                                f = f - vec3(eb[0], eb[1], eb[2])
+                        eb = wp.tile_extract(E, bs >> 1)
+                        f = f + (one - scalar(2 * (bs & 1))) * vec3(eb[0], eb[1], eb[2])
                     for k in range(3):
-                        es = slot16(ni, 3 + k)
-                        if es >= 0:
-                            em = wp.tile_extract(E, es // 3)
-                            f = f - wc[k] * vec3(zero, em[3], em[4])
-                    if slot16(ni, 6) >= 0:
-                        f = f + vec3(zero, zero, -nc[7] * un[2] - wc[3] * vn[2])
+                        em = wp.tile_extract(E, slot16(ni, 3 + k))
+                        f = f - wc[k] * vec3(zero, em[3], em[4])
+                    # the support spring (stiffness and damping 0 at a node without one)
+                    f = f + vec3(zero, zero, -nc[7] * un[2] - wc[3] * vn[2])
                     for p in range(NP):
                         cn = wp.tile_extract(contact, p)
                         if int(cn[0]) == n:
@@ -446,7 +451,7 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
                     v_new = vn + dt * wp.cw_mul(vec3(nc[4], nc[5], nc[6]), f)
                     u_new = un + dt * v_new
                     s_new = vec6(u_new[0], u_new[1], u_new[2], v_new[0], v_new[1], v_new[2])
-                    sup = slot16(ni, 7)
+                    sup = slot16(ni, 7) - 1
                     if sup >= 0 and record and smp < rec_uplift.shape[2]:
                         rec_uplift[v, sup, smp] = u_new[2]
                     # a displacement above 10 m or not finite stops the variant; the lowest such

@@ -1,0 +1,75 @@
+"""Vector loads of packed records for the block kernels, as native snippets.
+
+Warp indexes an array through its runtime strides in 64-bit arithmetic and loads a vector one
+component at a time, since it cannot assume the record's alignment: a 32-byte record of the
+element-once kernel took 8 scalar loads and about a dozen integer instructions for its address
+(``cuobjdump -sass``, docs/performance.md). These loaders take the record's place in 32-bit
+arithmetic and, on a GPU, load it in 16-byte pieces through the read-only cache (``__ldg``); on
+the CPU they copy it component by component. The values are the same as ``a[line, i]``.
+
+They assume what the engine guarantees for the arrays it packs (``Batch._init_block``): contiguous
+rows of whole records, allocated by Warp (256-byte aligned, so every 16-byte piece is aligned), at
+most 2**31 components, and read-only during the launch (the read-only cache is not coherent with
+writes made during a launch).
+"""
+
+import warp as wp
+
+from warpcat.kernels.block import VEC8
+
+VEC4F = {"float32": wp.types.vector(4, wp.float32), "float64": wp.types.vector(4, wp.float64)}
+
+
+def _snippet(ctype: str, n: int, piece: str, per_piece: int, two_d: bool) -> str:
+    """The C++/CUDA body of a loader of ``n`` components of ``ctype`` in pieces of ``per_piece``
+    (CUDA vector type ``piece``); ``two_d``: the record is ``a[line, i]``, else ``a[i]``."""
+    flat = "(line * a.shape[1] + i)" if two_d else "i"
+    names = "xyzw"
+    lines = [f"const {ctype}* q = reinterpret_cast<const {ctype}*>(a.data) + {n} * {flat};",
+             f"wp::vec_t<{n}, {ctype}> r;",
+             "#if defined(__CUDA_ARCH__)",
+             f"const {piece}* p = reinterpret_cast<const {piece}*>(q);"]
+    for c in range(n // per_piece):
+        lines.append(f"const {piece} x{c} = __ldg(p + {c});")
+        lines += [f"r.c[{c * per_piece + k}] = x{c}.{names[k]};" for k in range(per_piece)]
+    lines += ["#else", f"for (int k = 0; k < {n}; ++k) r.c[k] = q[k];", "#endif", "return r;"]
+    return "\n".join(lines)
+
+
+@wp.func_native(_snippet("float", 8, "float4", 4, True))
+def load8_f32(a: wp.array2d(dtype=VEC8["float32"]), line: int, i: int) -> VEC8["float32"]:
+    """a[line, i], a record of 8 float32."""
+    ...
+
+
+@wp.func_native(_snippet("float", 4, "float4", 4, True))
+def load4_f32(a: wp.array2d(dtype=VEC4F["float32"]), line: int, i: int) -> VEC4F["float32"]:
+    """a[line, i], a record of 4 float32."""
+    ...
+
+
+@wp.func_native(_snippet("double", 8, "double2", 2, True))
+def load8_f64(a: wp.array2d(dtype=VEC8["float64"]), line: int, i: int) -> VEC8["float64"]:
+    """a[line, i], a record of 8 float64."""
+    ...
+
+
+@wp.func_native(_snippet("double", 4, "double2", 2, True))
+def load4_f64(a: wp.array2d(dtype=VEC4F["float64"]), line: int, i: int) -> VEC4F["float64"]:
+    """a[line, i], a record of 4 float64."""
+    ...
+
+
+@wp.func_native(_snippet("int", 2, "int2", 2, False))
+def load2_i32(a: wp.array(dtype=wp.vec2i), i: int) -> wp.vec2i:
+    """a[i], a pair of int32."""
+    ...
+
+
+@wp.func_native(_snippet("int", 4, "int4", 4, False))
+def load4_i32(a: wp.array(dtype=wp.vec4i), i: int) -> wp.vec4i:
+    """a[i], four int32."""
+    ...
+
+
+LOADERS = {"float32": (load8_f32, load4_f32), "float64": (load8_f64, load4_f64)}
