@@ -48,15 +48,14 @@ PANTOGRAPH = ("                if lane == 0:\n                    fc = zero",
 EDITS = {  # scheme: (module, kernel maker, bar edit, bend edit)
     "node": (block, "make_block_kernel", ("for k in range(MB):", "for k in range(0):"),
              ("for k in range(ME):", "for k in range(0):")),
-    "element": (block_element, "make_element_kernel", ("if i < NB:", "if i < 0:"), ("if i < NE:", "if i < 0:")),
+    "element": (block_element, "make_element_kernel", ("if i < NB:", "if i < 0:"), ("if i < N - 2:", "if i < 0:")),
 }
 
 
 CACHED = [("ib = wp.min(i + nb_lanes, NB - 1)", "ib = wp.min(lane, NB - 1)"),
-          ("ie = wp.min(i + nb_lanes, NE - 1)", "ie = wp.min(lane, NE - 1)"),
+          ("ie = wp.min(i + nb_lanes, N - 1)", "ie = wp.min(lane, N - 1)"),
           ("nn = wp.min(n + nb_lanes, N - 1)", "nn = wp.min(lane, N - 1)")]
-FROZEN = [("v_new = vn + dt * wp.cw_mul(vec3(nc[4], nc[5], nc[6]), f)",
-           "v_new = vn + dt * wp.cw_mul(vec3(nc[4], nc[5], nc[6]), f * scalar(1e-30))")]
+FROZEN = [("v_new = vn + dt * wp.cw_mul(inv_m, f)", "v_new = vn + dt * wp.cw_mul(inv_m, f * scalar(1e-30))")]
 
 
 def parts(scheme: str) -> dict:

@@ -89,18 +89,25 @@ s0 = build_system(_case({}))
 probe = Batch([s0], dev, layout="block")
 nn = s0.statics.mesh.n_nodes
 per_step = sum(a.capacity for k, a in probe.gtopo.items() if k != "cw_node")
-print(f"block scheme {probe.block_scheme}: {per_step / 1e3:.0f} kB of line constants per variant-step", flush=True)
+# the per-line records (2-d: lines x items) come from DRAM when every variant has its own line;
+# the node slots (1-d) are shared by the batch and stay in L2
+per_line = sum(a.capacity for k, a in probe.gtopo.items() if k != "cw_node" and a.ndim == 2)
+print(f"block scheme {probe.block_scheme}: {per_step / 1e3:.0f} kB of line constants per variant-step, "
+      f"{per_line / 1e3:.0f} kB of them per line", flush=True)
 del probe
 for share in (True, False):
     m = measure_steps("batch", {}, args.variants, args.steps, dev, layout="block", share_lines=share)
     variant_steps = m.node_steps_per_s / nn
     traffic = variant_steps * per_step
+    dram = variant_steps * per_line
     print(f"block layout V={args.variants} {'one line ' if share else 'own lines'}: {m.runs_per_s:.2f} runs/s, "
-          f"constants {per_step / 1e3:.0f} kB per variant-step -> {traffic / 1e12:.2f} TB/s "
-          f"({traffic / (l2 if share else copy_bw):.0%} of the {'L2 read rate' if share else 'DRAM copy bandwidth'})",
+          f"constants {per_step / 1e3:.0f} kB per variant-step -> {traffic / 1e12:.2f} TB/s from L2 "
+          f"({traffic / l2:.0%} of the L2 read rate)"
+          + ("" if share else f", of which {dram / 1e12:.2f} TB/s from DRAM ({dram / copy_bw:.0%} of the copy bandwidth)"),
           flush=True)
     rows.append(dict(check="block", share_lines=share, runs_per_s=m.runs_per_s, constant_bytes_per_variant_step=per_step,
-                     constant_bytes_per_s=traffic, note=m.note))
+                     per_line_bytes_per_variant_step=per_line, constant_bytes_per_s=traffic,
+                     dram_bytes_per_s=0.0 if share else dram, note=m.note))
 os.makedirs(args.out, exist_ok=True)
 with open(os.path.join(args.out, "gpu_l2_ceiling.json"), "w") as f:
     json.dump(rows, f, indent=1)

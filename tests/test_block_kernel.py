@@ -33,6 +33,7 @@ def cpu_blocks(monkeypatch, request):
     monkeypatch.setattr(engine, "BLOCK_DIM", LANES)
     monkeypatch.setattr(engine, "BLOCK_SCHEME", request.param)
     monkeypatch.delenv("WARPCAT_BLOCK_DIM", raising=False)
+    return request.param
 
 
 def _run(systems, layout, steps, chunk, inject=None):
@@ -58,6 +59,7 @@ def test_lanes_cover_the_nodes_unevenly():
 def test_multi_lane_blocks_equal_the_variant_loop_bit_for_bit(cpu_blocks):
     case = small_benchmark()  # float32, as on a GPU
     cases = [case, case.with_overrides({"catenary.contact_wire.tension_N": 20000.0})]
+    assert Batch([build_system(case)], "cpu", layout="block").block_scheme == cpu_blocks  # no fallback
     a = warpcat.simulate(cases, 300.0, layout="variant")
     b = warpcat.simulate(cases, 300.0, layout="block")
     assert not np.array_equal(a.contact_force_N[0], a.contact_force_N[1])
@@ -116,61 +118,77 @@ def test_gpu_default_layout_is_block_for_float32_lines_that_fit(monkeypatch):
     assert default_layout([big], "cuda:0") == "gather"
 
 
-def test_element_scheme_packs_its_integers_and_falls_back_to_the_node_scheme():
-    """The element-once scheme's 16-bit fields unpack to the topology and the node slots; a line it
-    cannot hold (a node with 4 bars) runs in the node scheme."""
-    from warpcat.engine import block_scheme
+def _element_records(case):
     from warpcat.kernels.block import block_slots
-    from warpcat.kernels.block_element import element_arrays
+    from warpcat.kernels.block_element import element_records
 
-    s = build_system(small_benchmark())
-    n, t = s.statics.mesh.n_nodes, s.topo
-    arrays, slot = block_slots(t, n)
-    p = {k: v.astype(np.int64) for k, v in element_arrays(t, arrays, slot).items()}
-    assert np.array_equal(p["bar_int"][:, 0] & 0xFFFF, t["bar_i"])
-    assert np.array_equal(p["bar_int"][:, 0] >> 16, t["bar_j"])
-    assert np.array_equal(p["bar_int"][:, 1] & 1, t["bar_tonly"])
-    assert np.array_equal((p["bar_int"][:, 1] >> 1) - 1, t["bar_dropper"])
-    assert np.array_equal(p["bend_int"][:, 0] & 0xFFFF, t["bend_i"])
-    assert np.array_equal(p["bend_int"][:, 0] >> 16, t["bend_j"])
-    assert np.array_equal(p["bend_int"][:, 1], t["bend_k"])
-    slots = np.stack([(p["ns_int"][:, k // 2] >> (16 * (k % 2))) & 0xFFFF for k in range(8)], axis=1)
-    zero_item = max(len(t["bar_i"]), len(t["bend_i"]))  # empty slots point to it
-    bar = slot["bar"].reshape(n, 3)
-    assert np.array_equal(slots[:, :3], np.where(bar >= 0, 2 * bar + arrays["sb_int"][:, 1].reshape(n, 3),
-                                                 2 * zero_item))
-    bend = slot["bend"].reshape(n, 3)
-    assert np.array_equal(slots[:, 3:6], np.where(bend >= 0, bend, zero_item))
-    slots[:, 6:] -= 1
-    assert np.array_equal(slots[:, 6:], arrays["node_int"])
-    assert (slots[:, 6] >= 0).any() and (slots[:, 7] >= 0).any()  # springs and supports are there
-    assert block_scheme(t, n, slot) == "element"
-    assert block_scheme(t, n, {**slot, "max_bars": 4}) == "node"
-
-
-def test_element_constants_pack_the_springs_by_node():
-    """Each node's support-spring stiffness and damping sit in its node constants (0 without a
-    spring), also for a line without springs."""
-    from warpcat.kernels.block import block_slots
-    from warpcat.kernels.block_element import element_constants
-
-    s = build_system(small_benchmark())
+    s = build_system(case)
     n = s.statics.mesh.n_nodes
     b = Batch([s], "cpu", layout="variant")
     names = ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca", "bend_abc", "bend_EIw", "f_static", "mass",
-             "inv_mass", "spring_k", "spring_c")
+             "inv_mass")
     model = {k: b.model[k].numpy() for k in names}
     arrays, slot = block_slots(s.topo, n)
-    node_spring = arrays["node_int"][:, 0]
-    c = element_constants(model, slot, arrays["se_int"][:, 3], node_spring)
-    has = node_spring >= 0
-    assert has.any()
-    assert np.array_equal(c["node_c"][0, has, 7], model["spring_k"][0, node_spring[has]])
-    assert np.array_equal(c["ns_c"][0, has, 3], model["spring_c"][0, node_spring[has]])
-    assert not c["node_c"][0, ~has, 7].any() and not c["ns_c"][0, ~has, 3].any()
-    none = {**model, "spring_k": model["spring_k"][:, :0], "spring_c": model["spring_c"][:, :0]}
-    c0 = element_constants(none, slot, arrays["se_int"][:, 3], np.full(n, -1))
-    assert not c0["node_c"][..., 7].any() and not c0["ns_c"][..., 3].any()
+    return s, n, model, arrays, slot, element_records(s.topo, arrays, slot, model)
+
+
+def test_element_records_unpack_to_the_line():
+    """The element-once scheme's records give back the model's numbers and the topology: the bars
+    with the droppers first and their nodes in 15-bit fields, each triplet at its first node, the
+    node slots, springs, supports and free directions."""
+    from warpcat.kernels.block_element import element_items
+
+    s, n, model, arrays, slot, r = _element_records(small_benchmark())
+    t = s.topo
+    nb, nd = len(t["bar_i"]), len(t["dropper_bar"])
+    bars = r["bar_r"][0]
+    ends = bars[:, 7].view(np.int32).astype(np.int64)
+    order = np.concatenate([t["dropper_bar"], np.setdiff1d(np.arange(nb), t["dropper_bar"])])
+    assert np.array_equal(ends & 0x7FFF, t["bar_i"][order]) and np.array_equal(ends >> 15, t["bar_j"][order])
+    assert np.array_equal(t["bar_dropper"][order][:nd], np.arange(nd))  # item d is dropper d
+    assert np.all(t["bar_tonly"][order][:nd] == 1) and not np.any(t["bar_tonly"][order][nd:])
+    assert np.array_equal(bars[:, :3], model["bar_dX"][0][order])
+    assert np.array_equal(bars[:, 3], model["bar_L"][0][order])
+    assert np.array_equal(bars[:, 6], (model["bar_ct"] + model["bar_ca"])[0][order])
+    assert np.all(model["bar_ct"][0][order][:nd] == 0) and np.all(model["bar_ca"][0][order][nd:] == 0)
+    bend = r["bend_r"][0]
+    assert np.array_equal(bend[t["bend_i"], :3], model["bend_abc"][0])
+    assert np.array_equal(bend[t["bend_i"], 3], model["bend_EIw"][0])
+    assert not np.delete(bend, t["bend_i"], axis=0).any()
+    assert np.array_equal(r["node_r"][0], np.concatenate([model["f_static"][0], model["mass"][0][:, None]], 1))
+
+    fields = np.stack([(r["ns_int"][:, k // 2].astype(np.int64) >> (16 * (k % 2))) & 0xFFFF for k in range(8)], 1)
+    zero = element_items(n, nb)
+    item_bar = slot["bar"].reshape(n, 3)
+    want = np.where(item_bar >= 0, 2 * np.argsort(order)[np.maximum(item_bar, 0)]
+                    + arrays["sb_int"][:, 1].reshape(n, 3), 2 * zero)
+    assert np.array_equal(fields[:, :3], want)
+    bends = slot["bend"].reshape(n, 3)
+    assert np.array_equal(fields[:, 3:6], np.where(bends >= 0, t["bend_i"][np.maximum(bends, 0)], zero))
+    assert np.array_equal((fields[:, 6] & 4095) - 1, arrays["node_int"][:, 0])  # the support spring
+    free = (model["inv_mass"][0] != 0).astype(int) @ np.array([1, 2, 4])
+    assert np.array_equal(fields[:, 6] >> 12, free) and (free != 7).any()
+    assert np.array_equal(np.where(model["inv_mass"][0] != 0, r["ns_w"][0][:, 3:], 0), model["inv_mass"][0])
+    assert np.array_equal(fields[:, 7] - 1, arrays["node_int"][:, 1])  # the support
+    assert (arrays["node_int"] >= 0).any(axis=0).all()  # springs and supports are there
+
+
+def test_lines_the_element_scheme_cannot_hold_run_in_the_node_scheme():
+    """The node scheme takes a line with 4 bars at a node, a bending triplet that is not three
+    consecutive nodes, or a tension-only bar that is not a dropper; element_records refuses them."""
+    from warpcat.engine import block_scheme
+    from warpcat.kernels.block_element import element_records
+
+    s, n, model, arrays, slot, _ = _element_records(small_benchmark())
+    t = s.topo
+    assert block_scheme(t, n, slot) == "element"
+    bent = {**t, "bend_k": t["bend_k"].copy()}
+    bent["bend_k"][5] += 1
+    tonly = {**t, "bar_tonly": np.ones_like(t["bar_tonly"])}
+    for topo, sl in ((t, {**slot, "max_bars": 4}), (bent, slot), (tonly, slot)):
+        assert block_scheme(topo, n, sl) == "node"
+        with pytest.raises(ValueError):
+            element_records(topo, arrays, sl, model)
 
 
 def test_multi_lane_blocks_with_two_pantographs_equal_the_variant_loop(cpu_blocks):

@@ -280,7 +280,7 @@ class Batch:
         constants, the kernel for this line size."""
         from warpcat.kernels.block import (VEC8, block_constants, block_fits, block_shared_bytes, block_slots,
                                            make_block_kernel)
-        from warpcat.kernels.block_element import element_arrays, element_constants, make_element_kernel
+        from warpcat.kernels.block_element import element_records, make_element_kernel
 
         precision = self.systems[0].case.scenario.precision
         topo0 = self.systems[0].topo
@@ -302,15 +302,13 @@ class Batch:
                                                       "bend_abc", "bend_EIw", "f_static", "mass", "inv_mass")}
         vec4 = wp.types.vector(4, self.scalar)
         if self.block_scheme == "element":
-            self.k_block = make_element_kernel(n_nodes, items[0], items[1], self.n_panto, self.n_stage, precision,
-                                               self.block_dim, BLOCK_FAST_MATH, BLOCK_PREFETCH)
-            ints = element_arrays(topo0, topo, slot)
-            packed = element_constants({**model, "spring_k": self.model["spring_k"].numpy(),
-                                        "spring_c": self.model["spring_c"].numpy()}, slot, topo["se_int"][:, 3],
-                                       topo["node_int"][:, 0])
-            types = {"bar_int": wp.vec2i, "bend_int": wp.vec2i, "ns_int": wp.vec4i,
-                     "bar_c": VEC8[precision], "bend_c": vec4, "node_c": VEC8[precision], "ns_c": vec4}
-            order = ("bar_int", "bend_int", "ns_int", "cw_node", "bar_c", "bend_c", "node_c", "ns_c")
+            self.k_block = make_element_kernel(n_nodes, items[0], len(topo0["dropper_bar"]), self.n_panto,
+                                               self.n_stage, precision, self.block_dim, BLOCK_FAST_MATH,
+                                               BLOCK_PREFETCH)
+            ints = {}
+            packed = element_records(topo0, topo, slot, model)
+            types = {"ns_int": wp.vec4i, "bar_r": VEC8[precision], "bend_r": vec4, "node_r": vec4, "ns_w": vec4}
+            order = ("ns_int", "cw_node", "bar_r", "bend_r", "node_r", "ns_w")
         else:
             self.k_block = make_block_kernel(n_nodes, self.n_panto, precision, self.block_dim,
                                              slot["max_bars"], slot["max_bends"], BLOCK_FAST_MATH)
@@ -467,12 +465,13 @@ BLOCK_PREFETCH = True  # element-once scheme: each round issues the next round's
 
 def block_scheme(topo: dict, n_nodes: int, slot: dict) -> str:
     """The block layout's scheme for a line: :data:`BLOCK_SCHEME`, except "node" for a line the
-    element-once scheme cannot hold (more than 3 bars or triplets at a node, or indices beyond its
-    16-bit fields: :func:`warpcat.kernels.block_element.element_scheme_fits`). ``slot``: the
+    element-once scheme cannot hold (:func:`warpcat.kernels.block_element.element_scheme_fits`:
+    more than 3 bars or triplets at a node, indices beyond its fields, bending triplets that are
+    not three consecutive nodes, tension-only bars that are not droppers). ``slot``: the
     slot maps of :func:`warpcat.kernels.block.block_slots`."""
     from warpcat.kernels.block_element import element_scheme_fits
 
-    if BLOCK_SCHEME == "element" and element_scheme_fits(n_nodes, *_block_items(topo), slot):
+    if BLOCK_SCHEME == "element" and element_scheme_fits(n_nodes, topo, slot):
         return "element"
     return "node"
 

@@ -7,9 +7,9 @@ two phases:
 
 1. **Elements.** Lane 0 advances the pantographs from u_n and broadcasts their contacts through a
    small shared tile. Then every lane computes items i = lane, lane + block_dim, ...: bar i (its
-   force on its first node, its tension, the dropper bookkeeping) and bending triplet i (its
-   moment), from u_n, v_n, into the shared tile ``E`` (one slot per item: no two lanes write the
-   same place, no atomics).
+   force on its first node, its tension, the dropper bookkeeping) and the bending triplet of
+   nodes (i, i + 1, i + 2) (its moment), from u_n, v_n, into the shared tile ``E`` (one slot per
+   item: no two lanes write the same place, no atomics).
 2. **Nodes.** Every lane gathers its nodes' forces from ``E`` in the node slots of
    :func:`warpcat.kernels.block.block_slots` (the incidence order of the other layouts, so the
    sums are bit-identical to them on the CPU and equal to rounding on a GPU), adds the static
@@ -20,6 +20,12 @@ two phases:
 The state is held once (the node scheme holds two buffers), which makes room for ``E``: 4402
 nodes x 24 B + 4490 items x 20 B = 195 kB for ``benchmark-55m`` at 0.25 m, within the 227 kB an
 H100/H200 block may opt in to.
+
+Every step reads the whole line's records from global memory (the state fills shared memory), so
+they are packed small (:func:`element_records`): 32 B per bar, 16 B per triplet, 48 B per node,
+427 kB per variant-step for ``benchmark-55m``. A triplet's nodes follow from its item, a dropper's
+index and tension-only flag from its place among the bars, a node's spring constants come from the
+small spring arrays; the records are read in 16-byte pieces (:mod:`warpcat.kernels.native`).
 
 Every write into a shared tile goes through ``wp.tile_scatter_masked``, called by every lane with
 a mask: Warp's tile writes (also ``T[i] = x``) end with a block barrier, which every lane must reach
@@ -35,112 +41,134 @@ import numpy as np
 import warp as wp
 
 from warpcat.kernels.block import VEC8
-from warpcat.kernels.native import LOADERS, load2_i32, load4_i32
+from warpcat.kernels.native import FLOAT_BITS, LOADERS, load4_i32
 from warpcat.kernels.physics import make_funcs
+
+
+def element_items(n_nodes: int, n_bars: int) -> int:
+    """Items of the element-once kernel: item m holds bar m (droppers first) and the bending
+    triplet whose first node is m, so max(bars, nodes)."""
+    return max(n_bars, n_nodes, 1)
 
 
 def element_shared_bytes(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, precision: str) -> int:
     """Shared memory [B] of the element-once kernel: state (6 numbers per node), bar force and
-    bending moment (5 per item, max(bars, triplets) items and an item that stays zero, which empty
-    node slots point to), contacts (4 per pantograph)."""
+    bending moment (5 per item, :func:`element_items` items and an item that stays zero, which
+    empty node slots point to), contacts (4 per pantograph). ``n_bends`` does not count: the
+    triplets sit in the items of their first nodes."""
     size = 4 if precision == "float32" else 8
-    return (n_nodes * 6 + (max(n_bars, n_bends, 1) + 1) * 5 + n_panto * 4) * size + 64
+    return (n_nodes * 6 + (element_items(n_nodes, n_bars) + 1) * 5 + n_panto * 4) * size + 64
 
 
 MAX_SLOTS = 3  # bars and bending triplets per node that the element-once scheme holds
 MAX_INDEX = 32767  # nodes and bar slots (2 x (items + 1)): 15 bits each
+MAX_SPRINGS = 4095  # support springs: 12 bits
 
 
-def element_scheme_fits(n_nodes: int, n_bars: int, n_bends: int, slot: dict) -> bool:
-    """True when the element-once scheme can hold the line: at most :data:`MAX_SLOTS` bars and
-    triplets at a node, and every node, bar and triplet index within its 16-bit field."""
-    return (slot["max_bars"] <= MAX_SLOTS and slot["max_bends"] <= MAX_SLOTS
-            and max(n_nodes, 2 * max(n_bars, n_bends, 1) + 1) <= MAX_INDEX)
+def element_scheme_fits(n_nodes: int, topo: dict, slot: dict) -> bool:
+    """True when the element-once scheme can hold the line (``topo``: a System's topology,
+    ``slot``: :func:`warpcat.kernels.block.block_slots`'s maps): at most :data:`MAX_SLOTS` bars
+    and triplets at a node; every node index and bar slot within 15 bits and at most
+    :data:`MAX_SPRINGS` support springs; the tension-only bars are the droppers; every bending
+    triplet is three consecutive nodes (i, i + 1, i + 2) and no two start at the same node (the
+    meshes of :mod:`warpcat.model` number each wire's nodes in a row)."""
+    bi = np.asarray(topo["bend_i"])
+    return bool(slot["max_bars"] <= MAX_SLOTS and slot["max_bends"] <= MAX_SLOTS
+                and max(n_nodes, 2 * element_items(n_nodes, len(topo["bar_i"])) + 1) <= MAX_INDEX
+                and len(topo["spring_node"]) <= MAX_SPRINGS
+                and np.array_equal(np.asarray(topo["bar_tonly"]) != 0, np.asarray(topo["bar_dropper"]) >= 0)
+                and np.array_equal(topo["bend_j"], bi + 1) and np.array_equal(topo["bend_k"], bi + 2)
+                and len(np.unique(bi)) == len(bi))
 
 
-def element_arrays(topo: dict, arrays: dict, slot: dict) -> dict:
-    """The integer arrays of the element-once kernel, two 16-bit fields per int32 (half the
-    integer bytes it would stream per step otherwise; numpy int32):
+def _bits_as_floats(ints: np.ndarray, dtype) -> np.ndarray:
+    """Non-negative integers below 2**30 stored bit for bit in floats of ``dtype`` (the kernel reads
+    them back with :func:`warpcat.kernels.native.float_bits`): never a NaN or infinity pattern."""
+    ints = np.asarray(ints, np.int64)
+    assert ints.min(initial=0) >= 0 and ints.max(initial=0) < 2 ** 30
+    if np.dtype(dtype) == np.float32:
+        return ints.astype(np.int32).view(np.float32)
+    return ints.view(np.float64)
 
-    - ``bar_int`` (bars, 2) = (i | j << 16, tension-only | (dropper + 1) << 1), dropper -1: none;
-    - ``bend_int`` (triplets, 2) = (i | j << 16, k);
-    - ``ns_int`` (nodes, 4) = the node's 8 slots, 16 bits each, two per int: 3 bar slots (bar x 2
-      + which end the node is), 3 triplet slots (the triplet; its weight at the node is in
-      ``ns_c``), then its support spring + 1 and its support + 1 (0: none). An empty bar or
-      triplet slot points to the item ``max(bars, triplets)``, which stays zero: a node adds
-      all its slots without a branch.
 
-    ``arrays``, ``slot``: :func:`block_slots`'s output; the line must pass
-    :func:`element_scheme_fits` (ValueError otherwise)."""
+def element_records(topo: dict, arrays: dict, slot: dict, model: dict) -> dict:
+    """The per-line records and the node slots of the element-once kernel (numpy, in the model's
+    precision), packed so that an item or a node is a few 16-byte loads (docs/performance.md):
+
+    - ``bar_r`` (lines, bars, 8), item m = bar m with the droppers first (dropper d is item d):
+      dX [m] (3), L [m], T0 [N], k [N/m], its damping [N s/m] (ct for a wire, ca for a dropper,
+      which has no ct), and its nodes i | j << 15 stored bit for bit;
+    - ``bend_r`` (lines, nodes, 4), item m = the triplet (m, m + 1, m + 2): curvature weights
+      a, b, c [1/m^2] and EI/w (zeros where no triplet starts at m);
+    - ``node_r`` (lines, nodes, 4): static load [N] (3), mass [kg];
+    - ``ns_w`` (lines, nodes, 4): the weight of the node's column in each of its triplet slots
+      [1/m^2] (0: empty), and its inverse mass [1/kg] in the directions it moves in;
+    - ``ns_int`` (nodes, 4) int32: 8 fields of 16 bits, two per int: 3 bar slots (item x 2 + which
+      end the node is), 3 triplet slots (the item), (support spring + 1) | free directions << 12
+      (bit c: the node moves in direction c), support + 1 (0: none). An empty slot points to the
+      zero item :func:`element_items`, so a node adds all its slots without a branch.
+
+    ``arrays``, ``slot``: block_slots's output; ``model``: the Batch's line arrays as numpy (lines
+    first). The line must pass :func:`element_scheme_fits` (ValueError otherwise)."""
     n = len(arrays["node_int"])
-    n_bars, n_bends = len(topo["bar_i"]), len(topo["bend_i"])
-    if not element_scheme_fits(n, n_bars, n_bends, slot):
-        raise ValueError(f"the element-once scheme holds {MAX_SLOTS} bars and triplets per node and "
-                         f"{MAX_INDEX} nodes and bar slots")
-    zero_item = max(n_bars, n_bends, 1)
+    if not element_scheme_fits(n, topo, slot):
+        raise ValueError("the element-once scheme cannot hold this line (element_scheme_fits)")
+    dtype = np.asarray(model["bar_L"]).dtype
+    lines = len(model["bar_L"])
+    n_bars = len(topo["bar_i"])
+    zero_item = element_items(n, n_bars)
+    drop = np.asarray(topo["dropper_bar"], np.int64)
+    order = np.concatenate([drop, np.setdiff1d(np.arange(n_bars), drop)])  # item -> bar
+    item_of_bar = np.empty(n_bars, np.int64)
+    item_of_bar[order] = np.arange(n_bars)
+    r = lambda k, w: np.asarray(model[k]).reshape(lines, -1, w)
+    ct, ca = r("bar_ct", 1), r("bar_ca", 1)
+    is_drop = (np.asarray(topo["bar_dropper"]) >= 0)[None, :, None]
+    if np.any(np.where(is_drop, ct, ca) != 0):
+        raise ValueError("the element-once scheme holds one damping per bar: ct for wires, ca for droppers")
+    ends = np.asarray(topo["bar_i"], np.int64) | (np.asarray(topo["bar_j"], np.int64) << 15)
+    bar_r = np.concatenate([r("bar_dX", 3), r("bar_L", 1), r("bar_T0", 1), r("bar_k", 1), ct + ca,
+                            np.broadcast_to(_bits_as_floats(ends, dtype)[None, :, None], (lines, n_bars, 1))],
+                           axis=-1)[:, order]
+    first = np.asarray(topo["bend_i"], np.int64)
+    bend_r = np.zeros((lines, n, 4), dtype)
+    bend_r[:, first] = np.concatenate([r("bend_abc", 3), r("bend_EIw", 1)], axis=-1)
+    node_r = np.concatenate([r("f_static", 3), r("mass", 1)], axis=-1)
     mb, me = slot["max_bars"], slot["max_bends"]
     bar = slot["bar"].reshape(n, mb)
     end = arrays["sb_int"][:, 1].reshape(n, mb)
     bend = slot["bend"].reshape(n, me)
+    col = arrays["se_int"][:, 3].reshape(n, me)
+    ns_w = np.zeros((lines, n, 4))
+    ns_w[:, :, :me] = np.where(bend >= 0, r("bend_abc", 3)[:, np.maximum(bend, 0), col], 0.0)
+    inv_mass = r("inv_mass", 3)
+    free = inv_mass != 0
+    if np.any(free != free[:1]):
+        raise ValueError("the variants' lines differ in which directions their nodes move")
+    ns_w[:, :, 3] = inv_mass.max(axis=-1)  # the same in every direction a node moves in
     ns = np.empty((n, 8), np.int64)
     ns[:, :3] = 2 * zero_item
     ns[:, 3:6] = zero_item
-    ns[:, :mb] = np.where(bar >= 0, bar * 2 + end, 2 * zero_item)
-    ns[:, 3:3 + me] = np.where(bend >= 0, bend, zero_item)
-    ns[:, 6:8] = np.asarray(arrays["node_int"]) + 1
-    pack = lambda lo, hi: np.asarray(lo, np.int64) | (np.asarray(hi, np.int64) << 16)
-    i32 = lambda *cols: np.ascontiguousarray(np.stack(cols, axis=-1), np.int32)
-    return dict(bar_int=i32(pack(topo["bar_i"], topo["bar_j"]),
-                            np.asarray(topo["bar_tonly"], np.int64) | ((np.asarray(topo["bar_dropper"]) + 1) << 1)),
-                bend_int=i32(pack(topo["bend_i"], topo["bend_j"]), topo["bend_k"]),
-                ns_int=i32(*(pack(ns[:, 2 * w], ns[:, 2 * w + 1]) for w in range(4))))
-
-
-def element_constants(model: dict, slot: dict, col: np.ndarray, node_spring: np.ndarray) -> dict:
-    """The per-line constants of the element-once kernel, packed so that an item is one load and
-    a node's loads do not depend on each other:
-    ``bar_c`` (lines, bars, 8) = dX [m] (3), L [m], T0 [N], k [N/m], ct, ca [N s/m];
-    ``bend_c`` (lines, triplets, 4) = curvature weights a, b, c [1/m^2] and EI/w;
-    ``node_c`` (lines, nodes, 8) = static load [N] (3), mass [kg], 1/mass [1/kg] (3), the
-    stiffness of the node's support spring [N/m] (0: none);
-    ``ns_c`` (lines, nodes, 4) = the weight of the node's column in each of its triplet slots
-    [1/m^2] (0: empty), the damping of its support spring [N s/m].
-    ``model``: the Batch's line arrays as numpy; ``slot``: block_slots's maps; ``col``: the node's
-    column in each triplet slot (block_slots's ``se_int[:, 3]``); ``node_spring``: the node's
-    support spring (-1: none, block_slots's ``node_int[:, 0]``)."""
-    lines = len(model["bar_L"])
-    r = lambda k, w: np.asarray(model[k]).reshape(lines, -1, w)
-    bar_c = np.concatenate([r("bar_dX", 3), r("bar_L", 1), r("bar_T0", 1), r("bar_k", 1), r("bar_ct", 1),
-                            r("bar_ca", 1)], axis=-1)
-    abc = r("bend_abc", 3)
-    bend_c = np.concatenate([abc, r("bend_EIw", 1)], axis=-1)
-    node_spring = np.asarray(node_spring)
-
-    def spring(name):  # a spring constant per node, 0 at nodes without a support spring
-        values = np.asarray(model[name]).reshape(lines, -1)
-        if values.shape[1] == 0:
-            return np.zeros((lines, len(node_spring)))
-        return np.where(node_spring >= 0, values[:, np.maximum(node_spring, 0)], 0.0)
-
-    node_c = np.concatenate([r("f_static", 3), r("mass", 1), r("inv_mass", 3), spring("spring_k")[..., None]], axis=-1)
-    me = slot["max_bends"]
-    n = node_c.shape[1]
-    bend = slot["bend"].reshape(n, me)
-    col = np.asarray(col).reshape(n, me)
-    ns_c = np.zeros((lines, n, 4))
-    ns_c[:, :, :me] = np.where(bend >= 0, abc[:, np.maximum(bend, 0), col], 0.0)
-    ns_c[:, :, 3] = spring("spring_c")
-    dtype = np.asarray(model["bar_L"]).dtype
-    return {k: np.ascontiguousarray(v, dtype) for k, v in dict(bar_c=bar_c, bend_c=bend_c, node_c=node_c,
-                                                               ns_c=ns_c).items()}
+    ns[:, :mb] = np.where(bar >= 0, item_of_bar[np.maximum(bar, 0)] * 2 + end, 2 * zero_item)
+    ns[:, 3:3 + me] = np.where(bend >= 0, first[np.maximum(bend, 0)], zero_item)
+    node_int = np.asarray(arrays["node_int"], np.int64)
+    ns[:, 6] = (node_int[:, 0] + 1) | ((free[0].astype(np.int64) @ np.array([1, 2, 4])) << 12)
+    ns[:, 7] = node_int[:, 1] + 1
+    pack = lambda lo, hi: lo | (hi << 16)
+    out = dict(bar_r=bar_r, bend_r=bend_r, node_r=node_r, ns_w=ns_w)
+    out = {k: np.ascontiguousarray(v, dtype) for k, v in out.items()}
+    out["ns_int"] = np.ascontiguousarray(np.stack([pack(ns[:, 2 * w], ns[:, 2 * w + 1]) for w in range(4)], -1),
+                                         np.int32)
+    return out
 
 
 @functools.lru_cache(maxsize=None)
-def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n_stages: int,
+def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int, n_stages: int,
                         precision: str = "float32", block_dim: int = 512, fast_math: bool = False,
                         prefetch: bool = True):
-    """The element-once block kernel for lines of ``n_nodes`` nodes, ``n_bars`` bars, ``n_bends``
-    bending triplets and ``n_panto`` pantographs of ``n_stages`` stages, launched with
+    """The element-once block kernel for lines of ``n_nodes`` nodes, ``n_bars`` bars of which the
+    first ``n_droppers`` are the droppers (:func:`element_records`' item order), and ``n_panto``
+    pantographs of ``n_stages`` stages, launched with
     ``block_dim`` threads per block (also the CUDA launch bound). Tile shapes and the pantograph
     registers are compile-time constants: one kernel per line and pantograph size, cached by Warp.
     ``fast_math``: CUDA's approximate division and square root. ``prefetch``: each round issues
@@ -159,11 +187,12 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
     vec4 = wp.types.vector(4, scalar)
     vec6 = wp.types.vector(6, scalar)
     vec8 = VEC8[precision]
-    N, NB, NE, NP, NS = int(n_nodes), int(n_bars), int(n_bends), int(n_panto), int(n_stages)
-    NI = max(NB, NE, 1)  # items: bar i and triplet i share a slot; item NI stays zero
+    N, NB, ND, NP, NS = int(n_nodes), int(n_bars), int(n_droppers), int(n_panto), int(n_stages)
+    NI = element_items(N, NB)  # item m: bar m and the triplet (m, m + 1, m + 2); item NI stays zero
     NI1 = NI + 1
     PREFETCH = bool(prefetch)
     load8, load4 = LOADERS[precision]
+    float_bits = FLOAT_BITS[precision]
 
     vS = wp.types.vector(NS, scalar)  # one pantograph's stages
     mPS = wp.types.matrix(shape=(NP, NS), dtype=scalar)  # every pantograph's stages
@@ -180,7 +209,7 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
 
     @wp.func
     def slot16(ni: wp.vec4i, k: int):
-        """Field k (0..7) of a node's packed slots (element_arrays' ``ns_int``)."""
+        """Field k (0..7) of a node's packed slots (element_records' ``ns_int``)."""
         return (ni[k // 2] >> (16 * (k % 2))) & 65535
 
     @wp.func
@@ -217,14 +246,12 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
     @wp.kernel(enable_backward=False, module="unique", launch_bounds=int(block_dim),
                module_options={"fast_math": bool(fast_math)})
     def advance_element(
-        # Model (topology, shared by the batch):
-        bar_int: wp.array(dtype=wp.vec2i), bend_int: wp.array(dtype=wp.vec2i), ns_int: wp.array(dtype=wp.vec4i),
-        cw_node: wp.array(dtype=int),
-        # Model (per line, packed: see element_constants):
-        bar_c: wp.array2d(dtype=vec8), bend_c: wp.array2d(dtype=vec4), node_c: wp.array2d(dtype=vec8),
-        ns_c: wp.array2d(dtype=vec4),
-        # Model (per line or per variant; spring_k, spring_c and n_stage are not read here: the
-        # springs are packed into node_c and ns_c, the stages are the kernel's NS):
+        # Model (node slots, shared by the batch; see element_records):
+        ns_int: wp.array(dtype=wp.vec4i), cw_node: wp.array(dtype=int),
+        # Model (per line, packed: see element_records):
+        bar_r: wp.array2d(dtype=vec8), bend_r: wp.array2d(dtype=vec4), node_r: wp.array2d(dtype=vec4),
+        ns_w: wp.array2d(dtype=vec4),
+        # Model (per line or per variant; n_stage is not read here: the stages are the kernel's NS):
         spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
         cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
         alpha: wp.array(dtype=scalar), beta: wp.array(dtype=scalar), dt_arr: wp.array(dtype=scalar),
@@ -348,51 +375,46 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
                 wp.tile_scatter_masked(contact, p, c, lane == 0)
             lve = line_of[v]
             ib = wp.min(lane, NB - 1)
-            ie = wp.min(lane, NE - 1)
-            bi_n = load2_i32(bar_int, ib)
-            c8_n = load8(bar_c, lve, ib)
-            ei_n = load2_i32(bend_int, ie)
-            c4_n = load4(bend_c, lve, ie)
+            ie = wp.min(lane, N - 1)
+            c8_n = load8(bar_r, lve, ib)
+            c4_n = load4(bend_r, lve, ie)
             for q in range((NI + nb_lanes - 1) // nb_lanes):
                 i = q * nb_lanes + lane
                 if wp.static(PREFETCH):
                     # this round's loads were issued in the last round; the next round's go out
                     # now, so that their latency overlaps this round's work and barrier
-                    bi = bi_n
                     c8 = c8_n
-                    ei = ei_n
                     c4 = c4_n
                     ib = wp.min(i + nb_lanes, NB - 1)
-                    ie = wp.min(i + nb_lanes, NE - 1)
-                    bi_n = load2_i32(bar_int, ib)
-                    c8_n = load8(bar_c, lve, ib)
-                    ei_n = load2_i32(bend_int, ie)
-                    c4_n = load4(bend_c, lve, ie)
+                    ie = wp.min(i + nb_lanes, N - 1)
+                    c8_n = load8(bar_r, lve, ib)
+                    c4_n = load4(bend_r, lve, ie)
                 else:
-                    bi = load2_i32(bar_int, wp.min(i, NB - 1))
-                    c8 = load8(bar_c, lve, wp.min(i, NB - 1))
-                    ei = load2_i32(bend_int, wp.min(i, NE - 1))
-                    c4 = load4(bend_c, lve, wp.min(i, NE - 1))
+                    c8 = load8(bar_r, lve, wp.min(i, NB - 1))
+                    c4 = load4(bend_r, lve, wp.min(i, N - 1))
                 fb = vec3()
                 mz = vec3()
                 if i < NB:
-                    # bi: i | j << 16, tension-only | (dropper + 1) << 1; c8: dX (3), L, T0, k, ct, ca
-                    si = wp.tile_extract(S, bi[0] & 65535)
-                    sj = wp.tile_extract(S, bi[0] >> 16)
+                    # c8: dX (3), L, T0, k, damping, the nodes i | j << 15; bar i < ND is dropper i:
+                    # tension-only, its damping is ca (a wire's is ct)
+                    ij = float_bits(c8[7])
+                    si = wp.tile_extract(S, ij & 32767)
+                    sj = wp.tile_extract(S, ij >> 15)
                     du = vec3(sj[0] - si[0], sj[1] - si[1], sj[2] - si[2])
                     dv = vec3(sj[3] - si[3], sj[4] - si[4], sj[5] - si[5])
-                    fb, T = bar_force(vec3(c8[0], c8[1], c8[2]), du, dv, c8[3], c8[4], c8[5], c8[6], c8[7],
-                                      bi[1] & 1)
-                    drop = (bi[1] >> 1) - 1
-                    if drop >= 0:
-                        if dropper_slack(v, drop, T, dt, slack_prev, slack_time, slack_events) == 1:
+                    is_drop = i < ND
+                    fb, T = bar_force(vec3(c8[0], c8[1], c8[2]), du, dv, c8[3], c8[4], c8[5],
+                                      wp.where(is_drop, zero, c8[6]), wp.where(is_drop, c8[6], zero),
+                                      wp.where(is_drop, 1, 0))
+                    if is_drop:
+                        if dropper_slack(v, i, T, dt, slack_prev, slack_time, slack_events) == 1:
                             if record and smp < rec_slack.shape[1]:
                                 wp.atomic_add(rec_slack, v, smp, 1)
-                if i < NE:
-                    # ei: i | j << 16, k; c4: a, b, c, EI / w
-                    ti = wp.tile_extract(S, ei[0] & 65535)
-                    tj = wp.tile_extract(S, ei[0] >> 16)
-                    tk = wp.tile_extract(S, ei[1])
+                if i < N - 2:
+                    # the triplet (i, i + 1, i + 2); c4: a, b, c, EI / w (zeros: none starts at i)
+                    ti = wp.tile_extract(S, i)
+                    tj = wp.tile_extract(S, i + 1)
+                    tk = wp.tile_extract(S, i + 2)
                     kap = (c4[0] * (vec3(ti[0], ti[1], ti[2]) + bv * vec3(ti[3], ti[4], ti[5]))
                            + c4[1] * (vec3(tj[0], tj[1], tj[2]) + bv * vec3(tj[3], tj[4], tj[5]))
                            + c4[2] * (vec3(tk[0], tk[1], tk[2]) + bv * vec3(tk[3], tk[4], tk[5])))
@@ -404,26 +426,26 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
             bad = int(0)
             lv = line_of[v]
             nn = wp.min(lane, N - 1)
-            nc_n = load8(node_c, lv, nn)
+            nc_n = load4(node_r, lv, nn)
             ni_n = load4_i32(ns_int, nn)
-            wc_n = load4(ns_c, lv, nn)
+            wc_n = load4(ns_w, lv, nn)
             for q in range((N + nb_lanes - 1) // nb_lanes):
                 n = q * nb_lanes + lane
-                # nc: f_static (3), mass, 1 / mass (3), spring stiffness; ni: bar slots (3),
-                # triplet slots (3), spring, support (packed, see slot16); wc: the node's weight
-                # in each triplet slot (3), spring damping
+                # nc: f_static (3), mass; ni: bar slots (3), triplet slots (3), spring and free
+                # directions, support (packed, see element_records); wc: the node's weight in
+                # each triplet slot (3), its inverse mass
                 if wp.static(PREFETCH):  # as in the element rounds
                     nc = nc_n
                     ni = ni_n
                     wc = wc_n
                     nn = wp.min(n + nb_lanes, N - 1)
-                    nc_n = load8(node_c, lv, nn)
+                    nc_n = load4(node_r, lv, nn)
                     ni_n = load4_i32(ns_int, nn)
-                    wc_n = load4(ns_c, lv, nn)
+                    wc_n = load4(ns_w, lv, nn)
                 else:
-                    nc = load8(node_c, lv, wp.min(n, N - 1))
+                    nc = load4(node_r, lv, wp.min(n, N - 1))
                     ni = load4_i32(ns_int, wp.min(n, N - 1))
-                    wc = load4(ns_c, lv, wp.min(n, N - 1))
+                    wc = load4(ns_w, lv, wp.min(n, N - 1))
                 s_new = vec6()
                 if n < N:
                     sn = wp.tile_extract(S, n)
@@ -436,19 +458,32 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_bends: int, n_panto: int, n
                     for k in range(3):
                         bs = slot16(ni, k)
                         eb = wp.tile_extract(E, bs >> 1)
-                        f = f + (one - scalar(2 * (bs & 1))) * vec3(eb[0], eb[1], eb[2])
+                        f = f + wp.where((bs & 1) != 0, -one, one) * vec3(eb[0], eb[1], eb[2])
                     for k in range(3):
                         em = wp.tile_extract(E, slot16(ni, 3 + k))
                         f = f - wc[k] * vec3(zero, em[3], em[4])
-                    # the support spring (stiffness and damping 0 at a node without one)
-                    f = f + vec3(zero, zero, -nc[7] * un[2] - wc[3] * vn[2])
+                    # the support spring (few nodes have one: its constants come from the small
+                    # spring arrays, which stay in cache; stiffness and damping 0 without one)
+                    sf = slot16(ni, 6)
+                    spr = (sf & 4095) - 1
+                    k_spr = zero
+                    c_spr = zero
+                    if spr >= 0:
+                        k_spr = spring_k[lv, spr]
+                        c_spr = spring_c[lv, spr]
+                    f = f + vec3(zero, zero, -k_spr * un[2] - c_spr * vn[2])
                     for p in range(NP):
                         cn = wp.tile_extract(contact, p)
                         if int(cn[0]) == n:
                             f = f + vec3(zero, zero, (one - cn[2]) * cn[3])
                         if int(cn[1]) == n:
                             f = f + vec3(zero, zero, cn[2] * cn[3])
-                    v_new = vn + dt * wp.cw_mul(vec3(nc[4], nc[5], nc[6]), f)
+                    # the inverse mass in the directions the node moves in (bit c of sf >> 12)
+                    im = wc[3]
+                    free = sf >> 12
+                    inv_m = vec3(wp.where((free & 1) != 0, im, zero), wp.where((free & 2) != 0, im, zero),
+                                 wp.where((free & 4) != 0, im, zero))
+                    v_new = vn + dt * wp.cw_mul(inv_m, f)
                     u_new = un + dt * v_new
                     s_new = vec6(u_new[0], u_new[1], u_new[2], v_new[0], v_new[1], v_new[2])
                     sup = slot16(ni, 7) - 1

@@ -73,3 +73,26 @@ def load4_i32(a: wp.array(dtype=wp.vec4i), i: int) -> wp.vec4i:
 
 
 LOADERS = {"float32": (load8_f32, load4_f32), "float64": (load8_f64, load4_f64)}
+
+
+@wp.func_native("""
+union { float f; int i; } u;
+u.f = x;
+return u.i;
+""")
+def float_bits_f32(x: wp.float32) -> int:
+    """The int32 whose bits x holds (block_element's ``_bits_as_floats``)."""
+    ...
+
+
+@wp.func_native("""
+union { double f; long long i; } u;
+u.f = x;
+return (int)u.i;
+""")
+def float_bits_f64(x: wp.float64) -> int:
+    """The integer below 2**31 whose bits x holds, as int32 (block_element's ``_bits_as_floats``)."""
+    ...
+
+
+FLOAT_BITS = {"float32": float_bits_f32, "float64": float_bits_f64}
