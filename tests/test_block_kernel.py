@@ -202,3 +202,26 @@ def test_multi_lane_blocks_with_two_pantographs_equal_the_variant_loop(cpu_block
     for name in ("contact_force_N", "contact_loss_fraction", "head_z_m", "stage_z_m", "uplift_m",
                  "slack_droppers", "dropper_slack_time_s", "dropper_slack_events", "status"):
         assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
+
+
+def test_block_environment_settings_are_checked(monkeypatch):
+    """$WARPCAT_BLOCK_DIM and $WARPCAT_BLOCK_FAST_MATH: a bad value is an InputError naming the
+    variable, the value and what is allowed; fast math is never used on the CPU."""
+    from warpcat.engine import block_dim, block_fast_math
+    from warpcat.errors import InputError
+
+    _init_warp()
+    monkeypatch.setenv("WARPCAT_BLOCK_DIM", "100")
+    with pytest.raises(InputError, match="WARPCAT_BLOCK_DIM.*100.*multiple of 32"):
+        block_dim()
+    monkeypatch.setenv("WARPCAT_BLOCK_DIM", "256")
+    assert block_dim() == 256
+    monkeypatch.setenv("WARPCAT_BLOCK_FAST_MATH", "yes")
+    assert block_fast_math("cpu") is False  # the CPU never reads it
+    monkeypatch.setattr(wp, "get_device", lambda device: _FakeGPU())
+    with pytest.raises(InputError, match="WARPCAT_BLOCK_FAST_MATH.*yes.*1 \\(on\\) or 0 \\(off\\)"):
+        block_fast_math("cuda:0")
+    monkeypatch.setenv("WARPCAT_BLOCK_FAST_MATH", "0")
+    assert block_fast_math("cuda:0") is False
+    monkeypatch.delenv("WARPCAT_BLOCK_FAST_MATH")
+    assert block_fast_math("cuda:0") is engine.BLOCK_FAST_MATH

@@ -76,6 +76,20 @@ def block_dim() -> int:
     return n
 
 
+def block_fast_math(device) -> bool:
+    """CUDA fast math in the block kernels on ``device``: $WARPCAT_BLOCK_FAST_MATH (1 or 0), else
+    :data:`BLOCK_FAST_MATH`; never on the CPU, whose block kernels stay bit-identical to the other
+    layouts."""
+    if wp.get_device(device).is_cpu:
+        return False
+    env = os.environ.get("WARPCAT_BLOCK_FAST_MATH")
+    if not env:
+        return BLOCK_FAST_MATH
+    if env not in ("0", "1"):
+        raise InputError("<environment>", "WARPCAT_BLOCK_FAST_MATH", env, "1 (on) or 0 (off)")
+    return env == "1"
+
+
 def _init_warp():
     # no start-up banner or module-load lines on stdout (Warp >= 1.19: log_level; older: quiet)
     if hasattr(wp, "LOG_WARNING"):
@@ -298,12 +312,13 @@ class Batch:
                              f"a line whose state fits one block's shared memory ({need} B needed for "
                              f"{n_nodes} nodes in {precision}, {have} B on {self.device}); use layout \"gather\"")
         self.block_dim = block_dim()
+        fast_math = block_fast_math(self.device)
         model = {k: self.model[k].numpy() for k in ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca",
                                                       "bend_abc", "bend_EIw", "f_static", "mass", "inv_mass")}
         vec4 = wp.types.vector(4, self.scalar)
         if self.block_scheme == "element":
             self.k_block = make_element_kernel(n_nodes, items[0], len(topo0["dropper_bar"]), self.n_panto,
-                                               self.n_stage, precision, self.block_dim, BLOCK_FAST_MATH,
+                                               self.n_stage, precision, self.block_dim, fast_math,
                                                BLOCK_PREFETCH)
             ints = {}
             packed = element_records(topo0, topo, slot, model)
@@ -311,7 +326,7 @@ class Batch:
             order = ("ns_int", "cw_node", "bar_r", "bend_r", "node_r", "ns_w")
         else:
             self.k_block = make_block_kernel(n_nodes, self.n_panto, precision, self.block_dim,
-                                             slot["max_bars"], slot["max_bends"], BLOCK_FAST_MATH)
+                                             slot["max_bars"], slot["max_bends"], fast_math)
             ints = topo
             packed = block_constants(model, slot)
             types = {"sb_int": wp.vec4i, "se_int": wp.vec4i, "node_int": wp.vec2i,
@@ -455,8 +470,12 @@ SOLVERS = ("explicit", "newmark")
 # one thread per variant (CPU) / the same with SIMD along the wires (CPU) / one thread per variant
 # and node (GPU) / one thread block per variant (GPU)
 LAYOUTS = ("variant", "chain", "gather", "block")
-BLOCK_DIM = 512  # threads per block of the block layout: the fastest of 384/512/1024 on an H100 (element-once)
-BLOCK_FAST_MATH = False  # CUDA fast math in the block kernel (benchmarks/gpu_block.py --fast-math)
+# threads per block of the block layout: the fastest of 384/448/512/640/768/1024 for one line on an
+# H100 (element-once scheme, fast math; docs/performance.md)
+BLOCK_DIM = 384
+# CUDA fast math (approximate division and square root, denormals flushed) in the block kernels on
+# a GPU: 1.07-1.17x the rate, contact force within 0.01 N of the CPU's (docs/performance.md)
+BLOCK_FAST_MATH = True
 # the block layout's scheme: "element" (each bar and triplet once per step, warpcat.kernels.block_element)
 # or "node" (each node computes the elements it touches, warpcat.kernels.block)
 BLOCK_SCHEME = "element"

@@ -190,6 +190,9 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int
     N, NB, ND, NP, NS = int(n_nodes), int(n_bars), int(n_droppers), int(n_panto), int(n_stages)
     NI = element_items(N, NB)  # item m: bar m and the triplet (m, m + 1, m + 2); item NI stays zero
     NI1 = NI + 1
+    # lanes without an item in the first element round: lane 0 advances the pantographs there,
+    # the others of its warp wait for it (a whole warp on a GPU)
+    SHIFT = min(32, int(block_dim) // 4)
     PREFETCH = bool(prefetch)
     load8, load4 = LOADERS[precision]
     float_bits = FLOAT_BITS[precision]
@@ -299,6 +302,7 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int
         pe = vPi()  # contact element under each head
         ce = vPi()  # the element whose contact-wire data WX, naw, nbw hold
         WX = mP4()  # per pantograph: x_a, x_b, z_a, z_b of the element under the head [m]
+        CT = mP4()  # per pantograph, this step: contact nodes a, b, xi, force (see contact)
         naw = vPi()  # its nodes
         nbw = vPi()
         accf = vP()
@@ -334,67 +338,70 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int
             t = scalar(step) * dt
             record = (step + 1) % steps_per_sample == 0
             smp = (step + 1) // steps_per_sample - 1
-            # --- phase 1: pantographs (lane 0), then bars and triplets, all from u_n, v_n
-            for p in range(NP):
-                c = vec4(-one, -one, zero, zero)
-                if lane == 0:
-                    fc = zero
-                    # contact_locate, on registers
-                    xh = x0 + spd * t - scalar(int(p)) * spc  # the head's place [m] (int(): p stays an int)
-                    if xh >= x0 and xh <= x1:
-                        e = pe[p]
-                        if e != ce[p]:
-                            wxz, wn = wire_at(v, e, cw_x, cw_z, cw_node)
-                            WX[p] = wxz
-                            naw[p] = wn[0]
-                            nbw[p] = wn[1]
-                        while e < n_cw - 2 and WX[p, 1] <= xh:
-                            e += 1
-                            wxz, wn = wire_at(v, e, cw_x, cw_z, cw_node)
-                            WX[p] = wxz
-                            naw[p] = wn[0]
-                            nbw[p] = wn[1]
-                        ce[p] = e
-                        pe[p] = e
-                        xi = (xh - WX[p, 0]) / (WX[p, 1] - WX[p, 0])
-                        # pantograph_advance, on registers
-                        zw = (one - xi) * (WX[p, 2] + wp.tile_extract(S, naw[p])[2]) + xi * (
-                            WX[p, 3] + wp.tile_extract(S, nbw[p])[2])
-                        pen = hz0 + Y[p, 0] - zw
-                        if pen > zero:
-                            fc = kcv * pen
-                        yy, ww = stages_advance(Y[p], Wv[p], fc, dt, ks, cs, mus, ms, vreg, upl)
-                        Y[p] = yy
-                        Wv[p] = ww
-                        c = vec4(scalar(naw[p]), scalar(nbw[p]), xi, fc)
-                    elif xh < x0:
-                        pe[p] = 0
-                    accf[p] = accf[p] + fc
-                    if fc <= zero:
-                        accl[p] = accl[p] + one
-                wp.tile_scatter_masked(contact, p, c, lane == 0)
+            # --- phase 1: bars and triplets, and the pantographs (lane 0, round 0), all from u_n, v_n
             lve = line_of[v]
-            ib = wp.min(lane, NB - 1)
-            ie = wp.min(lane, N - 1)
+            ib = wp.clamp(lane - SHIFT, 0, NB - 1)
+            ie = wp.clamp(lane - SHIFT, 0, N - 1)
             c8_n = load8(bar_r, lve, ib)
             c4_n = load4(bend_r, lve, ie)
-            for q in range((NI + nb_lanes - 1) // nb_lanes):
-                i = q * nb_lanes + lane
+            for q in range((NI + SHIFT + nb_lanes - 1) // nb_lanes):
+                # item i of the lane in round q: the first SHIFT lanes have none in round 0, where
+                # lane 0 advances the pantographs meanwhile (their contacts are published after
+                # the rounds, before the nodes need them)
+                i = q * nb_lanes + lane - SHIFT
+                if q == 0 and lane == 0:
+                    for p in range(NP):
+                        fc = zero
+                        c = vec4(-one, -one, zero, zero)
+                        # contact_locate, on registers
+                        xh = x0 + spd * t - scalar(int(p)) * spc  # the head's place [m] (int(): p stays an int)
+                        if xh >= x0 and xh <= x1:
+                            e = pe[p]
+                            if e != ce[p]:
+                                wxz, wn = wire_at(v, e, cw_x, cw_z, cw_node)
+                                WX[p] = wxz
+                                naw[p] = wn[0]
+                                nbw[p] = wn[1]
+                            while e < n_cw - 2 and WX[p, 1] <= xh:
+                                e += 1
+                                wxz, wn = wire_at(v, e, cw_x, cw_z, cw_node)
+                                WX[p] = wxz
+                                naw[p] = wn[0]
+                                nbw[p] = wn[1]
+                            ce[p] = e
+                            pe[p] = e
+                            xi = (xh - WX[p, 0]) / (WX[p, 1] - WX[p, 0])
+                            # pantograph_advance, on registers
+                            zw = (one - xi) * (WX[p, 2] + wp.tile_extract(S, naw[p])[2]) + xi * (
+                                WX[p, 3] + wp.tile_extract(S, nbw[p])[2])
+                            pen = hz0 + Y[p, 0] - zw
+                            if pen > zero:
+                                fc = kcv * pen
+                            yy, ww = stages_advance(Y[p], Wv[p], fc, dt, ks, cs, mus, ms, vreg, upl)
+                            Y[p] = yy
+                            Wv[p] = ww
+                            c = vec4(scalar(naw[p]), scalar(nbw[p]), xi, fc)
+                        elif xh < x0:
+                            pe[p] = 0
+                        accf[p] = accf[p] + fc
+                        if fc <= zero:
+                            accl[p] = accl[p] + one
+                        CT[p] = c
                 if wp.static(PREFETCH):
                     # this round's loads were issued in the last round; the next round's go out
                     # now, so that their latency overlaps this round's work and barrier
                     c8 = c8_n
                     c4 = c4_n
-                    ib = wp.min(i + nb_lanes, NB - 1)
-                    ie = wp.min(i + nb_lanes, N - 1)
+                    ib = wp.clamp(i + nb_lanes, 0, NB - 1)
+                    ie = wp.clamp(i + nb_lanes, 0, N - 1)
                     c8_n = load8(bar_r, lve, ib)
                     c4_n = load4(bend_r, lve, ie)
                 else:
-                    c8 = load8(bar_r, lve, wp.min(i, NB - 1))
-                    c4 = load4(bend_r, lve, wp.min(i, N - 1))
+                    c8 = load8(bar_r, lve, wp.clamp(i, 0, NB - 1))
+                    c4 = load4(bend_r, lve, wp.clamp(i, 0, N - 1))
                 fb = vec3()
                 mz = vec3()
-                if i < NB:
+                if i >= 0 and i < NB:
                     # c8: dX (3), L, T0, k, damping, the nodes i | j << 15; bar i < ND is dropper i:
                     # tension-only, its damping is ca (a wire's is ct)
                     ij = float_bits(c8[7])
@@ -410,7 +417,7 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int
                         if dropper_slack(v, i, T, dt, slack_prev, slack_time, slack_events) == 1:
                             if record and smp < rec_slack.shape[1]:
                                 wp.atomic_add(rec_slack, v, smp, 1)
-                if i < N - 2:
+                if i >= 0 and i < N - 2:
                     # the triplet (i, i + 1, i + 2); c4: a, b, c, EI / w (zeros: none starts at i)
                     ti = wp.tile_extract(S, i)
                     tj = wp.tile_extract(S, i + 1)
@@ -420,7 +427,10 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int
                            + c4[2] * (vec3(tk[0], tk[1], tk[2]) + bv * vec3(tk[3], tk[4], tk[5])))
                     mz = c4[3] * vec3(zero, kap[1], kap[2])
                 # the scatter ends with a barrier: after the last round every read of S is done
-                wp.tile_scatter_masked(E, wp.min(i, NI - 1), vec5(fb[0], fb[1], fb[2], mz[1], mz[2]), i < NI)
+                wp.tile_scatter_masked(E, wp.clamp(i, 0, NI - 1), vec5(fb[0], fb[1], fb[2], mz[1], mz[2]),
+                                       i >= 0 and i < NI)
+            for p in range(NP):  # the contacts, for the nodes (a barrier each)
+                wp.tile_scatter_masked(contact, p, CT[p], lane == 0)
             # --- phase 2: nodes gather E and the contacts; (u, v) updated in place (a node reads
             # only its own state here)
             bad = int(0)

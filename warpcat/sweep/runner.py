@@ -374,6 +374,21 @@ def prepare_batch(job: BatchJob) -> PreparedBatch:
     return PreparedBatch(cases, systems, status, message, n_panto, time.perf_counter() - t_start)
 
 
+@dataclass
+class SimulatedBatch:
+    """A batch after the engine, before evaluation: each engine group's variants and Result (None
+    where the engine failed; those variants have their status already)."""
+
+    job: BatchJob
+    prep: PreparedBatch
+    device: str
+    groups: list
+    status: dict
+    message: dict
+    timings: dict
+    t_start: float
+
+
 def run_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = None,
               prepared: Optional[PreparedBatch] = None) -> dict:
     """Simulate and evaluate one batch and write its part files; returns a small report.
@@ -381,6 +396,14 @@ def run_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = None,
     ``progress(variants)`` is called with fractions of variants as the engine advances.
     prepared: the batch's :func:`prepare_batch`, if done already (else it is done here).
     """
+    return finish_batch(simulate_batch(job, progress, prepared))
+
+
+def simulate_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = None,
+                   prepared: Optional[PreparedBatch] = None) -> SimulatedBatch:
+    """The engine part of :func:`run_batch`: the batch's variants simulated, grouped by engine
+    key (one Batch each). The in-process runner evaluates one batch (:func:`finish_batch`) in a
+    thread while the device runs the next."""
     from warpcat.engine import Batch, _check_device, _init_warp
     from warpcat.result import Result
 
@@ -389,20 +412,16 @@ def run_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = None,
     tick = progress or (lambda x: None)
     _init_warp()
     device = _check_device(job.device)
-    n = len(job.rows)
     prep = prepared if prepared is not None else prepare_batch(job)
-    cases, systems, n_panto = prep.cases, prep.systems, prep.n_panto
+    systems = prep.systems
     status, message = dict(prep.status), dict(prep.message)
     tick(float(len(status)))  # the variants that failed before the engine
     groups: dict = {}
     for vid, s in systems.items():
         groups.setdefault(_engine_key(s), []).append(vid)
-    stats = {}
-    dts = {}
-    fail_t = {}
-    ts_frames = []
     timings = {"statics_s": prep.statics_s if prepared is not None else time.perf_counter() - t_start,
                "dynamics_s": 0.0, "evaluation_s": 0.0}
+    done = []
     for members in groups.values():
         t0 = time.perf_counter()
         V = len(members)
@@ -420,7 +439,25 @@ def run_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = None,
             for v in members:
                 status[v], message[v] = "engine_error", f"{type(e).__name__}: {e}"
             continue
+        finally:
+            batch = None  # the device arrays go before the next group's
         timings["dynamics_s"] += time.perf_counter() - t0
+        done.append((members, result))
+    return SimulatedBatch(job, prep, device, done, status, message, timings, t_start)
+
+
+def finish_batch(sim: SimulatedBatch) -> dict:
+    """The evaluation part of :func:`run_batch`: statistics of every variant the engine ran, the
+    summary (and time-series) part files written, the batch's report."""
+    job, spec, device = sim.job, sim.job.spec, sim.device
+    cases, n_panto = sim.prep.cases, sim.prep.n_panto
+    status, message, timings, t_start = sim.status, sim.message, sim.timings, sim.t_start
+    n = len(job.rows)
+    stats = {}
+    dts = {}
+    fail_t = {}
+    ts_frames = []
+    for members, result in sim.groups:
         t0 = time.perf_counter()
         ok_idx, ok_ids = [], []
         for i, v in enumerate(members):
@@ -815,24 +852,33 @@ def _run_locked(spec, out, device, resume, overwrite, client, ts, timeseries, pr
     try:
         stop.__enter__()
         if client is None and (workers is None or workers <= 1):
-            # the next batch's statics are prepared in a thread while the device runs this one
-            # (the engine waits for the device in Warp calls that release the GIL)
-            with ThreadPoolExecutor(max_workers=1) as prep_pool:
+            # while the device runs a batch, one thread prepares the next batch's statics and
+            # another evaluates and writes the last one (the engine waits for the device in Warp
+            # calls that release the GIL); at most one batch waits for its evaluation
+            with ThreadPoolExecutor(max_workers=1) as prep_pool, ThreadPoolExecutor(max_workers=1) as finish_pool:
                 upcoming = prep_pool.submit(prepare_batch, jobs[0]) if jobs else None
-                for i, job in enumerate(jobs):
-                    if stop.requested:
-                        break
-                    prepared = upcoming.result()
-                    upcoming = prep_pool.submit(prepare_batch, jobs[i + 1]) if i + 1 < len(jobs) else None
-                    credited = [0.0]
+                finishing = None
+                try:
+                    for i, job in enumerate(jobs):
+                        if stop.requested:
+                            break
+                        prepared = upcoming.result()
+                        upcoming = prep_pool.submit(prepare_batch, jobs[i + 1]) if i + 1 < len(jobs) else None
+                        credited = [0.0]
 
-                    def tick(x, credited=credited, cap=len(job.rows) - 1e-6):
-                        x = min(x, cap - credited[0])
-                        if x > 0:
-                            credited[0] += x
-                            bar.update(x)
+                        def tick(x, credited=credited, cap=len(job.rows) - 1e-6):
+                            x = min(x, cap - credited[0])
+                            if x > 0:
+                                credited[0] += x
+                                bar.update(x)
 
-                    finished(run_batch(job, progress=tick, prepared=prepared))
+                        simulated = simulate_batch(job, progress=tick, prepared=prepared)
+                        if finishing is not None:
+                            finished(finishing.result())
+                        finishing = finish_pool.submit(finish_batch, simulated)
+                finally:
+                    if finishing is not None:  # the last batch simulated is written, also on a stop
+                        finished(finishing.result())
                 if upcoming is not None:
                     upcoming.cancel()
         elif jobs:
