@@ -43,17 +43,20 @@ import warpcat.kernels.block_element as block_element
 from warpcat.bench.run import measure_steps
 from warpcat.engine import _init_warp
 
-PANTOGRAPH = ("                if lane == 0:\n                    fc = zero",
-              "                if lane == 0 and step < 0:\n                    fc = zero")
+PANTOGRAPH = {"node": ("                if lane == 0:\n                    fc = zero",
+                       "                if lane == 0 and step < 0:\n                    fc = zero"),
+              "element": ("                if q == 0 and lane == 0:\n",
+                          "                if q == 0 and lane == 0 and step < 0:\n")}
 EDITS = {  # scheme: (module, kernel maker, bar edit, bend edit)
     "node": (block, "make_block_kernel", ("for k in range(MB):", "for k in range(0):"),
              ("for k in range(ME):", "for k in range(0):")),
-    "element": (block_element, "make_element_kernel", ("if i < NB:", "if i < 0:"), ("if i < N - 2:", "if i < 0:")),
+    "element": (block_element, "make_element_kernel", ("if i >= 0 and i < NB:", "if i < -1:"),
+                ("if i >= 0 and i < N - 2:", "if i < -1:")),
 }
 
 
-CACHED = [("ib = wp.min(i + nb_lanes, NB - 1)", "ib = wp.min(lane, NB - 1)"),
-          ("ie = wp.min(i + nb_lanes, N - 1)", "ie = wp.min(lane, N - 1)"),
+CACHED = [("ib = wp.clamp(i + nb_lanes, 0, NB - 1)", "ib = wp.clamp(lane, 0, NB - 1)"),
+          ("ie = wp.clamp(i + nb_lanes, 0, N - 1)", "ie = wp.clamp(lane, 0, N - 1)"),
           ("nn = wp.min(n + nb_lanes, N - 1)", "nn = wp.min(lane, N - 1)")]
 FROZEN = [("v_new = vn + dt * wp.cw_mul(inv_m, f)", "v_new = vn + dt * wp.cw_mul(inv_m, f * scalar(1e-30))")]
 
@@ -61,8 +64,8 @@ FROZEN = [("v_new = vn + dt * wp.cw_mul(inv_m, f)", "v_new = vn + dt * wp.cw_mul
 def parts(scheme: str) -> dict:
     """Part name -> the source edits that switch the rest off, for ``scheme``."""
     _, _, bars, bends = EDITS[scheme]
-    out = {"full": [], "no_pantograph": [PANTOGRAPH], "no_bends": [bends], "no_bars": [bars],
-           "nodes_only": [PANTOGRAPH, bars, bends]}
+    out = {"full": [], "no_pantograph": [PANTOGRAPH[scheme]], "no_bends": [bends], "no_bars": [bars],
+           "nodes_only": [PANTOGRAPH[scheme], bars, bends]}
     if scheme == "element":
         out.update(frozen=FROZEN, frozen_cached=FROZEN + CACHED, nodes_only_cached=out["nodes_only"] + CACHED)
     return out

@@ -45,3 +45,21 @@ def test_bench_quick_report(tmp_path, capsys):
     assert all(math.isfinite(v) for v in g.values())
     assert md.read_text().count("\n| ") == len(report["rows"]) + 1
     assert "cost growth (fitted exponent, expected)" in md.read_text()
+
+
+def test_gpu_block_parts_edits_match_the_kernels():
+    """benchmarks/gpu_block_parts.py switches parts of the block kernels off by editing their
+    source: every edit must find its place exactly once (the GPU run would stop otherwise)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "gpu_block_parts.py"
+    spec = importlib.util.spec_from_file_location("gpu_block_parts", path)
+    parts = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(parts)
+    for scheme, (module, maker, _, _) in parts.EDITS.items():
+        src = Path(module.__file__).read_text()
+        assert hasattr(module, maker)
+        for name, edits in parts.parts(scheme).items():
+            for old, _ in edits:
+                assert src.count(old) == 1, (scheme, name, old)

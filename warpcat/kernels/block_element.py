@@ -5,11 +5,12 @@ triplets it touches, so each bar is computed twice per step and each triplet thr
 thread block still holds one variant's state in shared memory for a chunk of steps, but a step has
 two phases:
 
-1. **Elements.** Lane 0 advances the pantographs from u_n and broadcasts their contacts through a
-   small shared tile. Then every lane computes items i = lane, lane + block_dim, ...: bar i (its
-   force on its first node, its tension, the dropper bookkeeping) and the bending triplet of
+1. **Elements.** Every lane computes items i = lane - SHIFT, lane - SHIFT + block_dim, ...: bar i
+   (its force on its first node, its tension, the dropper bookkeeping) and the bending triplet of
    nodes (i, i + 1, i + 2) (its moment), from u_n, v_n, into the shared tile ``E`` (one slot per
-   item: no two lanes write the same place, no atomics).
+   item: no two lanes write the same place, no atomics). The first SHIFT lanes (a warp) have no
+   item in the first round: there lane 0 advances the pantographs from u_n meanwhile, and their
+   contacts are broadcast through a small shared tile after the rounds.
 2. **Nodes.** Every lane gathers its nodes' forces from ``E`` in the node slots of
    :func:`warpcat.kernels.block.block_slots` (the incidence order of the other layouts, so the
    sums are bit-identical to them on the CPU and equal to rounding on a GPU), adds the static
@@ -31,8 +32,8 @@ Every write into a shared tile goes through ``wp.tile_scatter_masked``, called b
 a mask: Warp's tile writes (also ``T[i] = x``) end with a block barrier, which every lane must reach
 the same number of times (on the CPU, where lanes are fibers, a barrier reached by some lanes only
 silently desynchronises them; on a GPU it is undefined). So a phase costs one barrier per round of
-block_dim items: (bars or triplets) / block_dim + nodes / block_dim + 2 per step, 20 for
-``benchmark-55m`` at 512 threads (the node scheme: nodes / block_dim + 2).
+block_dim items: (items + SHIFT) / block_dim + nodes / block_dim + pantographs + 1 per step, 26 for
+``benchmark-55m`` at 384 threads (the node scheme: nodes / block_dim + pantographs + 1).
 """
 
 import functools
