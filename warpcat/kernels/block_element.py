@@ -24,16 +24,22 @@ H100/H200 block may opt in to.
 
 Every step reads the whole line's records from global memory (the state fills shared memory), so
 they are packed small (:func:`element_records`): 32 B per bar, 16 B per triplet, 48 B per node,
-427 kB per variant-step for ``benchmark-55m``. A triplet's nodes follow from its item, a dropper's
+425 kB per variant-step for ``benchmark-55m``. A triplet's nodes follow from its item, a dropper's
 index and tension-only flag from its place among the bars, a node's spring constants come from the
 small spring arrays; the records are read in 16-byte pieces (:mod:`warpcat.kernels.native`).
 
-Every write into a shared tile goes through ``wp.tile_scatter_masked``, called by every lane with
-a mask: Warp's tile writes (also ``T[i] = x``) end with a block barrier, which every lane must reach
-the same number of times (on the CPU, where lanes are fibers, a barrier reached by some lanes only
-silently desynchronises them; on a GPU it is undefined). So a phase costs one barrier per round of
-block_dim items: (items + SHIFT) / block_dim + nodes / block_dim + pantographs + 1 per step, 26 for
-``benchmark-55m`` at 384 threads (the node scheme: nodes / block_dim + pantographs + 1).
+Warp's tile writes (``wp.tile_scatter_masked``, also ``T[i] = x``) end with a block barrier, which
+every lane must reach the same number of times (on the CPU, where lanes are fibers, a barrier
+reached by some lanes only silently desynchronises them; on a GPU it is undefined). A barrier per
+round of block_dim items made 26 per step for ``benchmark-55m`` at 384 threads, each waiting for the
+slowest warp. So the step loop writes its tiles with native stores without a barrier
+(:data:`warpcat.kernels.native.TILE_PUT`) and has two barriers of its own
+(:func:`warpcat.kernels.native.block_sync`, which every lane reaches): after phase 1 (``E`` and the
+contacts complete, every read of the state for the step done) and after phase 2 (the state
+complete, every read of ``E`` done). Within a phase no place is written twice and nothing written
+is read: an item's slot is written by its lane only, a node's state by its lane only, which reads
+no other node's state in phase 2. A record step adds a barrier for its stop flag. On an H100 this
+is 1.23x the rate with a barrier per round (docs/performance.md).
 """
 
 import functools
@@ -42,7 +48,7 @@ import numpy as np
 import warp as wp
 
 from warpcat.kernels.block import VEC8
-from warpcat.kernels.native import FLOAT_BITS, LOADERS, load4_i32
+from warpcat.kernels.native import FLOAT_BITS, LOADERS, TILE_PUT, block_sync, load4_i32
 from warpcat.kernels.physics import make_funcs
 
 
@@ -210,6 +216,24 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int
         """Contact-wire element e: its nodes' x [m] and static heights [m] (x_a, x_b, z_a, z_b),
         and its nodes (a, b)."""
         return vec4(cw_x[v, e], cw_x[v, e + 1], cw_z[v, e], cw_z[v, e + 1]), wp.vec2i(cw_node[e], cw_node[e + 1])
+
+    # writes into the shared tiles without a barrier (native.TILE_PUT): a phase writes each place
+    # once, and the kernel puts a barrier between the phases itself
+    @wp.func_native(TILE_PUT)
+    def put_state(t: wp.tile(dtype=vec6, shape=(N,), storage="shared"), i: int, value: vec6, has: bool):
+        ...
+
+    @wp.func_native(TILE_PUT)
+    def put_item(t: wp.tile(dtype=vec5, shape=(NI1,), storage="shared"), i: int, value: vec5, has: bool):
+        ...
+
+    @wp.func_native(TILE_PUT)
+    def put_contact(t: wp.tile(dtype=vec4, shape=(NP,), storage="shared"), i: int, value: vec4, has: bool):
+        ...
+
+    @wp.func_native(TILE_PUT)
+    def put_flag(t: wp.tile(dtype=int, shape=(1,), storage="shared"), i: int, value: int, has: bool):
+        ...
 
     @wp.func
     def slot16(ni: wp.vec4i, k: int):
@@ -427,11 +451,12 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int
                            + c4[1] * (vec3(tj[0], tj[1], tj[2]) + bv * vec3(tj[3], tj[4], tj[5]))
                            + c4[2] * (vec3(tk[0], tk[1], tk[2]) + bv * vec3(tk[3], tk[4], tk[5])))
                     mz = c4[3] * vec3(zero, kap[1], kap[2])
-                # the scatter ends with a barrier: after the last round every read of S is done
-                wp.tile_scatter_masked(E, wp.clamp(i, 0, NI - 1), vec5(fb[0], fb[1], fb[2], mz[1], mz[2]),
-                                       i >= 0 and i < NI)
-            for p in range(NP):  # the contacts, for the nodes (a barrier each)
-                wp.tile_scatter_masked(contact, p, CT[p], lane == 0)
+                put_item(E, wp.clamp(i, 0, NI - 1), vec5(fb[0], fb[1], fb[2], mz[1], mz[2]), i >= 0 and i < NI)
+            for p in range(NP):  # the contacts, for the nodes
+                put_contact(contact, p, CT[p], lane == 0)
+            # the phase's barrier: E and the contacts are complete, and every read of the state
+            # for this step is done before a node overwrites its own
+            block_sync()
             # --- phase 2: nodes gather E and the contacts; (u, v) updated in place (a node reads
             # only its own state here)
             bad = int(0)
@@ -506,8 +531,11 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int
                         bad = 1
                         fail_step[v] = step
                         wp.atomic_min(fail_node, v, n)
-                wp.tile_scatter_masked(S, wp.min(n, N - 1), s_new, n < N)
-            wp.tile_scatter_masked(stop, 0, 1, bad != 0)  # a barrier; raises the flag
+                put_state(S, wp.min(n, N - 1), s_new, n < N)
+            put_flag(stop, 0, 1, bad != 0)
+            # the step's barrier: the state is complete for the next step, every read of E and of
+            # the contacts is done before they are overwritten, and "some node ran away" is known
+            block_sync()
             if wp.tile_extract(stop, 0) != 0:
                 status[v] = 1
                 break

@@ -96,3 +96,18 @@ def float_bits_f64(x: wp.float64) -> int:
 
 
 FLOAT_BITS = {"float32": float_bits_f32, "float64": float_bits_f64}
+
+
+@wp.func_native("""
+WP_TILE_SYNC();
+""")
+def block_sync():
+    """A barrier of the thread block (Warp's tile barrier: ``__syncthreads`` on a GPU, a switch of
+    the lanes' fibers on the CPU). Every lane of the block must reach it the same number of times."""
+    ...
+
+
+# The body of a shared-tile write without a barrier (make one per tile type with wp.func_native:
+# a snippet's tile argument is the tile itself, not a copy). Warp's own tile writes end with a
+# barrier each; the block kernels write their tiles with this and place the barriers themselves.
+TILE_PUT = "if (has) t.data(wp::tile_coord(i)) = value;"
