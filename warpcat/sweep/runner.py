@@ -833,14 +833,17 @@ def _run_locked(spec, out, device, resume, overwrite, client, ts, timeseries, pr
 
     finished_variants = [n_skip_variants]
 
-    def finished(report):
+    def finished(report, in_flight=0.0):
+        """A batch's report is in; ``in_flight``: the variants credited to a batch simulated since
+        and not finished yet (the in-process runner evaluates one batch while it runs the next)."""
         reports[report["batch"]] = report
         done.add(report["batch"])
         failures["n"] += sum(c for s, c in report["status_counts"].items() if s != "ok")
         if failures["n"]:
             bar.set_postfix_str(f"{failures['n']} failed", refresh=False)
         finished_variants[0] += report["n_variants"]
-        bar.n = finished_variants[0]  # exact, whatever the engine's fractional ticks added up to
+        # exact, whatever the engine's fractional ticks added up to
+        bar.n = finished_variants[0] + in_flight
         bar.refresh()
         save()
 
@@ -874,7 +877,7 @@ def _run_locked(spec, out, device, resume, overwrite, client, ts, timeseries, pr
 
                         simulated = simulate_batch(job, progress=tick, prepared=prepared)
                         if finishing is not None:
-                            finished(finishing.result())
+                            finished(finishing.result(), in_flight=credited[0])
                         finishing = finish_pool.submit(finish_batch, simulated)
                 finally:
                     if finishing is not None:  # the last batch simulated is written, also on a stop
