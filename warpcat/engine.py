@@ -470,8 +470,8 @@ SOLVERS = ("explicit", "newmark")
 # one thread per variant (CPU) / the same with SIMD along the wires (CPU) / one thread per variant
 # and node (GPU) / one thread block per variant (GPU)
 LAYOUTS = ("variant", "chain", "gather", "block")
-# threads per block of the block layout: the fastest of 384/448/512/640/768/1024 for one line on an
-# H100 (element-once scheme, fast math; docs/performance.md)
+# threads per block of the block layout: the fastest of those measured from 256 to 1024 for one line
+# on an H100 (element-once scheme, fast math; docs/performance.md)
 BLOCK_DIM = 384
 # CUDA fast math (approximate division and square root, denormals flushed) in the block kernels on
 # a GPU: 1.07-1.17x the rate, contact force within 0.01 N of the CPU's (docs/performance.md)

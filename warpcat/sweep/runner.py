@@ -376,8 +376,8 @@ def prepare_batch(job: BatchJob) -> PreparedBatch:
 
 @dataclass
 class SimulatedBatch:
-    """A batch after the engine, before evaluation: each engine group's variants and Result (None
-    where the engine failed; those variants have their status already)."""
+    """A batch after the engine, before evaluation: each engine group's variants and its Result
+    (a group whose engine failed is left out; its variants have their status already)."""
 
     job: BatchJob
     prep: PreparedBatch
