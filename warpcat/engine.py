@@ -333,6 +333,8 @@ class Batch:
                      "sb_c": VEC8[precision], "se_c": vec4, "node_c": VEC8[precision]}
             order = ("sb_int", "se_int", "node_int", "cw_node", "sb_c", "se_c", "node_c")
         self.gtopo = {k: wp.array(a, dtype=types[k], device=self.device) for k, a in {**ints, **packed}.items()}
+        # the native loaders (kernels/native.py) index whole records of contiguous rows
+        assert all(a.is_contiguous for a in self.gtopo.values())
         self.gtopo["cw_node"] = self.topo["cw_node"]
         self.block_args = [self.gtopo[k] for k in order]
 

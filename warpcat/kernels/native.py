@@ -1,4 +1,5 @@
-"""Vector loads of packed records for the block kernels, as native snippets.
+"""Native snippets of the element-once block kernel: vector loads of its packed records, the bits of
+an integer stored in a float, and shared-tile writes without a barrier.
 
 Warp indexes an array through its runtime strides in 64-bit arithmetic and loads a vector one
 component at a time, since it cannot assume the record's alignment: a 32-byte record of the
@@ -57,12 +58,6 @@ def load8_f64(a: wp.array2d(dtype=VEC8["float64"]), line: int, i: int) -> VEC8["
 @wp.func_native(_snippet("double", 4, "double2", 2, True))
 def load4_f64(a: wp.array2d(dtype=VEC4F["float64"]), line: int, i: int) -> VEC4F["float64"]:
     """a[line, i], a record of 4 float64."""
-    ...
-
-
-@wp.func_native(_snippet("int", 2, "int2", 2, False))
-def load2_i32(a: wp.array(dtype=wp.vec2i), i: int) -> wp.vec2i:
-    """a[i], a pair of int32."""
     ...
 
 
