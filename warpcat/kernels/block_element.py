@@ -414,7 +414,7 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int
                         CT[p] = c
                 if wp.static(PREFETCH):
                     # this round's loads were issued in the last round; the next round's go out
-                    # now, so that their latency overlaps this round's work and barrier
+                    # now, so that their latency overlaps this round's work
                     c8 = c8_n
                     c4 = c4_n
                     ib = wp.clamp(i + nb_lanes, 0, NB - 1)
