@@ -476,7 +476,7 @@ LAYOUTS = ("variant", "chain", "gather", "block")
 # on an H100 (element-once scheme, fast math; docs/performance.md)
 BLOCK_DIM = 384
 # CUDA fast math (approximate division and square root, denormals flushed) in the block kernels on
-# a GPU: 1.07-1.17x the rate, contact force within 0.01 N of the CPU's (docs/performance.md)
+# a GPU: 1.04-1.15x the rate, contact force within 0.01 N of the CPU's (docs/performance.md)
 BLOCK_FAST_MATH = True
 # the block layout's scheme: "element" (each bar and triplet once per step, warpcat.kernels.block_element)
 # or "node" (each node computes the elements it touches, warpcat.kernels.block)
