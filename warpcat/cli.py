@@ -9,7 +9,6 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -17,43 +16,10 @@ import numpy as np
 
 from warpcat.engine import LAYOUTS, SOLVERS
 from warpcat.errors import InputError, WarpcatError
+from warpcat.io.atomic import atomic_write_text, write_parquet
 from warpcat.plotting import add_parser as add_plot_parser
 from warpcat.report import add_parser as add_report_parser
 from warpcat.sweep.cli import add_parser as add_sweep_parser
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to a temporary file beside ``path``, then rename: never a half-written file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _atomic_parquet(df, path: Path, metadata: dict) -> None:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    table = pa.Table.from_pandas(df, preserve_index=False)
-    meta = dict(table.schema.metadata or {})
-    meta.update({f"warpcat.{k}".encode(): str(v).encode() for k, v in metadata.items()})
-    table = table.replace_schema_metadata(meta)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        pq.write_table(table, tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def cmd_statics(args) -> int:
@@ -85,7 +51,7 @@ def cmd_statics(args) -> int:
             messenger_support_reaction_N=st.messenger_support_reaction_N.tolist(),
             static_heights_m={k: {"x_m": v[0].tolist(), "z_m": v[1].tolist()} for k, v in heights.items()},
         )
-        _atomic_write_text(Path(args.json), json.dumps(doc, indent=1))
+        atomic_write_text(Path(args.json), json.dumps(doc, indent=1))
         print(f"wrote {args.json}")
     return 0
 
@@ -140,10 +106,10 @@ def cmd_run(args) -> int:
     meta = dict(version=warpcat.__version__, case=case.name, speed_kmh=speed, device=args.device, solver=args.solver,
                 dt_s=res.dt_s, element_length_m=case.scenario.element_length_m,
                 created=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
-    _atomic_parquet(res.contact(), out / "contact.parquet", meta)
-    _atomic_parquet(res.uplift(), out / "uplift.parquet", meta)
-    _atomic_parquet(res.droppers(), out / "droppers.parquet", meta)
-    _atomic_parquet(stats, out / "statistics.parquet", meta)
+    write_parquet(res.contact(), out / "contact.parquet", meta)
+    write_parquet(res.uplift(), out / "uplift.parquet", meta)
+    write_parquet(res.droppers(), out / "droppers.parquet", meta)
+    write_parquet(stats, out / "statistics.parquet", meta)
     cols = ["pantograph", "mean_N", "std_N", "stat_max_N", "stat_min_N", "actual_max_N", "actual_min_N",
             "max_uplift_mm", "loss_of_contact_percent"]
     print(stats[cols].to_string(index=False, float_format=lambda v: f"{v:.1f}"))
@@ -166,7 +132,7 @@ def cmd_verify(args) -> int:
     ok = all(c.passed for c in checks)
     print(f"{sum(c.passed for c in checks)} of {len(checks)} checks pass")
     if args.json:
-        _atomic_write_text(Path(args.json), json.dumps([c.as_dict() for c in checks], indent=1))
+        atomic_write_text(Path(args.json), json.dumps([c.as_dict() for c in checks], indent=1))
     return 0 if ok else 1
 
 
@@ -187,7 +153,7 @@ def _verify_convergence(args) -> int:
     if args.json:
         doc = [dict(study=lv.study, setting=lv.setting, dt_s=lv.dt_s, nodes=lv.nodes, values=lv.values)
                for lv in mesh + steps]
-        _atomic_write_text(Path(args.json), json.dumps(doc, indent=1))
+        atomic_write_text(Path(args.json), json.dumps(doc, indent=1))
         print(f"wrote {args.json}")
     return 0
 
@@ -200,7 +166,7 @@ def cmd_validate(args) -> int:
     rows = validate(args.case, device=args.device, solver=args.solver, progress=_progress_printer(args.case))
     print(format_rows(rows))
     if args.json:
-        _atomic_write_text(Path(args.json), json.dumps(rows_as_json(rows), indent=1))
+        atomic_write_text(Path(args.json), json.dumps(rows_as_json(rows), indent=1))
         print(f"wrote {args.json}")
     return 0 if all(r.passed is not False for r in rows) else 1
 
@@ -216,7 +182,7 @@ def _validate_sensitivity(args) -> int:
                                         progress=_progress_printer(f"{case.name} sensitivity"))
     print(format_sensitivity(base, effects, params, args.rel_change))
     if args.json:
-        _atomic_write_text(Path(args.json), json.dumps(sensitivity_as_json(base, effects, params), indent=1))
+        atomic_write_text(Path(args.json), json.dumps(sensitivity_as_json(base, effects, params), indent=1))
         print(f"wrote {args.json}")
     return 0 if all(e.status == "ok" for e in effects) else 1
 

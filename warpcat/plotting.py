@@ -21,11 +21,8 @@ pantographs from 0 (the front one), as in ``statistics.parquet``.
 """
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import os
 import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -439,18 +436,11 @@ def head_trajectory_figure(data: HeadTrajectoryData):
 
 
 def _save_png(fig, path: Path) -> Path:
-    """Write ``fig`` as PNG atomically: a temporary file in the same directory, then os.replace."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            fig.savefig(f, format="png", dpi=DPI, metadata={"Software": "warpcat (matplotlib)"})
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    """Write ``fig`` as PNG atomically (:mod:`warpcat.io.atomic`)."""
+    from warpcat.io.atomic import atomic_write_with
+
+    atomic_write_with(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI,
+                                                     metadata={"Software": "warpcat (matplotlib)"}))
     return path
 
 

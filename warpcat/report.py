@@ -913,7 +913,7 @@ def make_report(sweep_dir, out_dir, criteria: Optional[dict] = None) -> list[Pat
     InputError : a missing directory, one that is not a sweep directory, no completed batch, or
         ``out_dir`` is a file
     """
-    from warpcat.sweep.store import atomic_write_bytes, atomic_write_text
+    from warpcat.io.atomic import atomic_write_bytes, atomic_write_text
 
     sd = load_sweep_dir(sweep_dir)
     out = Path(out_dir)

@@ -308,9 +308,9 @@ def to_markdown(report: dict) -> str:
 
 
 def write_report(report: dict, json_path: Optional[str], md_path: Optional[str]) -> None:
-    from warpcat.cli import _atomic_write_text
+    from warpcat.io.atomic import atomic_write_text
 
     if json_path:
-        _atomic_write_text(Path(json_path), json.dumps(report, indent=1))
+        atomic_write_text(Path(json_path), json.dumps(report, indent=1))
     if md_path:
-        _atomic_write_text(Path(md_path), to_markdown(report) + "\n")
+        atomic_write_text(Path(md_path), to_markdown(report) + "\n")

@@ -27,7 +27,6 @@ import datetime
 import functools
 import json
 import os
-import re
 import shutil
 import socket
 import subprocess
@@ -38,6 +37,10 @@ from typing import Iterable, Optional
 
 import pandas as pd
 
+from warpcat.errors import OutputError
+from warpcat.io.atomic import (TEMPORARY_NAME, _remove_quietly, _temporary, atomic_write_bytes,  # noqa: F401
+                               atomic_write_text, write_parquet)
+
 __all__ = ["atomic_write_bytes", "atomic_write_text", "write_parquet", "read_metadata", "provenance",
            "summary_part", "timeseries_part", "batch_complete", "prepare_out_dir", "write_manifest",
            "read_manifest", "read_summary", "read_variants", "read_timeseries", "OWN_ENTRIES", "MANIFEST",
@@ -47,95 +50,7 @@ MANIFEST = "manifest.json"
 VARIANTS = "variants.parquet"
 LOCK = ".warpcat-sweep.lock"
 OWN_ENTRIES = (MANIFEST, VARIANTS, "summary", "timeseries")
-_TMP = re.compile(r"^\..*\.tmp$")
-
-
-def _umask() -> int:
-    old = os.umask(0)
-    os.umask(old)
-    return old
-
-
-_MODE = 0o666 & ~_umask()  # what open() would give; mkstemp's files are 0600
-
-
-def _fsync(path: str) -> None:
-    try:
-        with open(path, "rb") as f:
-            os.fsync(f.fileno())
-    except OSError:  # pragma: no cover (file systems without fsync)
-        pass
-
-
-def _output_error(path, action: str, error: BaseException):
-    from warpcat.errors import OutputError
-
-    return OutputError(path, action, error)
-
-
-def _temporary(path: Path) -> str:
-    """A new temporary file next to ``path`` (its directory created); OutputError if that fails."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    except OSError as e:
-        raise _output_error(path, "write", e) from None
-    os.close(fd)
-    return tmp
-
-
-def _finish(tmp: str, path: Path, write) -> None:
-    """``write(tmp)``, fsync, then move ``tmp`` to ``path``; on any failure ``tmp`` is removed.
-
-    OSError (no permission, a full disk, ...) becomes OutputError naming ``path``."""
-    try:
-        write(tmp)
-        _fsync(tmp)
-        os.chmod(tmp, _MODE)
-        os.replace(tmp, path)
-    except OSError as e:
-        _remove_quietly(tmp)
-        raise _output_error(path, "write", e) from None
-    except BaseException:
-        _remove_quietly(tmp)
-        raise
-
-
-def atomic_write_bytes(path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same directory and os.replace."""
-    path = Path(path)
-
-    def write(tmp):
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-
-    _finish(_temporary(path), path, write)
-
-
-def atomic_write_text(path, text: str) -> None:
-    atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def _remove_quietly(path) -> None:
-    try:
-        os.remove(path)
-    except OSError:
-        pass
-
-
-def write_parquet(df: pd.DataFrame, path, metadata: dict, schema=None) -> None:
-    """Write ``df`` atomically as Parquet with ``warpcat.<key>`` key-value metadata."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    table = pa.Table.from_pandas(df, preserve_index=False, schema=schema)
-    meta = dict(table.schema.metadata or {})
-    meta.update({f"warpcat.{k}".encode(): str(v).encode() for k, v in metadata.items()})
-    table = table.replace_schema_metadata(meta)
-    path = Path(path)
-    _finish(_temporary(path), path, lambda tmp: pq.write_table(table, tmp))
+_TMP = TEMPORARY_NAME
 
 
 def read_metadata(path) -> dict:
@@ -294,7 +209,7 @@ def _remove_entries(out: Path, entries) -> None:
             else:
                 os.remove(p)
         except OSError as err:
-            raise _output_error(p, "remove", err) from None
+            raise OutputError(p, "remove", err) from None
 
 
 def _os_text(error: OSError) -> str:
@@ -400,7 +315,7 @@ def _create_exclusive(lock: Path, text: str) -> bool:
                 f.write(text)
         return True
     except OSError as e:
-        raise _output_error(lock, "create the lock file", e) from None
+        raise OutputError(lock, "create the lock file", e) from None
     finally:
         _remove_quietly(tmp)
 
@@ -459,7 +374,7 @@ def acquire_lock(out_dir, note=None) -> Path:
         except FileNotFoundError:
             continue
         except OSError as e:
-            raise _output_error(lock, "take over the stale lock file", e) from None
+            raise OutputError(lock, "take over the stale lock file", e) from None
         moved = _read_lock(aside)
         if moved != holder:  # another process took it over first: give its lock back
             try:
