@@ -1,9 +1,12 @@
 """``warpcat validate``: comparison rows, sensitivity to uncertain data, convergence of the statistics.
 
 The fast tests use shortened lines (3-4 spans, 0.5 m mesh); the full comparisons of the issue are
-the ``slow`` tests at the end (CI runs them as a separate step, see .ci/run).
+the ``slow`` tests at the end (CI runs them as a separate step, see .ci/run): each shipped case is
+validated once, its statistics are compared with tests/golden/validations.json, and its EN 50318
+verdicts are asserted one by one (the known misses as strict expected failures).
 """
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -143,15 +146,172 @@ def test_validate_rejects_an_unknown_case(capsys):
 
 
 # --- the full comparisons (slow) ------------------------------------------------------------------
+#
+# One `warpcat validate CASE --json FILE` per case for the whole module (about 2 minutes for the
+# three on 2 cores), shared by every slow test below.
+
+CASES = ["en50318-2002", "benchmark-55m", "wuguang"]
+GOLDEN_PATH = Path(__file__).resolve().parent / "golden" / "validations.json"
+GOLDEN = json.loads(GOLDEN_PATH.read_text())
+#: the pinned statistics (evaluate() columns) and their rows' labels
+PINNED = {col: label for _, col, _, label in STATS if col != "loss_of_contact_percent"}
+#: golden tolerances, absolute: see test_statistics_equal_the_golden_file
+GOLDEN_TOL = {col: (0.002 if col == "max_uplift_mm" else 0.02) for col in PINNED}
+
+
+@pytest.fixture(scope="module")
+def validated(tmp_path_factory):
+    """name -> (exit code, rows of ``warpcat validate name --json FILE``), each case run once."""
+    done = {}
+
+    def run(name):
+        if name not in done:
+            out = tmp_path_factory.mktemp("validate") / f"{name}.json"
+            code = main(["validate", name, "--json", str(out)])
+            done[name] = (code, json.loads(out.read_text()))
+        return done[name]
+
+    return run
+
+
+def _statistic(rows, speed, pantograph, label):
+    (row,) = [r for r in rows if r["speed_kmh"] == speed and r["pantograph"] == pantograph
+              and r["statistic"] == label and r["kind"] != "measured"]
+    return row
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["en50318-2002", "benchmark-55m", "wuguang"])
-def test_full_validate(name, tmp_path, capsys):
-    out = tmp_path / f"{name}.json"
-    code = main(["validate", name, "--json", str(out)])
-    rows = json.loads(out.read_text())
+@pytest.mark.parametrize("name", CASES)
+def test_full_validate(name, validated):
+    code, rows = validated(name)
     checked = [r for r in rows if r["passed"] is not None]
     assert code == (0 if all(r["passed"] for r in checked) else 1)
     assert all(np.isfinite(r["value"]) for r in rows)
-    print(capsys.readouterr().out)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", CASES)
+def test_golden_file_covers_every_speed_and_pantograph(name, validated):
+    """The golden file pins exactly the speeds and pantographs that ``validate`` reports, and was
+    made from the case's own precision and mesh."""
+    _, rows = validated(name)
+    got = {(f"{r['speed_kmh']:g}", r["pantograph"]) for r in rows}
+    golden = GOLDEN["cases"][name]
+    assert got == {(s, p) for s, pantos in golden["statistics"].items() for p in pantos}
+    case = warpcat.load_case(name)
+    assert (golden["precision"], golden["element_length_m"]) == (case.scenario.precision,
+                                                                  case.scenario.element_length_m)
+
+
+def _golden_params():
+    return [pytest.param(name, speed, panto, col, id=f"{name}-{speed}-{panto}-{col}")
+            for name, case in GOLDEN["cases"].items()
+            for speed, pantos in case["statistics"].items()
+            for panto in pantos for col in PINNED]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name,speed,pantograph,col", _golden_params())
+def test_statistics_equal_the_golden_file(name, speed, pantograph, col, validated):
+    """Each statistic of the shipped validations (Fm, sigma, Fm+-3sigma, actual max and min, uplift at
+    the supports; per case, speed and pantograph) against tests/golden/validations.json.
+
+    Tolerance: 0.02 N for the forces, 0.002 mm for the uplift, absolute. On one machine the runs
+    are reproducible bit for bit (the layouts agree bit for bit, threads run whole variants), so
+    the tolerance is there for another CPU (CI), whose compiler and instruction set may round the
+    float32 sums differently. What float32 rounding can do was measured with
+    tests/golden/measure_rounding.py (each case shortened to 4 spans, 6 for wuguang, own mesh and
+    speeds; float32 against float64): at most 1.4e-3 N (actual minimum; 7.3e-4 N actual maximum,
+    1.8e-4 N Fm-3sigma, 5.6e-5 N sigma, 2.5e-5 N Fm) and 7.2e-5 mm (uplift). Two float32 runs that
+    round differently are then at most twice that apart, 2.8e-3 N and 1.4e-4 mm. On the full lines
+    the outputs of an earlier kernel (docs/results/*.json, commit 2b055a6) differ from the golden
+    values by at most 1.1e-3 N and 4.5e-5 mm. The tolerances are 7x and 14x those bounds: 0.02 N is
+    0.006-0.2 % of the pinned forces (10.6-357 N; Fm-3sigma of benchmark-55m at 320 km/h is -28 N),
+    0.002 mm is 0.002-0.005 % of the uplifts (40-94 mm). A change of the physics shows up well
+    above them: each 20 % change of an uncertain parameter in
+    docs/results/en50318-2002_sensitivity.txt moves some statistic by 0.1 N or more (5x the force
+    tolerance), most by far more.
+
+    A failure means the physics or the evaluation changed: fix the cause, or, if the change is
+    intended, regenerate the file (tests/golden/make_golden.py) and justify it in the commit."""
+    _, rows = validated(name)
+    value = _statistic(rows, float(speed), pantograph, PINNED[col])["value"]
+    golden = GOLDEN["cases"][name]["statistics"][speed][pantograph][col]
+    assert abs(value - golden) <= GOLDEN_TOL[col], (
+        f"{name} {speed} km/h {pantograph} {col}: {value!r}, golden {golden!r}, "
+        f"difference {value - golden:+.4g} > {GOLDEN_TOL[col]}")
+
+
+# EN 50318:2002's acceptance ranges (seed paper Table 1, warpcat/cases/en50318-2002.toml): the rows
+# that miss today. The case file states the likely cause in general terms: the model data of Annex A
+# could not be read in the standard and are reconstructed (tags S, S/M, A per value; the steady-arm
+# stiffness "doubtful"); nothing is tuned to land inside a range. Fm+-3sigma follow from Fm and sigma.
+_EN50318_CAUSE = ("Annex A model data reconstructed, not read (case file); the largest lever on sigma is the "
+                  "head mass, S/M: -1.9 N at 0.8x (docs/results/en50318-2002_sensitivity.txt)")
+EN50318_MISSES = {
+    ("250", "std_N"): f"standard deviation at 250 km/h: 32.9 N, 1.9 N above the range [26, 31] N; {_EN50318_CAUSE}",
+    ("250", "stat_max_N"): "statistical maximum Fm+3s at 250 km/h: 217.3 N, 7.3 N above the range [190, 210] N; "
+                           f"follows from sigma 1.9 N above its range (Fm 118.6 N is inside); {_EN50318_CAUSE}",
+    ("250", "stat_min_N"): "statistical minimum Fm-3s at 250 km/h: 19.87 N, 0.13 N below the range [20, 40] N; "
+                           f"follows from sigma 1.9 N above its range; {_EN50318_CAUSE}",
+}
+
+
+def _en50318_params():
+    case = warpcat.load_case("en50318-2002")
+    out = []
+    for speed in case.speeds_kmh:
+        for key, col, unit, label in STATS:
+            lo, hi = case.reference["ranges"][f"{speed:g}"][key]
+            marks = [pytest.mark.slow]
+            if (f"{speed:g}", col) in EN50318_MISSES:
+                marks.append(pytest.mark.xfail(strict=True, reason=EN50318_MISSES[(f"{speed:g}", col)]))
+            out.append(pytest.param(speed, label, lo, hi, marks=marks, id=f"{speed:g}-{col}"))
+    return out
+
+
+@pytest.mark.parametrize("speed,label,lo,hi", _en50318_params())
+def test_en50318_statistic_lies_in_its_range(speed, label, lo, hi, validated):
+    """Each statistic of en50318-2002 inside its EN 50318:2002 acceptance range, at 250 and 300 km/h;
+    the known misses are strict expected failures: one that comes inside its range is reported."""
+    _, rows = validated("en50318-2002")
+    row = _statistic(rows, speed, "single", label)
+    assert row["reference"] == [lo, hi]
+    assert row["passed"] == (lo - 1e-9 <= row["value"] <= hi + 1e-9)
+    assert lo <= row["value"] <= hi, (label, speed, row["value"], (lo, hi), row["note"])
+
+
+# EN 50318 clause 10.1 for wuguang (standard deviation and uplift within +-20 % of CATMOS, seed
+# paper Table 4). No cause is stated in the case file or the docs; the seed paper's own uplifts
+# (74.9 and 71.1 mm) miss CATMOS's (28 and 46 mm) too, by +167 % and +55 %.
+WUGUANG_MISSES = {
+    ("front", "std_N"): "clause 10.1, front pantograph standard deviation: 22.9 N, -29.9 % vs CATMOS 32.7 N "
+                        "(allowed +-20 %: [26.2, 39.2] N); the seed paper has 26.9 N",
+    ("front", "max_uplift_mm"): "clause 10.1, front pantograph uplift at the steady arm: 86.3 mm, +208 % vs CATMOS "
+                                "28 mm (allowed [22.4, 33.6] mm); the seed paper has 74.9 mm (+167 %)",
+    ("rear", "max_uplift_mm"): "clause 10.1, rear pantograph uplift at the steady arm: 94.5 mm, +105 % vs CATMOS "
+                               "46 mm (allowed [36.8, 55.2] mm); the seed paper has 71.1 mm (+55 %)",
+}
+
+
+def _wuguang_params():
+    out = []
+    for panto in ("front", "rear"):
+        for col in ("std_N", "max_uplift_mm"):
+            marks = [pytest.mark.slow]
+            if (panto, col) in WUGUANG_MISSES:
+                marks.append(pytest.mark.xfail(strict=True, reason=WUGUANG_MISSES[(panto, col)]))
+            out.append(pytest.param(panto, col, marks=marks, id=f"{panto}-{col}"))
+    return out
+
+
+@pytest.mark.parametrize("pantograph,col", _wuguang_params())
+def test_wuguang_clause_10_1_agreement(pantograph, col, validated):
+    """wuguang, each pantograph: standard deviation and uplift within +-20 % of CATMOS (EN 50318
+    clause 10.1); the known misses are strict expected failures."""
+    _, rows = validated("wuguang")
+    row = _statistic(rows, 350.0, pantograph, PINNED[col])
+    assert row["kind"] == "clause 10.1"
+    other = row["reference"]
+    assert row["passed"] == (abs(row["value"] - other) <= 0.2 * other)
+    assert 0.8 * other <= row["value"] <= 1.2 * other, (pantograph, col, row["value"], other, row["note"])
