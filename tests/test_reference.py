@@ -235,23 +235,40 @@ def _full_stats(name, speed, solver, nonlinear=False):
     return _FULL[key]
 
 
-def _full_params():
+def _full_params(nonlinear):
     out = []
     for name, speed in FULL_CASES:
-        for nonlinear in (False, True):
-            for col in TOLERANCES:
-                marks = [pytest.mark.slow]
-                if (name, col, nonlinear) in KNOWN:
-                    marks.append(pytest.mark.xfail(strict=True, reason=KNOWN[(name, col, nonlinear)]))
-                bars = "nonlinear-bars" if nonlinear else "linearised"
-                out.append(pytest.param(name, speed, col, nonlinear, marks=marks, id=f"{name}-{speed:g}-{bars}-{col}"))
+        for col in TOLERANCES:
+            marks = [pytest.mark.slow]
+            if (name, col, nonlinear) in KNOWN:
+                marks.append(pytest.mark.xfail(strict=True, reason=KNOWN[(name, col, nonlinear)]))
+            bars = "nonlinear-bars" if nonlinear else "linearised"
+            out.append(pytest.param(name, speed, col, nonlinear, marks=marks, id=f"{name}-{speed:g}-{bars}-{col}"))
     return out
 
 
-@pytest.mark.parametrize("name,speed,col,nonlinear", _full_params())
-def test_full_case_statistic_agrees_with_the_engine(name, speed, col, nonlinear):
-    """Full cases, the issue's tolerances, per statistic: the linearised reference (the default) and,
-    as the diagnostic of the linearisation, the same Newmark solver with the engine's nonlinear bars."""
+def _check_full_statistic(name, speed, col, nonlinear):
     e = float(_full_stats(name, speed, "explicit")[col].iloc[0])
     n = float(_full_stats(name, speed, "newmark", nonlinear)[col].iloc[0])
     assert abs(n - e) / abs(e) <= TOLERANCES[col], (name, col, n, e)
+
+
+@pytest.mark.parametrize("name,speed,col,nonlinear", _full_params(nonlinear=False))
+def test_full_case_statistic_agrees_with_the_engine(name, speed, col, nonlinear):
+    """Full cases, the issue's tolerances, per statistic: the linearised reference (the default).
+
+    This is the bounded subset that CI runs (.ci/run, in the slow step): both full cases, each at
+    one speed, 4 simulations (engine and linearised Newmark; the one known disagreement, the actual
+    minimum of benchmark-55m, as a strict expected failure). Measured on the 2-core development
+    machine: 2 min 19 s CPU, 3 min 13 s wall with other jobs running (load average 3) when run alone;
+    3.5 min wall in CI's slow-step command at load average 4-5. The engine's runs take about 10-13 s each,
+    the rest is the two linearised Newmark runs."""
+    _check_full_statistic(name, speed, col, nonlinear)
+
+
+@pytest.mark.parametrize("name,speed,col,nonlinear", _full_params(nonlinear=True))
+def test_full_case_statistic_with_nonlinear_bars_agrees_with_the_engine(name, speed, col, nonlinear):
+    """The diagnostic of the linearisation: the same Newmark solver with the engine's nonlinear bars,
+    against the engine, on the full cases. Not in CI: its fixed-point iteration makes each run 3-6
+    minutes on one core (docs/reference.md, wall times); run it with ``pytest -m slow tests/test_reference.py``."""
+    _check_full_statistic(name, speed, col, nonlinear)
