@@ -25,17 +25,14 @@ from warpcat.analysis.criteria import evaluate_formula, parse_formula
 from warpcat.analysis.filters import min_samples
 
 FS = 2000.0
+#: the package's own criteria file (identical to the project's reference copy, shared/reference/criteria.toml,
+#: from which it was made); found relative to this file, so the tests need nothing outside the repository
 CRITERIA_TOML = Path(__file__).resolve().parents[1] / "warpcat" / "cases" / "criteria.toml"
-REFERENCE_TOML = Path("/work/shared/reference/criteria.toml")
 
 
 @pytest.fixture(scope="module")
 def criteria():
-    if CRITERIA_TOML.exists():
-        return load_criteria()
-    if REFERENCE_TOML.exists():  # packaged copy not there yet
-        return load_criteria(REFERENCE_TOML)
-    pytest.skip("no criteria.toml available")
+    return load_criteria()
 
 
 def _fit_sine(t, y, f):
@@ -239,7 +236,7 @@ def test_formula_parser_accepts():
 
 def test_load_criteria_rejects_code(tmp_path, criteria):
     p = tmp_path / "c.toml"
-    text = CRITERIA_TOML.read_text() if CRITERIA_TOML.exists() else REFERENCE_TOML.read_text()
+    text = CRITERIA_TOML.read_text()
     p.write_text(text.replace('"0.00097*v_kmh**2 + 70"', '"__import__(\'os\').getcwd()"'))
     with pytest.raises(ValueError, match="target_mean_force"):
         load_criteria(p)
@@ -406,8 +403,6 @@ def test_evaluate_overrides_and_errors(criteria):
 
 
 def test_evaluate_default_criteria_file():
-    if not CRITERIA_TOML.exists():
-        pytest.skip("warpcat/cases/criteria.toml not there yet")
     res, _, _ = _fake_result(n_pantographs=1)
     df = evaluate(res)
     assert df["crit_all_pass"].dtype == bool

@@ -26,9 +26,7 @@ LANES = 32  # fewer lanes than nodes, and nodes not a multiple of them: every la
 @pytest.fixture(params=["element", "node"])
 def cpu_blocks(monkeypatch, request):
     """CPU blocks of LANES lanes for the block layout (each scheme), switched off again afterwards."""
-    _init_warp()
-    if not hasattr(wp.config, "enable_cpu_blocks"):
-        pytest.skip("this Warp has no CPU block execution (Warp >= 1.18)")
+    _init_warp()  # wp.config.enable_cpu_blocks exists from Warp 1.18 (pyproject: warp-lang >= 1.19)
     monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
     monkeypatch.setattr(engine, "BLOCK_DIM", LANES)
     monkeypatch.setattr(engine, "BLOCK_SCHEME", request.param)
