@@ -1,5 +1,9 @@
 """Contact-force quality criteria (EN 50367 / EN 50119, as quoted by the seed paper).
 
+Each criterion is defined once, in :data:`CRITERIA` (its limit key, margin formula, strict or
+inclusive boundary and label); :func:`check_criteria` (one row) and :func:`criteria_margins` /
+:func:`criteria_pass` (columns of a table, used by :mod:`warpcat.report`) both apply it.
+
 The limits live in ``warpcat/cases/criteria.toml``::
 
     target_mean_force = "0.00097*v_kmh**2 + 70"   # N, AC lines (EN 50367)
@@ -19,7 +23,9 @@ from __future__ import annotations
 import ast
 import operator
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -30,6 +36,11 @@ __all__ = [
     "target_mean_force_N",
     "check_criteria",
     "STAT_MAX_MIN_SPEED_KMH",
+    "Criterion",
+    "CRITERIA",
+    "criteria_limits",
+    "criteria_margins",
+    "criteria_pass",
 ]
 
 #: Speed above which the file's Fm + 3 sigma < 350 N limit is stated [km/h]
@@ -215,9 +226,107 @@ def target_mean_force_N(speed_kmh, criteria: dict | None = None):
     return evaluate_formula(crit["target_mean_force"], speed_kmh)
 
 
-def _flag(margin: float, strict: bool) -> bool:
-    """Pass flag from a margin (positive = inside): strict ``> 0`` or inclusive ``>= 0``; NaN fails."""
-    return bool(margin > 0.0) if strict else bool(margin >= 0.0)
+@dataclass(frozen=True)
+class Criterion:
+    """One EN 50367 / EN 50119 criterion: the one place of its limit, margin, boundary and label.
+
+    key: the name in the result columns (``crit_<key>_pass``, ``crit_<key>_margin_<unit>``);
+    limit_key: its key in ``criteria.toml``; limit: its key in :func:`criteria_limits`;
+    statistics: the columns the margin is computed from; unit: the margin's unit;
+    strict: passes when the margin is ``> 0`` (a limit written "<" or ">") rather than ``>= 0``
+    ("<="); label: the criterion as written, ``{limit}`` standing for the limit's value;
+    margin: ``margin(limit, s)`` with ``s[column]`` the statistic, positive = inside the limit.
+    """
+
+    key: str
+    limit_key: str
+    limit: str
+    statistics: tuple
+    unit: str
+    strict: bool
+    label: str
+    margin: Callable[[float, Mapping], Any]
+
+    @property
+    def pass_column(self) -> str:
+        return f"crit_{self.key}_pass"
+
+    @property
+    def margin_column(self) -> str:
+        return f"crit_{self.key}_margin_{self.unit}"
+
+    def text(self, lim: dict) -> str:
+        """The label with the limit of ``lim`` (a dict of :func:`criteria_limits`), e.g. ``σ < 0.3·Fm``."""
+        return self.label.format(limit=f"{lim[self.limit]:g}")
+
+
+#: The criteria, in the order of the result columns (the table of :func:`check_criteria`).
+CRITERIA = (
+    Criterion("std", "max_std_fraction_of_mean", "std_fraction", ("mean_N", "std_N"), "N", True,
+              "σ < {limit}·Fm", lambda lim, s: lim * s["mean_N"] - s["std_N"]),
+    Criterion("stat_max", "max_stat_force_N", "stat_max_N", ("stat_max_N",), "N", True,
+              "Fm + 3σ < {limit} N", lambda lim, s: lim - s["stat_max_N"]),
+    Criterion("stat_min", "min_stat_force_N", "stat_min_N", ("stat_min_N",), "N", True,
+              "Fm − 3σ > {limit} N", lambda lim, s: s["stat_min_N"] - lim),
+    Criterion("uplift", "max_uplift_at_locating_point_mm", "uplift_mm", ("max_uplift_mm",), "mm", False,
+              "uplift ≤ {limit} mm", lambda lim, s: lim - s["max_uplift_mm"]),
+    Criterion("vertical_range", "max_pantograph_vertical_range_mm", "vertical_range_mm", ("vertical_range_mm",),
+              "mm", False, "Δz ≤ {limit} mm", lambda lim, s: lim - s["vertical_range_mm"]),
+    Criterion("loss_of_contact", "max_arcing_rate_percent", "loss_percent", ("loss_of_contact_percent",),
+              "percent", False, "loss of contact ≤ {limit} %", lambda lim, s: lim - s["loss_of_contact_percent"]),
+)
+
+
+def criteria_limits(criteria: dict | None = None) -> dict:
+    """The limits of the criteria by :attr:`Criterion.limit`: ``std_fraction`` [-], ``stat_max_N``,
+    ``stat_min_N`` [N], ``uplift_mm``, ``vertical_range_mm`` [mm], ``loss_percent`` [%].
+
+    criteria: a dict of :func:`load_criteria`; None loads the packaged file.
+    """
+    crit = load_criteria() if criteria is None else criteria
+    return {c.limit: float(crit[c.limit_key]) for c in CRITERIA}
+
+
+def _columns(data, names) -> dict:
+    """``{name: values as float}`` of a DataFrame (Series) or a dict (floats or float arrays)."""
+    out = {}
+    for n in names:
+        v = data[n]
+        if hasattr(v, "astype") and hasattr(v, "index"):  # a pandas Series keeps its index
+            out[n] = v.astype(float)
+        else:
+            out[n] = float(v) if np.ndim(v) == 0 else np.asarray(v, dtype=float)
+    return out
+
+
+def criteria_margins(data, lim: dict | None = None) -> dict:
+    """The margin of each criterion whose statistics ``data`` has (positive = inside the limit).
+
+    data: a DataFrame or a dict of columns (scalars or arrays) with the statistics of
+    :attr:`Criterion.statistics`; lim: a dict of :func:`criteria_limits` (None: the packaged limits).
+    Returns ``{key: margin}`` in the order of :data:`CRITERIA`, each a float, an array or (for a
+    DataFrame) a Series; NaN where a statistic is NaN.
+    """
+    lim = criteria_limits() if lim is None else lim
+    have = set(data.columns) if hasattr(data, "columns") else set(data)
+    return {c.key: c.margin(lim[c.limit], _columns(data, c.statistics))
+            for c in CRITERIA if all(s in have for s in c.statistics)}
+
+
+def _flag(margin, strict: bool):
+    """Pass flag from a margin (positive = inside): strict ``> 0`` or inclusive ``>= 0``; NaN fails.
+    A float gives a bool, an array or Series gives bools of the same shape."""
+    with np.errstate(invalid="ignore"):
+        passed = margin > 0.0 if strict else margin >= 0.0
+    return bool(passed) if np.ndim(passed) == 0 else passed
+
+
+def criteria_pass(data, lim: dict | None = None) -> dict:
+    """The pass flag of each criterion whose statistics ``data`` has: ``{key: flag}`` (bool, or bools
+    of the shape of the columns), from :func:`criteria_margins` with each criterion's boundary
+    (:attr:`Criterion.strict`); a NaN statistic fails."""
+    strict = {c.key: c.strict for c in CRITERIA}
+    return {k: _flag(m, strict[k]) for k, m in criteria_margins(data, lim).items()}
 
 
 def check_criteria(stats: dict, speed_kmh: float, criteria: dict | None = None) -> dict:
@@ -237,7 +346,8 @@ def check_criteria(stats: dict, speed_kmh: float, criteria: dict | None = None) 
     ``loss_of_contact`` [%]          0.2 - loss of contact          >= 0
     ================================ ============================== ==========
 
-    (strict / inclusive as the limits are written: "<", ">" vs. "<=").  A NaN
+    (strict / inclusive as the limits are written: "<", ">" vs. "<="; the table is
+    :data:`CRITERIA`, which the report's flags apply too).  A NaN
     statistic (e.g. no support inside the window for the uplift) gives a NaN
     margin and a failed flag: compliance is not demonstrated.
 
@@ -270,8 +380,7 @@ def check_criteria(stats: dict, speed_kmh: float, criteria: dict | None = None) 
     crit_loss_of_contact_margin_percent, crit_all_pass``
     """
     crit = load_criteria() if criteria is None else criteria
-    needed = ("mean_N", "std_N", "stat_max_N", "stat_min_N",
-              "max_uplift_mm", "vertical_range_mm", "loss_of_contact_percent")
+    needed = list(dict.fromkeys(n for c in CRITERIA for n in c.statistics))
     missing = [k for k in needed if k not in stats]
     if missing:
         raise ValueError(f"stats: missing key(s) {', '.join(missing)}")
@@ -279,30 +388,16 @@ def check_criteria(stats: dict, speed_kmh: float, criteria: dict | None = None) 
     v = float(speed_kmh)
     target = float(target_mean_force_N(v, crit))
     min_speed = float(crit.get("max_stat_force_min_speed_kmh", STAT_MAX_MIN_SPEED_KMH))
-
-    m_std = float(crit["max_std_fraction_of_mean"]) * s["mean_N"] - s["std_N"]
-    m_max = float(crit["max_stat_force_N"]) - s["stat_max_N"]
-    m_min = s["stat_min_N"] - float(crit["min_stat_force_N"])
-    m_up = float(crit["max_uplift_at_locating_point_mm"]) - s["max_uplift_mm"]
-    m_dz = float(crit["max_pantograph_vertical_range_mm"]) - s["vertical_range_mm"]
-    m_loc = float(crit["max_arcing_rate_percent"]) - s["loss_of_contact_percent"]
+    margins = criteria_margins(s, criteria_limits(crit))
 
     out = {
         "target_mean_N": target,
         "mean_deviation_from_target_N": s["mean_N"] - target,
-        "crit_std_pass": _flag(m_std, strict=True),
-        "crit_std_margin_N": m_std,
-        "crit_stat_max_pass": _flag(m_max, strict=True),
-        "crit_stat_max_margin_N": m_max,
-        "crit_stat_max_speed_in_scope": bool(v > min_speed),
-        "crit_stat_min_pass": _flag(m_min, strict=True),
-        "crit_stat_min_margin_N": m_min,
-        "crit_uplift_pass": _flag(m_up, strict=False),
-        "crit_uplift_margin_mm": m_up,
-        "crit_vertical_range_pass": _flag(m_dz, strict=False),
-        "crit_vertical_range_margin_mm": m_dz,
-        "crit_loss_of_contact_pass": _flag(m_loc, strict=False),
-        "crit_loss_of_contact_margin_percent": m_loc,
     }
-    out["crit_all_pass"] = all(out[k] for k in out if k.endswith("_pass"))
+    for c in CRITERIA:
+        out[c.pass_column] = _flag(margins[c.key], c.strict)
+        out[c.margin_column] = margins[c.key]
+        if c.key == "stat_max":
+            out["crit_stat_max_speed_in_scope"] = bool(v > min_speed)
+    out["crit_all_pass"] = all(out[c.pass_column] for c in CRITERIA)
     return out
