@@ -156,6 +156,36 @@ def test_pass_rates_and_criteria_flags(grid_dir):
     assert np.allclose(vc, expect)
 
 
+def test_criteria_boundary_is_the_one_of_check_criteria():
+    """A statistic exactly at a strict limit (sigma = 0.3 Fm, Fm + 3 sigma = 350 N, Fm - 3 sigma = 0 N)
+    fails, one exactly at an inclusive limit (uplift = 120 mm, dz = 80 mm, loss = 0.2 %) passes and a
+    NaN statistic fails: the same in check_criteria and in the report's flags from the statistics."""
+    from warpcat.analysis import check_criteria, load_criteria
+
+    nominal = {"mean_N": 150.0, "std_N": 30.0, "stat_max_N": 240.0, "stat_min_N": 60.0, "max_uplift_mm": 60.0,
+               "vertical_range_mm": 40.0, "loss_of_contact_percent": 0.0}
+    at_limit = {  # criterion -> (statistics at its limit, passes)
+        "std": ({"mean_N": 100.0, "std_N": 0.3 * 100.0}, False),
+        "stat_max": ({"stat_max_N": 350.0}, False),
+        "stat_min": ({"stat_min_N": 0.0}, False),
+        "uplift": ({"max_uplift_mm": 120.0}, True),
+        "vertical_range": ({"vertical_range_mm": 80.0}, True),
+        "loss_of_contact": ({"loss_of_contact_percent": 0.2}, True),
+    }
+    cases = [("nominal", nominal, True)] + [(k, {**nominal, **v}, ok) for k, (v, ok) in at_limit.items()]
+    cases.append(("uplift", {**nominal, "max_uplift_mm": float("nan")}, False))
+    summary = pd.DataFrame([{**row, "status": "ok", "pantograph": 0} for _, row, _ in cases])
+    flags = criteria_flags(summary)
+    criteria = load_criteria()
+    for i, (key, row, ok) in enumerate(cases):
+        direct = check_criteria(row, 300.0, criteria)
+        for k in at_limit:
+            expect = ok if k == key else True
+            assert direct[f"crit_{k}_pass"] is expect, (i, k)
+            assert bool(flags.loc[i, k]) is expect, (i, k)
+        assert bool(flags.loc[i, "all"]) is direct["crit_all_pass"] is ok, i
+
+
 def test_standardised_regression_recovers_known_coefficients():
     rng = np.random.default_rng(0)
     X = pd.DataFrame({"a": rng.uniform(0, 1, 200), "b": rng.uniform(10, 30, 200), "c": rng.uniform(-1, 1, 200)})

@@ -537,7 +537,7 @@ def test_the_time_series_estimate_matches_the_output(baseline):
 
 
 def test_main_turns_unexpected_errors_into_one_line(monkeypatch, capsys):
-    import warpcat.cli as cli
+    import warpcat.cli.cases as cli
 
     def boom(args):
         raise ValueError("deep inside\nsomething")

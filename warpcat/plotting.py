@@ -1,4 +1,4 @@
-"""``warpcat plot``: pictures of one run.
+"""Pictures of one run (drawn by ``warpcat plot``, :mod:`warpcat.cli.plot`).
 
 Three PNG files per run (matplotlib, Agg canvas, no display; each written atomically):
 
@@ -22,7 +22,6 @@ pantographs from 0 (the front one), as in ``statistics.parquet``.
 from __future__ import annotations
 
 import dataclasses
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -36,7 +35,7 @@ __all__ = [
     "ContactForceData", "UpliftData", "HeadTrajectoryData",
     "contact_force_data", "uplift_data", "head_trajectory_data", "default_support",
     "contact_force_figure", "uplift_figure", "head_trajectory_figure",
-    "plot_result", "plot_case", "add_parser",
+    "plot_result", "plot_case",
 ]
 
 #: figure size [in] and resolution [dots per inch]: every PNG is 1200 x 540 pixels
@@ -241,16 +240,17 @@ def default_support(support_x_m, window_x_m) -> int:
     return int(np.argmin(np.abs(sx - 0.5 * (window_x_m[0] + window_x_m[1]))))
 
 
-def _check_support(support, n_supports: int, file: str = "<api>", field: str = "support") -> int:
+def _check_support(support, n_supports: int) -> int:
+    """``support`` as an int, or :class:`InputError` (field ``support``) unless it is one of the line's."""
     allowed = f"an integer 0 .. {n_supports - 1} (the line's {n_supports} supports, numbered from 0)"
     if isinstance(support, (bool, np.bool_)):
-        raise InputError(file, field, support, allowed)
+        raise InputError("<api>", "support", support, allowed)
     try:
         ok = int(support) == support and 0 <= int(support) < n_supports
     except (TypeError, ValueError):
         ok = False
     if not ok:
-        raise InputError(file, field, support, allowed)
+        raise InputError("<api>", "support", support, allowed)
     return int(support)
 
 
@@ -490,42 +490,3 @@ def plot_case(case_or_name, speed_kmh, out_dir, device: str = "cpu", solver: str
     speed = case.scenario.speed_kmh if speed_kmh is None else speed_kmh
     res = warpcat.simulate(case, speed, device=device, solver=solver, progress=progress)
     return plot_result(res, out_dir, window=window, lowpass_hz=lowpass_hz, support=support)
-
-
-# ------------------------------------------------------------------ command line
-
-
-def cmd_plot(args) -> int:
-    import warpcat
-    from warpcat.cli import _progress_printer
-
-    case = warpcat.load_case(args.case)
-    if args.element_length is not None:
-        case = case.with_overrides({"scenario.element_length_m": args.element_length})
-    if args.support is not None:
-        _check_support(args.support, case.catenary.spans + 1, "<command line>", "--support")
-    speed = args.speed if args.speed is not None else case.scenario.speed_kmh
-    paths = plot_case(case, speed, args.out, device=args.device, solver=args.solver, support=args.support,
-                      progress=_progress_printer(f"{case.name} {speed:g} km/h ({args.solver})"))
-    for p in paths:
-        print(f"wrote {p}")
-    sys.stdout.flush()
-    return 0
-
-
-def add_parser(sub) -> None:
-    """Register the ``plot`` subcommand on the argparse subparsers ``sub``."""
-    from warpcat.engine import SOLVERS
-
-    p = sub.add_parser("plot", help="simulate a case and plot contact force, uplift and head trajectory (PNG)")
-    p.add_argument("case", help="shipped case name or TOML file")
-    p.add_argument("--speed", type=float, help="train speed [km/h] (default: the case's)")
-    p.add_argument("--out", required=True, help="output directory of the PNG files")
-    p.add_argument("--device", default="cpu", help='"cpu" or "cuda:N"')
-    p.add_argument("--element-length", type=float, help="wire element length [m] (default: the case's)")
-    p.add_argument("--solver", choices=SOLVERS, default="explicit",
-                   help="explicit (the Warp engine, default) or newmark (implicit reference solver, CPU)")
-    p.add_argument("--support", type=int, metavar="N",
-                   help="support whose uplift is plotted, numbered from 0 "
-                        "(default: the one nearest the middle of the analysis window)")
-    p.set_defaults(func=cmd_plot)

@@ -114,7 +114,8 @@ def validate_benchmark(case, device="cpu", progress=None, solver="explicit") -> 
 
 
 def validate(name: str, device="cpu", progress=None, solver="explicit") -> list[Row]:
-    """Run the comparisons of one shipped case (module docstring)."""
+    """Run the comparisons of one shipped case (module docstring); :class:`InputError` (field ``name``)
+    for a case without comparisons."""
     import warpcat
 
     case = warpcat.load_case(name)
@@ -122,7 +123,7 @@ def validate(name: str, device="cpu", progress=None, solver="explicit") -> list[
     if case.name not in fn:
         from warpcat.errors import InputError
 
-        raise InputError("<command line>", "CASE", name, "one of en50318-2002, wuguang, benchmark-55m")
+        raise InputError("<api>", "name", name, "one of en50318-2002, wuguang, benchmark-55m")
     return fn[case.name](case, device, progress, solver)
 
 

@@ -1,18 +1,30 @@
 """Evaluation of simulated contact forces per EN 50317 / EN 50318 / EN 50367.
 
-NumPy in, NumPy out (``evaluate`` returns a pandas DataFrame); no Warp import.
+NumPy in, NumPy out (``evaluate`` and ``standardised_regression`` return pandas DataFrames); no Warp
+import.
 
 * :func:`lowpass` / :func:`lowpass_gain`: zero-phase 20 Hz Butterworth filter
 * :func:`span_window`: analysis window by the head's position
 * :func:`contact_force_statistics`, :func:`loss_of_contact_percent`,
   :func:`max_uplift_m`, :func:`vertical_range_m`: the evaluated quantities
 * :func:`load_criteria`, :func:`target_mean_force_N`, :func:`check_criteria`:
-  EN 50367 / EN 50119 criteria
+  EN 50367 / EN 50119 criteria, each defined once in :data:`CRITERIA`
+  (:func:`criteria_limits`, :func:`criteria_margins`, :func:`criteria_pass` on columns)
+* :func:`standardised_regression`: standardised regression coefficients with bootstrap intervals
 * :func:`evaluate`: all of it for a Result, one row per variant and pantograph
 """
-from .criteria import check_criteria, load_criteria, target_mean_force_N
+from .criteria import (
+    CRITERIA,
+    check_criteria,
+    criteria_limits,
+    criteria_margins,
+    criteria_pass,
+    load_criteria,
+    target_mean_force_N,
+)
 from .evaluate import evaluate
 from .filters import lowpass, lowpass_gain
+from .regression import standardised_regression
 from .statistics import (
     contact_force_statistics,
     loss_of_contact_percent,
@@ -32,5 +44,10 @@ __all__ = [
     "load_criteria",
     "check_criteria",
     "target_mean_force_N",
+    "CRITERIA",
+    "criteria_limits",
+    "criteria_margins",
+    "criteria_pass",
+    "standardised_regression",
     "evaluate",
 ]

@@ -1,21 +1,24 @@
-"""``warpcat sweep SPEC --out DIR``: run a parametric sweep to a Parquet dataset."""
+"""``warpcat sweep SPEC --out DIR``: run a parametric sweep to a Parquet dataset
+(:func:`warpcat.sweep.run_sweep`)."""
 from __future__ import annotations
+
+import sys
+
+from warpcat.cli.common import COMMAND_LINE
+from warpcat.errors import InputError
 
 
 def cmd_sweep(args) -> int:
     """Run the sweep; 0 when every batch completed and at least one variant succeeded, 1 otherwise."""
-    from warpcat.errors import InputError
-    from warpcat.sweep.runner import run_sweep
+    from warpcat.sweep import run_sweep
 
     if args.scheduler and args.workers not in (None, 1):
-        raise InputError("<command line>", "--workers", args.workers,
+        raise InputError(COMMAND_LINE, "--workers", args.workers,
                          "not together with --scheduler (the cluster's workers run the batches)")
     summary = run_sweep(args.spec, args.out, device=args.device, resume=args.resume, overwrite=args.overwrite,
                         client=args.scheduler, timeseries=True if args.timeseries else None,
                         progress=not args.quiet, workers=args.workers)
     if summary.empty or not (summary["status"] == "ok").any():
-        import sys
-
         print("error: no variant of the sweep succeeded (see the summary's status and message columns)",
               file=sys.stderr)
         return 1

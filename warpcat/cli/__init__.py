@@ -1,0 +1,23 @@
+"""Command line: ``warpcat cases | statics | run | plot | sweep | validate | verify | bench | report``.
+
+* ``cases``: list the shipped cases (:mod:`warpcat.cli.cases`);
+* ``statics CASE``: static equilibrium and dropper lengths (:mod:`warpcat.cli.statics`);
+* ``run CASE --out DIR``: simulate and write the channels and statistics to Parquet (:mod:`warpcat.cli.run`);
+* ``plot CASE --out DIR``: simulate and plot contact force, uplift and head trajectory (:mod:`warpcat.cli.plot`);
+* ``sweep SPEC --out DIR``: a parametric sweep to a Parquet dataset (:mod:`warpcat.cli.sweep`);
+* ``validate CASE``: the seed paper's comparisons, or ``--sensitivity`` (:mod:`warpcat.cli.validate`);
+* ``verify``: verification against analytic solutions, or ``--convergence CASE`` (:mod:`warpcat.cli.verify`);
+* ``bench``: throughput of the engine and its baselines (:mod:`warpcat.cli.bench`);
+* ``report DIR --out REPORT_DIR``: figures and an HTML page of a sweep directory (:mod:`warpcat.cli.report`).
+
+Each subcommand's module has ``add_parser(sub)`` and ``cmd_<name>(args)``; :mod:`warpcat.cli.main`
+assembles the parser and runs one (:func:`main`, the console script ``warpcat`` and ``python -m
+warpcat``). Bad input exits with code 2 and one message naming the file, the field, the value and
+what is allowed; a failed run or check (or a file that could not be written) exits with 1, an
+interrupted one with 130. No library module imports this package.
+"""
+from __future__ import annotations
+
+from warpcat.cli.main import build_parser, main
+
+__all__ = ["main", "build_parser"]

@@ -1,0 +1,85 @@
+"""The ``warpcat`` command: the parser of every subcommand (:func:`build_parser`) and :func:`main`,
+which runs one and turns its errors into a message on stderr and an exit code."""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+import numpy as np
+
+import warpcat.cli.bench as bench
+import warpcat.cli.cases as cases
+import warpcat.cli.plot as plot
+import warpcat.cli.report as report
+import warpcat.cli.run as run
+import warpcat.cli.statics as statics
+import warpcat.cli.sweep as sweep
+import warpcat.cli.validate as validate
+import warpcat.cli.verify as verify
+from warpcat.errors import InputError, WarpcatError
+
+#: the subcommands' modules, in the order of ``warpcat --help``
+COMMANDS = (statics, run, verify, validate, cases, bench, plot, sweep, report)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="warpcat", description="Pantograph-catenary simulation on NVIDIA Warp.")
+    sub = p.add_subparsers(dest="command", required=True)
+    for command in COMMANDS:
+        command.add_parser(sub)
+    return p
+
+
+def main(argv=None) -> int:
+    """Run a command; returns the exit code: 0 ok, 1 a failed run or check (or a file that could not be
+    written), 2 bad input (one line naming the file, the field, the value and what is allowed), 130
+    interrupted (Ctrl-C). Errors are one line on stderr, no traceback; ``WARPCAT_DEBUG=1`` re-raises
+    unexpected exceptions to show theirs."""
+    from warpcat.errors import Interrupted, SimulationError, _os_error_text
+
+    def _one_line(text) -> str:  # TOML errors and values may hold line breaks
+        return " ".join(str(text).split())
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "speed", None) is not None and not (np.isfinite(args.speed) and args.speed > 0):
+        print(f"error: --speed = {args.speed!r}: a speed > 0 km/h", file=sys.stderr)
+        return 2
+    try:
+        return args.func(args)
+    except InputError as e:
+        print(f"error: {_one_line(e)}", file=sys.stderr)
+        return 2
+    except WarpcatError as e:
+        text = _one_line(e)
+        case = getattr(args, "case", None)
+        if isinstance(e, SimulationError) and case and not text.startswith(str(case)):
+            text = f"{case}: {text}"  # which file: the statics and the engine do not know it
+        print(f"error: {text}", file=sys.stderr)
+        return e.exit_code
+    except Interrupted as e:
+        print(_one_line(e), file=sys.stderr)
+        return Interrupted.exit_code
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return Interrupted.exit_code
+    except MemoryError:
+        if os.environ.get("WARPCAT_DEBUG"):
+            raise
+        print("error: out of memory: the case or sweep is too large for this machine (fewer spans or variants, "
+              "longer elements, smaller batches: [execution] max_batch_size)", file=sys.stderr)
+        return 1
+    except OSError as e:
+        if os.environ.get("WARPCAT_DEBUG"):
+            raise
+        where = f"{e.filename}: " if getattr(e, "filename", None) else ""
+        print(f"error: {where}{_one_line(_os_error_text(e))}", file=sys.stderr)
+        return 1
+    except Exception as e:  # noqa: BLE001 (a bug: one line instead of a traceback from deep inside)
+        if os.environ.get("WARPCAT_DEBUG"):
+            raise
+        print(f"error: internal error: {type(e).__name__}: {_one_line(e)} (a bug in warpcat: please report it; "
+              "WARPCAT_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
+

@@ -1,0 +1,39 @@
+"""``warpcat plot CASE --out DIR``: simulate a case and write its contact-force, uplift and
+head-trajectory plots (PNG, :func:`warpcat.plotting.plot_case`)."""
+from __future__ import annotations
+
+import sys
+
+from warpcat.cli.common import add_case, add_device, add_solver, add_speed, flags_for, progress_printer
+
+
+def cmd_plot(args) -> int:
+    import warpcat
+    from warpcat.plotting import plot_case
+
+    case = warpcat.load_case(args.case)
+    if args.element_length is not None:
+        case = case.with_overrides({"scenario.element_length_m": args.element_length})
+    speed = args.speed if args.speed is not None else case.scenario.speed_kmh
+    with flags_for(support="--support"):  # plot_case checks the support before the run
+        paths = plot_case(case, speed, args.out, device=args.device, solver=args.solver, support=args.support,
+                          progress=progress_printer(f"{case.name} {speed:g} km/h ({args.solver})"))
+    for p in paths:
+        print(f"wrote {p}")
+    sys.stdout.flush()
+    return 0
+
+
+def add_parser(sub) -> None:
+    """Register the ``plot`` subcommand on the argparse subparsers ``sub``."""
+    p = sub.add_parser("plot", help="simulate a case and plot contact force, uplift and head trajectory (PNG)")
+    add_case(p)
+    add_speed(p)
+    p.add_argument("--out", required=True, help="output directory of the PNG files")
+    add_device(p)
+    p.add_argument("--element-length", type=float, help="wire element length [m] (default: the case's)")
+    add_solver(p)
+    p.add_argument("--support", type=int, metavar="N",
+                   help="support whose uplift is plotted, numbered from 0 "
+                        "(default: the one nearest the middle of the analysis window)")
+    p.set_defaults(func=cmd_plot)

@@ -1,0 +1,53 @@
+"""``warpcat validate CASE``: the seed paper's comparisons (EN 50318 ranges, CATMOS, measurements) of a
+shipped case, or (``--sensitivity``) the effects of its uncertain parameters."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from warpcat.cli.common import COMMAND_LINE, add_device, add_solver, flags_for, progress_printer
+from warpcat.errors import InputError
+from warpcat.io.atomic import atomic_write_text
+
+
+def cmd_validate(args) -> int:
+    from warpcat.validate import format_rows, rows_as_json, validate
+
+    if args.sensitivity:
+        return _validate_sensitivity(args)
+    with flags_for(name="CASE"):
+        rows = validate(args.case, device=args.device, solver=args.solver, progress=progress_printer(args.case))
+    print(format_rows(rows))
+    if args.json:
+        atomic_write_text(Path(args.json), json.dumps(rows_as_json(rows), indent=1))
+        print(f"wrote {args.json}")
+    return 0 if all(r.passed is not False for r in rows) else 1
+
+
+def _validate_sensitivity(args) -> int:
+    import warpcat
+    from warpcat.sensitivity import format_sensitivity, sensitivity, sensitivity_as_json
+
+    if not 0 < args.rel_change < 1:
+        raise InputError(COMMAND_LINE, "--rel-change", args.rel_change, "a fraction between 0 and 1, e.g. 0.2")
+    case = warpcat.load_case(args.case)
+    base, effects, params = sensitivity(case, rel_change=args.rel_change, device=args.device,
+                                        progress=progress_printer(f"{case.name} sensitivity"))
+    print(format_sensitivity(base, effects, params, args.rel_change))
+    if args.json:
+        atomic_write_text(Path(args.json), json.dumps(sensitivity_as_json(base, effects, params), indent=1))
+        print(f"wrote {args.json}")
+    return 0 if all(e.status == "ok" for e in effects) else 1
+
+
+def add_parser(sub) -> None:
+    """Register the ``validate`` subcommand on the argparse subparsers ``sub``."""
+    va = sub.add_parser("validate", help="the seed paper's comparisons: EN 50318 ranges, CATMOS, measurements")
+    va.add_argument("case", help="en50318-2002, wuguang or benchmark-55m")
+    add_device(va)
+    va.add_argument("--json", help="write every compared statistic to this JSON file")
+    add_solver(va)
+    va.add_argument("--sensitivity", action="store_true",
+                    help="vary each uncertain (tag S, S/M, A) parameter by -/+ --rel-change and print the effects")
+    va.add_argument("--rel-change", type=float, default=0.2, help="relative change for --sensitivity (default 0.2)")
+    va.set_defaults(func=cmd_validate)

@@ -1,0 +1,252 @@
+"""The report page: :func:`make_report` chooses the figures of a sweep directory by what varies,
+writes them as PNG and writes ``index.html`` (the PNGs embedded, no external resources) with the
+design, the figures, the criteria pass rates and the summary table; each file atomically.
+"""
+from __future__ import annotations
+
+import base64
+import datetime
+import html
+import io
+import itertools
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+import pandas as pd
+
+from warpcat.analysis.criteria import criteria_limits
+from warpcat.analysis.regression import standardised_regression
+from warpcat.errors import InputError
+from warpcat.report.data import SweepData, _is_numeric, _n_unique, load_sweep_dir, pass_rates
+from warpcat.report.figures import (DPI, _short, _slice_title, design_space_figure, heatmaps_figure,
+                                    pass_rates_figure, src_figure, statistics_figure)
+
+__all__ = ["make_report", "MAX_SLICES", "MAX_TABLE_ROWS", "HTML_NAME"]
+
+#: at most this many planes (combinations of the other axes and pantographs) get their own figures
+MAX_SLICES = 6
+#: at most this many rows of the summary are shown in the HTML table
+MAX_TABLE_ROWS = 1000
+HTML_NAME = "index.html"
+
+
+def _png_bytes(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": "warpcat report (matplotlib)"})
+    return buf.getvalue()
+
+
+def _slices(sd: SweepData, keep: Sequence[str]) -> list[dict]:
+    """Combinations of the varying axes other than ``keep`` (and the pantograph), in order."""
+    others = [a for a in sd.grid_axes + sd.slice_axes if a not in keep]
+    ok = sd.ok
+    values = [list(pd.unique(ok[a])) for a in others] + [sorted(ok["pantograph"].unique())]
+    return [dict(zip(others + ["pantograph"], combo)) for combo in itertools.product(*values)]
+
+
+def _select(rows: pd.DataFrame, key: dict) -> pd.DataFrame:
+    m = np.ones(len(rows), bool)
+    for k, v in key.items():
+        m &= (rows[k] == v).to_numpy()
+    return rows[m]
+
+
+def _src_results(sd: SweepData, responses=(("std_N", "σ"), ("stat_max_N", "Fm + 3σ"))) -> dict:
+    params = [p for p in sd.random_axes + sd.grid_axes if p in sd.ok.columns and _is_numeric(sd.ok[p])]
+    out = {}
+    for col, label in responses:
+        if col not in sd.ok.columns:
+            continue
+        per = {}
+        for p in sd.pantographs:
+            rows = sd.ok[sd.ok["pantograph"] == p]
+            try:
+                per[f"pantograph {p}" if len(sd.pantographs) > 1 else ""] = standardised_regression(
+                    rows[params], rows[col], n_boot=500)
+            except ValueError as e:
+                sd.notes.append(f"SRC of {label}, pantograph {p}: not computed ({e}).")
+        if per:
+            out[label] = per if len(per) > 1 else next(iter(per.values()))
+    return out
+
+
+def _design_rows(sd: SweepData) -> pd.DataFrame:
+    rows = []
+    zipped_with = {o: a for a, others in sd.zipped.items() for o in others}
+    for p in sd.parameters:
+        col = sd.variants[p]
+        if p in sd.random_axes:
+            kind = "random"
+        elif p in sd.derived:
+            kind = "derived"
+        elif p in zipped_with:
+            kind = f"grid (zipped with {zipped_with[p]})"
+        elif p in sd.grid_axes or p in sd.slice_axes:
+            kind = "grid"
+        else:
+            kind = "constant"
+        if _is_numeric(col):
+            rng = f"{col.min():.4g} … {col.max():.4g}"
+        else:
+            rng = ", ".join(map(str, pd.unique(col.astype(str))[:6]))
+        rows.append({"parameter": p, "kind": kind, "values": _n_unique(col), "range": rng})
+    return pd.DataFrame(rows)
+
+
+def _summary_table(sd: SweepData) -> pd.DataFrame:
+    stats = ["mean_N", "std_N", "stat_max_N", "stat_min_N", "actual_max_N", "actual_min_N", "max_uplift_mm",
+             "vertical_range_mm", "loss_of_contact_percent"]
+    cols = ["variant", "pantograph", *sd.parameters, "status", *[s for s in stats if s in sd.summary],
+            *[c for c in ("crit_all_pass",) if c in sd.summary]]
+    if "message" in sd.summary and sd.summary["message"].fillna("").astype(str).str.len().gt(0).any():
+        cols.append("message")
+    return sd.summary[[c for c in dict.fromkeys(cols) if c in sd.summary.columns]]
+
+
+_CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Helvetica,Arial,sans-serif;margin:1.5em auto;max-width:1400px;
+color:#222;padding:0 1em}
+h1{font-size:1.5em}h2{font-size:1.2em;margin-top:1.6em;border-bottom:1px solid #ccc}
+table{border-collapse:collapse;font-size:0.8em;margin:0.5em 0}
+th,td{border:1px solid #ccc;padding:2px 6px;text-align:right}th{background:#f0f0f0}
+td:first-child,th:first-child{text-align:left}
+figure{margin:1em 0}img{max-width:100%;border:1px solid #eee}figcaption{font-size:0.85em;color:#444}
+.meta td{text-align:left}.note{color:#7a4b00}
+.scroll{max-height:40em;overflow:auto}
+"""
+
+
+def _html(sd: SweepData, figures: list, rates: pd.DataFrame, table: pd.DataFrame) -> str:
+    e = html.escape
+    m = sd.manifest
+    counts = ", ".join(f"{v} {k}" for k, v in (m.get("status_counts") or {}).items())
+    meta = [("sweep", sd.name), ("description", m.get("description", "")), ("base case", m.get("base_case", "")),
+            ("variants", f"{len(sd.variants)} ({counts})" if counts else str(len(sd.variants))),
+            ("complete", str(m.get("complete"))), ("device", m.get("device", "")),
+            ("created", m.get("created", "")), ("warpcat", m.get("warpcat_version", "")),
+            ("warp", m.get("warp_version", "")), ("git commit", m.get("git_commit", "")),
+            ("spec sha256", m.get("spec_sha256", "")), ("directory", str(sd.path))]
+    parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+             f"<title>warpcat report: {e(sd.name)}</title><style>{_CSS}</style></head><body>",
+             f"<h1>warpcat report: {e(sd.name)}</h1>",
+             '<table class="meta">' + "".join(f"<tr><th>{e(k)}</th><td>{e(str(v))}</td></tr>" for k, v in meta)
+             + "</table>",
+             "<h2>Design</h2>", _design_rows(sd).to_html(index=False, border=0)]
+    parts.append("<h2>Figures</h2>")
+    for name, png, caption in figures:
+        b64 = base64.b64encode(png).decode("ascii")
+        parts.append(f'<figure id="{e(Path(name).stem)}"><img alt="{e(name)}" src="data:image/png;base64,{b64}">'
+                     f"<figcaption><b>{e(name)}</b>: {e(caption)}</figcaption></figure>")
+    parts += ["<h2>Criteria pass rates</h2>",
+              '<p>Share of the variant-pantograph rows with status "ok" that meet each criterion '
+              "(EN 50367 / EN 50119 limits of warpcat/cases/criteria.toml; the 350 N limit of Fm + 3σ is stated "
+              "for speeds above 230 km/h).</p>",
+              rates.to_html(index=False, border=0, float_format=lambda v: f"{v:.1f}", na_rep="–",
+                            classes="rates")]
+    shown = table.head(MAX_TABLE_ROWS)
+    parts.append("<h2>Summary</h2>")
+    if len(table) > len(shown):
+        parts.append(f'<p class="note">the first {len(shown)} of {len(table)} rows; all rows are in '
+                     f"{e(str(sd.path / 'summary'))}</p>")
+    parts.append('<div class="scroll">' + shown.to_html(index=False, border=0, na_rep="–", classes="summary",
+                                                         float_format=lambda v: f"{v:.4g}") + "</div>")
+    if sd.notes:
+        parts.append("<h2>Notes</h2><ul>" + "".join(f'<li class="note">{e(n)}</li>' for n in sd.notes) + "</ul>")
+    now = datetime.datetime.now(datetime.timezone.utc).astimezone().isoformat(timespec="seconds")
+    parts.append(f"<p><small>made by warpcat report on {e(now)}</small></p></body></html>")
+    return "\n".join(parts)
+
+
+def _figures(sd: SweepData, lim: dict) -> list:
+    """[(file name, png bytes, caption)] chosen by what varies."""
+    out = []
+    ok = sd.ok
+    if ok.empty:
+        sd.notes.append("no variant succeeded: no statistics to draw.")
+    numeric_grid = [a for a in sd.grid_axes if _n_unique(ok[a]) > 1] if not ok.empty else []
+    if len(numeric_grid) >= 2 and not sd.random_axes:
+        x, y = numeric_grid[0], numeric_grid[1]
+        slices = _slices(sd, (x, y))
+        if len(slices) > MAX_SLICES:
+            sd.notes.append(f"{len(slices)} planes of {_short(x)} x {_short(y)}: the figures show the first "
+                            f"{MAX_SLICES}.")
+        many = len(slices) > 1
+        for k, key in enumerate(slices[:MAX_SLICES]):
+            rows = _select(ok, key)
+            title = _slice_title(sd, key)
+            if rows[x].nunique() < 2 or rows[y].nunique() < 2:
+                sd.notes.append(f"{title or 'the plane'}: fewer than two successful values on an axis, no heat maps.")
+                continue
+            tag = f"_{k + 1:02d}" if many else ""
+            out.append((f"heatmaps{tag}.png", _png_bytes(heatmaps_figure(rows, x, y, sd, title, lim=lim)),
+                        f"Fm, σ, σ/Fm, Fm±3σ and uplift over {x} × {y}" + (f" ({title})" if title else "")
+                        + " with the limit contours (red), the feasible region hatched and v/c dotted."))
+            out.append((f"design_space{tag}.png", _png_bytes(design_space_figure(rows, x, y, sd, title, lim=lim)),
+                        f"the four limit contours over {x} × {y}" + (f" ({title})" if title else "")
+                        + "; green: every one of them met; markers: all criteria met (o) or not (x)."))
+    elif len(numeric_grid) == 1 and not sd.random_axes:
+        x = numeric_grid[0]
+        slices = [k for k in _slices(sd, (x,))]
+        groups = {}
+        for key in slices:  # one figure per combination of the non-numeric axes, pantographs together
+            groups.setdefault(tuple((k, v) for k, v in key.items() if k != "pantograph"), []).append(key)
+        for k, (g, _keys) in enumerate(list(groups.items())[:MAX_SLICES]):
+            rows = _select(ok, dict(g))
+            tag = f"_{k + 1:02d}" if len(groups) > 1 else ""
+            title = _slice_title(sd, dict(g))
+            out.append((f"statistics{tag}.png", _png_bytes(statistics_figure(rows, x, title, lim=lim)),
+                        f"statistics against {x}" + (f" ({title})" if title else "") + " with the limits."))
+    if sd.random_axes:
+        res = _src_results(sd)
+        if res:
+            out.append(("src.png", _png_bytes(src_figure(res)),
+                        "standardised regression coefficients (OLS of the z-scored statistic on the z-scored "
+                        "varied parameters) with 95 % percentile bootstrap intervals (500 resamples) and R²."))
+    rates = pass_rates(sd.summary, lim)
+    out.append(("pass_rates.png", _png_bytes(pass_rates_figure(rates, f"{sd.name}: criteria pass rates")),
+                "the share of the evaluated rows that meet each criterion."))
+    return out
+
+
+def make_report(sweep_dir, out_dir, criteria: Optional[dict] = None) -> list[Path]:
+    """Write the report of a sweep directory to ``out_dir``: the PNG figures and ``index.html``.
+
+    Parameters
+    ----------
+    sweep_dir : a directory written by ``warpcat sweep`` / :func:`warpcat.sweep.run_sweep`
+    out_dir : directory of the report, created if missing (existing files of the same names are replaced)
+    criteria : a dict of :func:`warpcat.analysis.load_criteria` (default: the packaged limits)
+
+    Returns
+    -------
+    the written paths: the PNG files in the order of the page, then ``index.html``
+
+    Raises
+    ------
+    InputError : a missing directory, one that is not a sweep directory, no completed batch (field
+        ``DIR`` or ``summary``), or ``out_dir`` is a file or inside the sweep's own folders (field
+        ``out_dir``)
+    """
+    from warpcat.io.atomic import atomic_write_bytes, atomic_write_text
+
+    sd = load_sweep_dir(sweep_dir)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError("<api>", "out_dir", str(out), "a directory for the report (this is a file)")
+    own = [sd.path.resolve() / n for n in ("summary", "timeseries")]
+    if out.resolve() == sd.path.resolve() or any(o == out.resolve() or o in out.resolve().parents for o in own):
+        raise InputError("<api>", "out_dir", str(out), "a directory outside the sweep's own folders")
+    lim = criteria_limits(criteria)
+    figures = _figures(sd, lim)
+    rates = pass_rates(sd.summary, lim)
+    page = _html(sd, figures, rates, _summary_table(sd))
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, png, _caption in figures:
+        atomic_write_bytes(out / name, png)
+        paths.append(out / name)
+    atomic_write_text(out / HTML_NAME, page)
+    paths.append(out / HTML_NAME)
+    return paths
+
