@@ -18,12 +18,18 @@ def add_case(p) -> None:
     p.add_argument("case", help="shipped case name or TOML file")
 
 
-def add_speed(p) -> None:
-    p.add_argument("--speed", type=float, help="train speed [km/h] (default: the case's)")
-
-
 def add_device(p) -> None:
     p.add_argument("--device", default="cpu", help='"cpu" or "cuda:N"')
+
+
+def add_simulation(p, out_help: str, element_length_help: str) -> None:
+    """The first arguments of the commands that simulate one case (``run``, ``plot``): CASE,
+    ``--speed``, ``--out`` (required), ``--device`` and ``--element-length``."""
+    add_case(p)
+    p.add_argument("--speed", type=float, help="train speed [km/h] (default: the case's)")
+    p.add_argument("--out", required=True, help=out_help)
+    add_device(p)
+    p.add_argument("--element-length", type=float, help=element_length_help)
 
 
 def add_solver(p) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from warpcat.cli.common import add_case, add_device, add_solver, add_speed, flags_for, progress_printer
+from warpcat.cli.common import add_simulation, add_solver, flags_for, progress_printer
 
 
 def cmd_plot(args) -> int:
@@ -27,11 +27,7 @@ def cmd_plot(args) -> int:
 def add_parser(sub) -> None:
     """Register the ``plot`` subcommand on the argparse subparsers ``sub``."""
     p = sub.add_parser("plot", help="simulate a case and plot contact force, uplift and head trajectory (PNG)")
-    add_case(p)
-    add_speed(p)
-    p.add_argument("--out", required=True, help="output directory of the PNG files")
-    add_device(p)
-    p.add_argument("--element-length", type=float, help="wire element length [m] (default: the case's)")
+    add_simulation(p, "output directory of the PNG files", "wire element length [m] (default: the case's)")
     add_solver(p)
     p.add_argument("--support", type=int, metavar="N",
                    help="support whose uplift is plotted, numbered from 0 "

@@ -6,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-from warpcat.cli.common import add_case, add_device, add_solver, add_speed, progress_printer
+from warpcat.cli.common import add_simulation, add_solver, progress_printer
 from warpcat.engine import LAYOUTS
 from warpcat.io.atomic import write_parquet
 
@@ -55,11 +55,7 @@ def cmd_run(args) -> int:
 def add_parser(sub) -> None:
     """Register the ``run`` subcommand on the argparse subparsers ``sub``."""
     r = sub.add_parser("run", help="simulate a case and write the recorded channels to Parquet")
-    add_case(r)
-    add_speed(r)
-    r.add_argument("--out", required=True, help="output directory")
-    add_device(r)
-    r.add_argument("--element-length", type=float, help="wire element length [m]")
+    add_simulation(r, "output directory", "wire element length [m]")
     r.add_argument("--precision", choices=["float32", "float64"])
     r.add_argument("--pantographs", type=int)
     add_solver(r)
