@@ -1,4 +1,5 @@
-"""``warpcat bench``: throughput of the engine and of its baselines, as JSON and a markdown table.
+"""Throughput of the engine and of its baselines, as JSON and a markdown table (``warpcat bench``,
+:mod:`warpcat.cli.bench`).
 
 Workloads (issue 6): one full ``benchmark-55m`` run at 320 km/h; batches of variants; lines of
 more spans; finer meshes; and, on the same machine in the same invocation, the NumPy step and the
