@@ -25,7 +25,9 @@ from hypothesis import HealthCheck, event, given, note, settings
 from hypothesis import strategies as st
 
 from warpcat.cli import main
-from warpcat.spec import load as case_load
+from warpcat.spec import schema
+from warpcat.spec.case_schema import SCHEMA
+from warpcat.spec.load import shipped_cases
 from tests.conftest import TINY_SWEEP
 
 settings.register_profile("default", derandomize=True, deadline=None, database=None,
@@ -107,12 +109,12 @@ def shipped_raw(name: str, tiny: bool = True) -> dict:
     return raw
 
 
-def schema_leaves(section=case_load.SCHEMA, prefix="") -> list[tuple[str, object]]:
+def schema_leaves(section=SCHEMA, prefix="") -> list[tuple[str, object]]:
     """(dotted path, Key) of every value of the case schema (not below [reference])."""
     out = []
     for k, entry in section.entries.items():
         path = f"{prefix}.{k}" if prefix else k
-        if isinstance(entry, case_load.Section):
+        if isinstance(entry, schema.Section):
             if not entry.free:
                 out.extend(schema_leaves(entry, path))
         else:
@@ -120,10 +122,10 @@ def schema_leaves(section=case_load.SCHEMA, prefix="") -> list[tuple[str, object
     return out
 
 
-def schema_sections(section=case_load.SCHEMA, prefix="") -> list[str]:
+def schema_sections(section=SCHEMA, prefix="") -> list[str]:
     out = [prefix] if prefix else []
     for k, entry in section.entries.items():
-        if isinstance(entry, case_load.Section) and not entry.free:
+        if isinstance(entry, schema.Section) and not entry.free:
             out.extend(schema_sections(entry, f"{prefix}.{k}" if prefix else k))
     return out
 
@@ -212,8 +214,8 @@ def plausible(draw, current):
     return current
 
 
-NUMERIC_LEAVES = [p for p, k in LEAVES if isinstance(k.kind, (case_load.Number, case_load.Integer,
-                                                                case_load.NumberList, case_load.NumberOrList))]
+NUMERIC_LEAVES = [p for p, k in LEAVES if isinstance(k.kind, (schema.Number, schema.Integer,
+                                                                schema.NumberList, schema.NumberOrList))]
 
 
 @st.composite
@@ -340,7 +342,7 @@ def run_case(doc: dict, tmp_path: Path, capsys) -> tuple[int, str, Path]:
 
 
 def test_toml_writer_round_trips():
-    for name in case_load.shipped_cases():
+    for name in shipped_cases():
         raw = tomllib.loads(files("warpcat").joinpath("cases", f"{name}.toml").read_text())
         assert tomllib.loads(dumps_toml(raw)) == raw
     odd = {"a": {"b c": [1, 2.5, "x", True, {"k": -1e300}], "n": float("inf")}, "t": "q\"\\\n"}

@@ -1,232 +1,37 @@
-"""Typed description of one line-and-pantograph case.
+"""A validated case: :class:`Case`, made from a parsed case file by :func:`case_from_dict`.
 
-Every class is a frozen dataclass in SI units (m, s, N, kg); speeds are km/h only where the
-field name says so (``speed_kmh``), because that is how the standards quote them.
-A :class:`Case` is built from a TOML file by :func:`warpcat.spec.load.load_case`, which checks
-every field; the dataclasses themselves do no validation.
+A Case is one line, one pantograph type and one scenario; its parts are the dataclasses of
+:mod:`warpcat.spec.parts` (re-exported here). :func:`case_from_dict` checks every field
+(:mod:`warpcat.spec.build`) before it builds the Case; the dataclasses themselves do no validation.
+Files are read by :func:`warpcat.spec.load.load_case`.
 
 The dotted paths used by :meth:`Case.with_overrides` and by sweeps are the TOML paths, e.g.
 ``catenary.contact_wire.tension_N`` or ``scenario.speed_kmh``.
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
-from dataclasses import dataclass, field
-from typing import Any, Optional
+from dataclasses import dataclass
+from typing import Any
 
+from warpcat.spec.build import case_fields
+from warpcat.spec.overrides import overridden
+from warpcat.spec.parts import (
+    CatenarySpec,
+    DampingSpec,
+    DropperSpec,
+    EvaluationSpec,
+    LocatorSpec,
+    PantographSpec,
+    PresagSpec,
+    ScenarioSpec,
+    SupportSpec,
+    WireSpec,
+)
 
-@dataclass(frozen=True)
-class WireSpec:
-    """A tensioned wire (contact, messenger or stitch wire).
-
-    mass_per_length_kg_per_m: mass per unit length [kg/m]
-    tension_N: horizontal tension of the wire in the static state [N]
-    EA_N: axial stiffness, Young's modulus times cross-section [N]
-    EI_N_m2: bending stiffness [N m^2]
-    length_m: stitch wire only: total length of one stitch wire, centred on its support [m]
-    """
-
-    mass_per_length_kg_per_m: float
-    tension_N: float
-    EA_N: float
-    EI_N_m2: float = 0.0
-    length_m: float = 0.0
-
-
-@dataclass(frozen=True)
-class DropperSpec:
-    """Droppers between the messenger (or stitch) wire and the contact wire; tension only.
-
-    positions_m: dropper positions from the span's left support [m]; the same in every span
-    EA_N: axial stiffness [N]; the dropper stiffness is EA/L0 with L0 its unstretched length.
-        Exactly one of ``EA_N`` and ``stiffness_N_per_m`` is set (the other is None).
-    stiffness_N_per_m: fixed axial stiffness of every dropper [N/m], when given instead of EA
-    mass_per_length_kg_per_m: dropper wire mass per length [kg/m], lumped half on each end
-    clamp_mass_messenger_kg: clamp mass on the messenger (or stitch) wire [kg]
-    clamp_mass_contact_kg: clamp mass on the contact wire [kg]
-    """
-
-    positions_m: tuple[float, ...]
-    EA_N: Optional[float] = None
-    stiffness_N_per_m: Optional[float] = None
-    mass_per_length_kg_per_m: float = 0.0
-    clamp_mass_messenger_kg: float = 0.0
-    clamp_mass_contact_kg: float = 0.0
-
-
-@dataclass(frozen=True)
-class SupportSpec:
-    """Supports at every mast.
-
-    messenger_support: "fixed" or "spring" (vertical spring of ``messenger_support_stiffness_N_per_m``
-        about the static position; the messenger is held along the line and laterally)
-    messenger_support_stiffness_N_per_m: vertical stiffness of the messenger support [N/m]
-    steady_arm: "spring" (vertical spring plus lumped mass at the contact wire, no static load)
-        or "hinged" (a locator bar pinned at the mast side, see :class:`LocatorSpec`)
-    steady_arm_stiffness_N_per_m: vertical stiffness of a spring steady arm [N/m]
-    steady_arm_mass_kg: mass of a spring steady arm, lumped at the contact wire [kg]
-    """
-
-    messenger_support: str = "fixed"
-    messenger_support_stiffness_N_per_m: float = 0.0
-    steady_arm: str = "spring"
-    steady_arm_stiffness_N_per_m: float = 0.0
-    steady_arm_mass_kg: float = 0.0
-
-
-@dataclass(frozen=True)
-class LocatorSpec:
-    """Hinged steady arm (the paper's locator): a bar from a pin on the mast side to the contact wire.
-
-    mass_per_length_kg_per_m: arm mass per length [kg/m]
-    length_m: arm length from pin to contact wire [m]
-    EA_N: axial stiffness of the arm [N]
-    """
-
-    mass_per_length_kg_per_m: float = 0.0
-    length_m: float = 1.0
-    EA_N: float = 2.0e7
-
-
-@dataclass(frozen=True)
-class DampingSpec:
-    """Rayleigh damping C = alpha M + beta K of the catenary.
-
-    rayleigh_alpha_per_s: mass-proportional coefficient [1/s]
-    rayleigh_beta_s: stiffness-proportional coefficient [s]; applied to the transverse (tension)
-        stiffness and bending of the wires, the droppers and the support springs, not to the
-        wires' axial stiffness (see docs/engine.md)
-    """
-
-    rayleigh_alpha_per_s: float = 0.0
-    rayleigh_beta_s: float = 0.0
-
-
-@dataclass(frozen=True)
-class PresagSpec:
-    """Design height of the contact wire below the support level at the droppers (pre-sag).
-
-    midspan_m: pre-sag at mid-span [m]; a parabola through zero at the first and last dropper
-    at_droppers_m: explicit pre-sag at every dropper [m] (positive downwards); overrides midspan_m
-    """
-
-    midspan_m: float = 0.0
-    at_droppers_m: Optional[tuple[float, ...]] = None
-
-
-@dataclass(frozen=True)
-class CatenarySpec:
-    """The overhead contact line.
-
-    type: "simple" or "stitched"
-    spans: number of spans [-]
-    span_lengths_m: length of every span [m], shape (spans,)
-    encumbrance_m: system height, messenger above contact wire at the supports [m]
-    stagger_m: zig-zag amplitude of the wires at the supports, alternating sign [m]
-    wire_ends: "compensated" (constant tension, ends free along the line) or "anchored"
-    """
-
-    type: str
-    spans: int
-    span_lengths_m: tuple[float, ...]
-    encumbrance_m: float
-    contact_wire: WireSpec
-    messenger_wire: WireSpec
-    droppers: DropperSpec
-    supports: SupportSpec
-    presag: PresagSpec = field(default_factory=PresagSpec)
-    stitch_wire: Optional[WireSpec] = None
-    locator: Optional[LocatorSpec] = None
-    damping: DampingSpec = field(default_factory=DampingSpec)
-    stagger_m: float = 0.0
-    wire_ends: str = "compensated"
-
-    @property
-    def support_x_m(self) -> tuple[float, ...]:
-        """Positions of the supports along the line [m], shape (spans + 1,)."""
-        x = [0.0]
-        for length in self.span_lengths_m:
-            x.append(x[-1] + length)
-        return tuple(x)
-
-    @property
-    def length_m(self) -> float:
-        """Total line length [m]."""
-        return float(sum(self.span_lengths_m))
-
-
-@dataclass(frozen=True)
-class PantographSpec:
-    """Lumped-mass pantograph, stages listed from the head (top) down.
-
-    masses_kg: stage masses [kg], shape (n,)
-    stiffness_N_per_m: spring of stage i to the stage below it (the last one to the roof) [N/m]
-    damping_N_s_per_m: damper in parallel with each spring [N s/m]
-    friction_N: Coulomb friction force in parallel with each spring [N]
-    static_force_N: static uplift force on the lowest stage [N]
-    aero_a_N_per_kmh2, aero_b_N_per_kmh, aero_c_N: aerodynamic uplift a v^2 + b v + c with v in km/h [N]
-    friction_velocity_m_per_s: regularisation velocity of the Coulomb friction [m/s]
-    """
-
-    masses_kg: tuple[float, ...]
-    stiffness_N_per_m: tuple[float, ...]
-    damping_N_s_per_m: tuple[float, ...]
-    friction_N: tuple[float, ...] = ()
-    static_force_N: float = 0.0
-    aero_a_N_per_kmh2: float = 0.0
-    aero_b_N_per_kmh: float = 0.0
-    aero_c_N: float = 0.0
-    friction_velocity_m_per_s: float = 1.0e-3
-    name: str = ""
-
-    @property
-    def stages(self) -> int:
-        return len(self.masses_kg)
-
-    def uplift_force_N(self, speed_kmh: float) -> float:
-        """Total uplift force on the lowest stage at ``speed_kmh`` [N]: static plus aerodynamic."""
-        v = float(speed_kmh)
-        return self.static_force_N + self.aero_a_N_per_kmh2 * v * v + self.aero_b_N_per_kmh * v + self.aero_c_N
-
-
-@dataclass(frozen=True)
-class ScenarioSpec:
-    """How one simulation runs.
-
-    speed_kmh: train speed [km/h]
-    pantographs: number of pantographs on the train [-]
-    pantograph_spacing_m: distance between consecutive pantographs [m]
-    contact_stiffness_N_per_m: penalty contact stiffness k_c [N/m]
-    element_length_m: target wire element length [m]
-    sample_rate_hz: rate of the recorded channels [Hz]
-    time_step_s: integration time step [s]; 0 selects the automatic stable step
-    time_step_safety: fraction of the estimated stable step used by the automatic step [-]
-    precision: "float32" or "float64" state in the engine
-    """
-
-    speed_kmh: float = 300.0
-    pantographs: int = 1
-    pantograph_spacing_m: float = 200.0
-    contact_stiffness_N_per_m: float = 50000.0
-    element_length_m: float = 0.25
-    sample_rate_hz: float = 2000.0
-    time_step_s: float = 0.0
-    time_step_safety: float = 0.8
-    precision: str = "float32"
-
-
-@dataclass(frozen=True)
-class EvaluationSpec:
-    """How the contact force is evaluated (EN 50317/50318).
-
-    analysis_spans: first and last analysed span, 1-based and inclusive [-]
-    lowpass_hz: cut-off of the zero-phase low-pass filter [Hz]
-    filter_order: order of the Butterworth filter (applied forwards and backwards) [-]
-    """
-
-    analysis_spans: tuple[int, int] = (1, 1)
-    lowpass_hz: float = 20.0
-    filter_order: int = 4
+__all__ = ["Case", "case_from_dict", "WireSpec", "DropperSpec", "SupportSpec", "LocatorSpec", "DampingSpec",
+           "PresagSpec", "CatenarySpec", "PantographSpec", "ScenarioSpec", "EvaluationSpec"]
 
 
 @dataclass(frozen=True)
@@ -236,6 +41,7 @@ class Case:
     name: the case's name; source: the file it came from (for error messages)
     speeds_kmh: the case's reference speeds [km/h]
     reference: the raw reference results of the case (ranges, other codes, measurements)
+    raw: the parsed case file (the dict from ``tomllib``) that the case was built from
     """
 
     name: str
@@ -250,14 +56,27 @@ class Case:
     raw: Any = None
 
     def with_overrides(self, overrides: dict[str, Any]) -> "Case":
-        """Return a copy with parameters replaced by dotted path, re-validated.
+        """A new case with values set by dotted TOML path in a copy of :attr:`raw`, re-validated.
 
-        ``case.with_overrides({"catenary.contact_wire.tension_N": 20000.0, "scenario.speed_kmh": 300})``
+        ``case.with_overrides({"catenary.contact_wire.tension_N": 20000.0, "scenario.speed_kmh": 300})``.
+        The original case is untouched. Setting one of two exclusive keys (droppers ``EA_N`` /
+        ``stiffness_N_per_m``, presag ``midspan_m`` / ``at_droppers_m``, ``clamp_mass_kg`` / the two
+        specific clamp masses) replaces the other; a value of None removes a key. Unknown paths raise
+        :class:`~warpcat.errors.InputError` listing the valid keys at that level
+        (see :mod:`warpcat.spec.overrides`).
         """
-        from warpcat.spec.load import apply_overrides
-
-        return apply_overrides(self, overrides)
+        return case_from_dict(overridden(self.raw, overrides, self.source), self.source)
 
     def with_scenario(self, **changes: Any) -> "Case":
         """Return a copy with scenario fields replaced (no re-validation of the rest)."""
         return dataclasses.replace(self, scenario=dataclasses.replace(self.scenario, **changes))
+
+
+def case_from_dict(data: dict, source: str) -> Case:
+    """Validate a parsed case file and build the :class:`Case`.
+
+    ``data`` is the dict from ``tomllib``; ``source`` names it in error messages (a path or
+    ``"<shipped:name>"``). Raises :class:`~warpcat.errors.InputError` on the first problem found.
+    """
+    src = str(source)
+    return Case(**case_fields(data, src), source=src, raw=copy.deepcopy(data))

@@ -76,6 +76,7 @@ from typing import Any, Optional, Union
 import numpy as np
 
 from warpcat.errors import InputError
+from warpcat.spec import case_schema, schema
 from warpcat.spec import load as case_load
 from warpcat.spec.case import Case
 from warpcat.sweep.formula import CONSTANTS, Formula, FormulaError, compile_formula
@@ -387,28 +388,28 @@ def _schema_key(path: str, src: str, fld: str):
                          "a dotted parameter path like catenary.contact_wire.tension_N or pantograph.masses_kg[0]"
                          ) from None
     parts = base.split(".")
-    schema = case_load.SCHEMA
+    table = case_schema.SCHEMA
     for i, key in enumerate(parts):
         level = ".".join(parts[:i])
-        if schema.free:
+        if table.free:
             raise InputError(src, fld, path, "parameters below [reference] are not simulation inputs")
-        if key not in schema.entries:
+        if key not in table.entries:
             where = f"in [{level}]" if level else "at the top level"
             raise InputError(src, fld, path,
-                             f"not a case parameter: {case_load._unknown_key_hint(key, list(schema.entries))} ({where})")
-        entry = schema.entries[key]
+                             f"not a case parameter: {schema.unknown_key_hint(key, list(table.entries))} ({where})")
+        entry = table.entries[key]
         last = i == len(parts) - 1
-        if isinstance(entry, case_load.Section):
+        if isinstance(entry, schema.Section):
             if entry.free:
                 raise InputError(src, fld, path, "parameters below [reference] are not simulation inputs")
             if last:
                 raise InputError(src, fld, path,
                                  f"[{base}] is a table, not a value; give one of its keys: {', '.join(entry.entries)}")
-            schema = entry
+            table = entry
         elif not last:
             raise InputError(src, fld, path, f"{'.'.join(parts[: i + 1])} is a value, not a table; it has no keys")
         else:
-            if idx is not None and not isinstance(entry.kind, (case_load.NumberList, case_load.IntegerList)):
+            if idx is not None and not isinstance(entry.kind, (schema.NumberList, schema.IntegerList)):
                 raise InputError(src, fld, path, f"{base} is not a list; index only list parameters")
             return entry, idx
     raise InputError(src, fld, path, "a dotted parameter path")  # pragma: no cover
@@ -418,17 +419,17 @@ def _element_kind(entry, idx):
     kind = entry.kind
     if idx is None:
         return kind
-    if isinstance(kind, case_load.NumberList):
-        return case_load.Number(kind.check)
-    return case_load.Integer(kind.check)
+    if isinstance(kind, schema.NumberList):
+        return schema.Number(kind.check)
+    return schema.Integer(kind.check)
 
 
 def _dtype_of_kind(kind) -> str:
-    if isinstance(kind, case_load.Integer):
+    if isinstance(kind, schema.Integer):
         return "int"
-    if isinstance(kind, (case_load.Number, case_load.NumberOrList)):
+    if isinstance(kind, (schema.Number, schema.NumberOrList)):
         return "float"
-    if isinstance(kind, (case_load.Text, case_load.Choice)):
+    if isinstance(kind, (schema.Text, schema.Choice)):
         return "str"
     return "list"
 
@@ -476,8 +477,7 @@ def _flatten(table: dict, prefix: str = "") -> dict:
 
 
 def _resolve_base(base: str, src: str, base_dir: Optional[Path]) -> Case:
-    shipped = {case_load._normalise(n) for n in case_load.shipped_cases()}
-    if case_load._normalise(base) in shipped:
+    if case_load.is_shipped(base):
         return case_load.load_case(base)
     p = Path(base)
     if not p.is_absolute() and base_dir is not None and (base_dir / p).exists():
@@ -516,7 +516,7 @@ def _range_values(ax: dict, src: str, fld: str, kind) -> list:
     spacing = _string(ax.get("spacing", "linear"), src, f"{fld}.spacing")
     if spacing not in ("linear", "log"):
         raise InputError(src, f"{fld}.spacing", spacing, "one of 'linear', 'log'")
-    integer = isinstance(kind, case_load.Integer)
+    integer = isinstance(kind, schema.Integer)
     if has_step:
         if spacing == "log":
             raise InputError(src, f"{fld}.spacing", spacing, "'log' spacing needs count, not step")
@@ -771,8 +771,8 @@ def _parse_evaluation(e: dict, base: Case, axes, derived, src: str, base_dir: Op
             raise InputError(src, "evaluation.lowpass_hz", e["lowpass_hz"],
                              f"below half the sample rate (scenario.sample_rate_hz / 2 = {0.5 * fs:g} Hz)")
     order = _integer(e["filter_order"], src, "evaluation.filter_order", minimum=1) if "filter_order" in e else None
-    if order is not None and not case_load.FILTER_ORDER.test(order):
-        raise InputError(src, "evaluation.filter_order", order, case_load.FILTER_ORDER.text)
+    if order is not None and not case_schema.FILTER_ORDER.test(order):
+        raise InputError(src, "evaluation.filter_order", order, case_schema.FILTER_ORDER.text)
     crit_value = e.get("criteria", True)
     criteria, enabled, crit_src = None, True, "packaged"
     from warpcat.analysis import load_criteria
@@ -927,7 +927,7 @@ def parse_sweep(text: str, source: str = "<string>", base_dir: Union[str, Path, 
     """
     src = str(source)
     base_dir = Path(base_dir) if base_dir is not None else None
-    data = case_load._parse_toml(text, src)  # errors name the line and column
+    data = case_load.parse_toml(text, src)  # errors name the line and column
     for key in data:
         if key not in _TABLES:
             raise InputError(src, key, data[key], _hint(key, _TABLES).replace("allowed keys", "allowed tables"))

@@ -1,0 +1,332 @@
+"""Building the parts of a case from a parsed case file, with the checks that involve several keys.
+
+:func:`case_fields` reads the file's dict against :data:`~warpcat.spec.case_schema.SCHEMA` (per-key
+checks), then builds the catenary, pantograph, scenario and evaluation dataclasses of
+:mod:`warpcat.spec.parts`, checking what concerns several keys while it does so (dropper positions
+inside the span, exactly one dropper stiffness, stitch wire length, the steady-arm and
+messenger-support options, one value per stage, the analysis window, the low-pass cut-off, ...),
+and finally runs the physical checks of :mod:`warpcat.spec.checks`. Every problem raises
+:class:`~warpcat.errors.InputError` naming the file, the field, the value and what is allowed.
+"""
+from __future__ import annotations
+
+from typing import Optional
+
+from warpcat.errors import InputError
+from warpcat.spec.case_schema import SCHEMA
+from warpcat.spec.checks import check_size, check_speeds, check_wires
+from warpcat.spec.parts import (
+    CatenarySpec,
+    DampingSpec,
+    DropperSpec,
+    EvaluationSpec,
+    LocatorSpec,
+    PantographSpec,
+    PresagSpec,
+    ScenarioSpec,
+    SupportSpec,
+    WireSpec,
+)
+from warpcat.spec.schema import MISSING, read_section
+
+__all__ = ["case_fields", "MIN_DROPPER_GAP_M"]
+
+#: Smallest gap [m] of a dropper to a support or to the previous dropper: a shorter one makes a tiny
+#: wire element that the statics cannot resolve.
+MIN_DROPPER_GAP_M = 0.1
+
+
+def _given(section: Optional[dict], *keys: str) -> list[str]:
+    """The keys of ``keys`` that were set in ``section`` (not None)."""
+    if section is None:
+        return []
+    return [k for k in keys if section.get(k) is not None]
+
+
+def _build_wire(w: dict) -> WireSpec:
+    return WireSpec(
+        mass_per_length_kg_per_m=w["mass_per_length_kg_per_m"],
+        tension_N=w["tension_N"],
+        EA_N=w["EA_N"],
+        EI_N_m2=w["EI_N_m2"],
+        length_m=w.get("length_m") or 0.0,
+    )
+
+
+def _span_lengths(c: dict, src: str) -> tuple[float, ...]:
+    """Span lengths [m], one per span: a single span_length_m is repeated ``spans`` times."""
+    lengths = c["span_length_m"]
+    spans = c["spans"]
+    if isinstance(lengths, float):
+        return (lengths,) * spans
+    if len(lengths) != spans:
+        raise InputError(
+            src, "catenary.span_length_m", list(lengths),
+            f"a list must hold one length per span: catenary.spans = {spans}, got {len(lengths)}",
+        )
+    return lengths
+
+
+def _build_droppers(d: dict, shortest_span: float, src: str) -> DropperSpec:
+    """Droppers: positions strictly increasing inside the shortest span; exactly one stiffness."""
+    pos = d["positions_m"]
+    for i, x in enumerate(pos):
+        if not 0.0 < x < shortest_span:
+            raise InputError(
+                src, f"catenary.droppers.positions_m[{i}]", x,
+                f"must lie inside the span: 0 < x < {shortest_span:g} m (the shortest span length)",
+            )
+        if i > 0 and x <= pos[i - 1]:
+            raise InputError(
+                src, f"catenary.droppers.positions_m[{i}]", x,
+                f"positions must be strictly increasing (previous position is {pos[i - 1]:g} m)",
+            )
+        gap = MIN_DROPPER_GAP_M
+        if x < gap or shortest_span - x < gap:
+            raise InputError(
+                src, f"catenary.droppers.positions_m[{i}]", x,
+                f"must be at least {gap:g} m from the supports (0 and {shortest_span:g} m, the shortest span "
+                "length): a shorter gap makes a tiny wire element that the statics cannot resolve",
+            )
+        if i > 0 and x - pos[i - 1] < gap:
+            raise InputError(
+                src, f"catenary.droppers.positions_m[{i}]", x,
+                f"must be at least {gap:g} m after the previous dropper ({pos[i - 1]:g} m): a shorter gap makes "
+                "a tiny wire element that the statics cannot resolve",
+            )
+    stiffness = _given(d, "EA_N", "stiffness_N_per_m")
+    if len(stiffness) != 1:
+        shown = MISSING if not stiffness else {k: d[k] for k in stiffness}
+        raise InputError(
+            src, "catenary.droppers.EA_N", shown,
+            "give exactly one of catenary.droppers.EA_N (> 0) or catenary.droppers.stiffness_N_per_m (> 0)",
+        )
+    both = d["clamp_mass_kg"]
+    specific = _given(d, "clamp_mass_messenger_kg", "clamp_mass_contact_kg")
+    if both is not None and specific:
+        raise InputError(
+            src, f"catenary.droppers.{specific[0]}", d[specific[0]],
+            "not allowed together with catenary.droppers.clamp_mass_kg (which sets both clamp masses)",
+        )
+    messenger_clamp = both if both is not None else (d["clamp_mass_messenger_kg"] or 0.0)
+    contact_clamp = both if both is not None else (d["clamp_mass_contact_kg"] or 0.0)
+    return DropperSpec(
+        positions_m=pos,
+        EA_N=d["EA_N"],
+        stiffness_N_per_m=d["stiffness_N_per_m"],
+        mass_per_length_kg_per_m=d["mass_per_length_kg_per_m"],
+        clamp_mass_messenger_kg=messenger_clamp,
+        clamp_mass_contact_kg=contact_clamp,
+    )
+
+
+def _build_presag(p: Optional[dict], n_droppers: int, src: str) -> PresagSpec:
+    """Pre-sag: midspan_m or at_droppers_m (one value per dropper), not both; none = no pre-sag."""
+    if p is None:
+        return PresagSpec()
+    if p["midspan_m"] is not None and p["at_droppers_m"] is not None:
+        raise InputError(
+            src, "catenary.presag.at_droppers_m", list(p["at_droppers_m"]),
+            "give either catenary.presag.midspan_m or catenary.presag.at_droppers_m, not both",
+        )
+    at = p["at_droppers_m"]
+    if at is not None and len(at) != n_droppers:
+        raise InputError(
+            src, "catenary.presag.at_droppers_m", list(at),
+            f"must hold one value per dropper ({n_droppers} droppers in catenary.droppers.positions_m), got {len(at)}",
+        )
+    return PresagSpec(midspan_m=p["midspan_m"] or 0.0, at_droppers_m=at)
+
+
+def _build_stitch(c: dict, lengths: tuple[float, ...], positions: tuple[float, ...], src: str) -> Optional[WireSpec]:
+    """Stitch wire: required iff type = "stitched"; must reach a dropper on each side of every support."""
+    s = c["stitch_wire"]
+    if c["type"] != "stitched":
+        if s is not None:
+            raise InputError(
+                src, "catenary.stitch_wire", "[catenary.stitch_wire]",
+                f"only allowed with catenary.type = 'stitched' (type is {c['type']!r})",
+            )
+        return None
+    if s is None:
+        raise InputError(src, "catenary.stitch_wire", MISSING, "required section when catenary.type = 'stitched'")
+    length = s["length_m"]
+    path = "catenary.stitch_wire.length_m"
+    shortest = min(lengths)
+    if length >= shortest:
+        raise InputError(src, path, length, f"must be shorter than the shortest span ({shortest:g} m)")
+    half = 0.5 * length
+    first, last_gap = positions[0], max(span - positions[-1] for span in lengths)
+    if not (first < half and last_gap < half):
+        raise InputError(
+            src, path, length,
+            "must reach at least one dropper on each side of the support: length_m / 2 must exceed the first "
+            f"dropper position ({first:g} m) and the distance from the last dropper to the next support "
+            f"({last_gap:g} m)",
+        )
+    return _build_wire(s)
+
+
+def _build_supports(c: dict, src: str) -> tuple[SupportSpec, Optional[LocatorSpec]]:
+    """Supports and locator; resolves the defaults of messenger_support and steady_arm."""
+    s = c["supports"] or {key: None for key in SCHEMA.entries["catenary"].entries["supports"].entries}
+    base = "catenary.supports"
+    k_messenger = s["messenger_support_stiffness_N_per_m"]
+    messenger = s["messenger_support"] or ("spring" if k_messenger is not None else "fixed")
+    if messenger == "spring" and k_messenger is None:
+        raise InputError(
+            src, f"{base}.messenger_support_stiffness_N_per_m", MISSING,
+            "required (> 0) when catenary.supports.messenger_support = 'spring'",
+        )
+    if messenger == "fixed" and k_messenger is not None:
+        raise InputError(
+            src, f"{base}.messenger_support_stiffness_N_per_m", k_messenger,
+            "only allowed with catenary.supports.messenger_support = 'spring' (it is 'fixed')",
+        )
+
+    loc = c["locator"]
+    arm = s["steady_arm"] or ("hinged" if loc is not None else "spring")
+    if arm == "hinged":
+        if loc is None:
+            raise InputError(
+                src, "catenary.locator", MISSING, "required section when catenary.supports.steady_arm = 'hinged'"
+            )
+        spring_keys = _given(s, "steady_arm_stiffness_N_per_m", "steady_arm_mass_kg")
+        if spring_keys:
+            key = spring_keys[0]
+            raise InputError(
+                src, f"{base}.{key}", s[key],
+                "only used by a spring steady arm; with steady_arm = 'hinged' the arm is [catenary.locator]",
+            )
+        if c["stagger_m"] <= 0.0:
+            raise InputError(
+                src, "catenary.stagger_m", c["stagger_m"],
+                "must be > 0 with a hinged steady arm ([catenary.locator]): without a lateral pull-off a "
+                "pinned arm has no static equilibrium",
+            )
+    elif loc is not None:
+        raise InputError(
+            src, "catenary.locator", "[catenary.locator]",
+            "only allowed with catenary.supports.steady_arm = 'hinged' (it is 'spring')",
+        )
+    supports = SupportSpec(
+        messenger_support=messenger,
+        messenger_support_stiffness_N_per_m=k_messenger or 0.0,
+        steady_arm=arm,
+        steady_arm_stiffness_N_per_m=s["steady_arm_stiffness_N_per_m"] or 0.0,
+        steady_arm_mass_kg=s["steady_arm_mass_kg"] or 0.0,
+    )
+    locator = None
+    if loc is not None:
+        locator = LocatorSpec(
+            mass_per_length_kg_per_m=loc["mass_per_length_kg_per_m"], length_m=loc["length_m"], EA_N=loc["EA_N"]
+        )
+    return supports, locator
+
+
+def _build_catenary(c: dict, src: str) -> CatenarySpec:
+    lengths = _span_lengths(c, src)
+    droppers = _build_droppers(c["droppers"], min(lengths), src)
+    stitch = _build_stitch(c, lengths, droppers.positions_m, src)
+    supports, locator = _build_supports(c, src)
+    damping = c["damping"]
+    return CatenarySpec(
+        type=c["type"],
+        spans=c["spans"],
+        span_lengths_m=lengths,
+        encumbrance_m=c["encumbrance_m"],
+        contact_wire=_build_wire(c["contact_wire"]),
+        messenger_wire=_build_wire(c["messenger_wire"]),
+        droppers=droppers,
+        supports=supports,
+        presag=_build_presag(c["presag"], len(droppers.positions_m), src),
+        stitch_wire=stitch,
+        locator=locator,
+        damping=DampingSpec(**damping) if damping is not None else DampingSpec(),
+        stagger_m=c["stagger_m"],
+        wire_ends=c["wire_ends"],
+    )
+
+
+def _build_pantograph(p: dict, src: str) -> PantographSpec:
+    """Pantograph: every per-stage list has one value per mass; friction defaults to zeros."""
+    n = len(p["masses_kg"])
+    friction = p["friction_N"] if p["friction_N"] is not None else (0.0,) * n
+    per_stage = {
+        "stiffness_N_per_m": p["stiffness_N_per_m"],
+        "damping_N_s_per_m": p["damping_N_s_per_m"],
+        "friction_N": friction,
+    }
+    for key, values in per_stage.items():
+        if len(values) != n:
+            raise InputError(
+                src, f"pantograph.{key}", list(values),
+                f"must hold one value per stage ({n} stages in pantograph.masses_kg), got {len(values)}",
+            )
+    return PantographSpec(
+        masses_kg=p["masses_kg"],
+        stiffness_N_per_m=p["stiffness_N_per_m"],
+        damping_N_s_per_m=p["damping_N_s_per_m"],
+        friction_N=friction,
+        static_force_N=p["static_force_N"],
+        aero_a_N_per_kmh2=p["aero_a_N_per_kmh2"],
+        aero_b_N_per_kmh=p["aero_b_N_per_kmh"],
+        aero_c_N=p["aero_c_N"],
+        friction_velocity_m_per_s=p["friction_velocity_m_per_s"],
+        name=p["name"],
+    )
+
+
+def _build_scenario(s: Optional[dict], speeds: tuple[float, ...], src: str) -> ScenarioSpec:
+    """Scenario: all keys optional; speed_kmh defaults to the first of case.speeds_kmh."""
+    if s is None:
+        s = {key: entry.default for key, entry in SCHEMA.entries["scenario"].entries.items()}
+    if s["pantographs"] > 1 and s["pantograph_spacing_m"] <= 0.0:
+        raise InputError(
+            src, "scenario.pantograph_spacing_m", s["pantograph_spacing_m"],
+            f"must be > 0 with more than one pantograph (scenario.pantographs = {s['pantographs']})",
+        )
+    values = dict(s)
+    if values["speed_kmh"] is None:
+        values["speed_kmh"] = speeds[0]
+    return ScenarioSpec(**values)
+
+
+def _build_evaluation(e: dict, spans: int, sample_rate_hz: float, src: str) -> EvaluationSpec:
+    """Evaluation: 1 <= first <= last <= spans; the low-pass cut-off below the Nyquist frequency."""
+    first, last = e["analysis_spans"]
+    if not 1 <= first <= last <= spans:
+        raise InputError(
+            src, "evaluation.analysis_spans", [first, last],
+            f"must be [first, last] with 1 <= first <= last <= catenary.spans = {spans} (1-based, inclusive)",
+        )
+    if e["lowpass_hz"] >= 0.5 * sample_rate_hz:
+        raise InputError(
+            src, "evaluation.lowpass_hz", e["lowpass_hz"],
+            f"must be below half the sample rate (scenario.sample_rate_hz / 2 = {0.5 * sample_rate_hz:g} Hz)",
+        )
+    return EvaluationSpec(analysis_spans=(first, last), lowpass_hz=e["lowpass_hz"], filter_order=e["filter_order"])
+
+
+def case_fields(data: dict, src: str) -> dict:
+    """The fields of a :class:`~warpcat.spec.case.Case` (all but ``source`` and ``raw``) from the
+    parsed case file ``data``; ``src`` names it in error messages. Raises InputError on the first
+    problem found."""
+    values = read_section(data, SCHEMA, "", src)
+    catenary = _build_catenary(values["catenary"], src)
+    speeds = values["case"]["speeds_kmh"]
+    scenario = _build_scenario(values["scenario"], speeds, src)
+    out = dict(
+        name=values["case"]["name"],
+        catenary=catenary,
+        pantograph=_build_pantograph(values["pantograph"], src),
+        scenario=scenario,
+        evaluation=_build_evaluation(values["evaluation"], catenary.spans, scenario.sample_rate_hz, src),
+        speeds_kmh=speeds,
+        description=values["case"]["description"],
+        reference=values["reference"] if values["reference"] is not None else {},
+    )
+    check_wires(catenary, src)
+    check_speeds(catenary, scenario, speeds, src)
+    check_size(catenary, scenario, src)
+    return out

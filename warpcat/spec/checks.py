@@ -1,0 +1,116 @@
+"""Physical plausibility checks of a case, across keys: speeds below the wave speed, wire strain,
+pre-sag and messenger sag, and the size of the line and its mesh.
+
+They run after the per-key checks of the schema, on the built parts (:mod:`warpcat.spec.build`
+calls them), and raise :class:`~warpcat.errors.InputError` naming the key to change.
+"""
+from __future__ import annotations
+
+import math
+
+from warpcat.errors import InputError
+from warpcat.spec.parts import CatenarySpec, ScenarioSpec, WireSpec
+
+__all__ = ["wave_speed_kmh", "check_speeds", "check_wires", "check_size", "MAX_STRAIN", "MAX_PRESAG_PER_SPAN",
+           "MAX_ELEMENTS_PER_WIRE", "MAX_LINE_LENGTH_M"]
+
+#: Largest pre-sag as a fraction of the shortest span (real lines: up to 1/1000; beyond about 1/100
+#: the droppers near mid-span would have to push).
+MAX_PRESAG_PER_SPAN = 0.01
+#: Largest static strain tension_N / EA_N of a wire (real contact and messenger wires: about 0.002).
+MAX_STRAIN = 0.1
+#: Largest mesh: elements per wire (line length / element length), and the longest line [m] (the
+#: statics resolves forces to its 1e-4 N tolerance in float64 coordinates up to a few tens of km;
+#: real simulations: 0.5-6 km).
+MAX_ELEMENTS_PER_WIRE = 200_000
+MAX_LINE_LENGTH_M = 20_000.0
+
+
+def wave_speed_kmh(wire: WireSpec) -> float:
+    """Transverse wave speed of a wire, 3.6 sqrt(T / rho) [km/h]."""
+    return 3.6 * math.sqrt(wire.tension_N / wire.mass_per_length_kg_per_m)
+
+
+def check_speeds(catenary: CatenarySpec, scenario: ScenarioSpec, speeds_kmh: tuple[float, ...], src: str) -> None:
+    """Every speed (``case.speeds_kmh`` and ``scenario.speed_kmh``) must stay below the contact wire's wave
+    speed."""
+    c_kmh = wave_speed_kmh(catenary.contact_wire)
+    allowed = (
+        f"must be below the contact wire wave speed 3.6*sqrt(T/rho) = {c_kmh:.1f} km/h "
+        "(catenary.contact_wire.tension_N / mass_per_length_kg_per_m)"
+    )
+    for i, v in enumerate(speeds_kmh):
+        if v >= c_kmh:
+            raise InputError(src, f"case.speeds_kmh[{i}]", v, allowed)
+    if scenario.speed_kmh >= c_kmh:
+        raise InputError(src, "scenario.speed_kmh", scenario.speed_kmh, allowed)
+
+
+G = 9.81  # [m/s^2]
+
+
+def check_wires(cat: CatenarySpec, src: str) -> None:
+    """Each wire's static strain below :data:`MAX_STRAIN`; the pre-sag at most
+    :data:`MAX_PRESAG_PER_SPAN` of the shortest span; the messenger able to carry the line within the
+    encumbrance (else the droppers would need a negative length and the statics has no solution). The
+    sag is the uniform-load estimate w L^2 / (8 T), about 10 % above the exact one."""
+    for name in ("contact_wire", "messenger_wire", "stitch_wire"):
+        wire = getattr(cat, name)
+        if wire is None:
+            continue
+        strain = wire.tension_N / wire.EA_N
+        if strain >= MAX_STRAIN:
+            raise InputError(
+                src, f"catenary.{name}.tension_N", wire.tension_N,
+                f"must be below {MAX_STRAIN:g} * catenary.{name}.EA_N = {MAX_STRAIN * wire.EA_N:.4g} N: the static "
+                f"strain tension_N / EA_N would be {strain:.3g} (real wires: about 0.002)",
+            )
+    d = cat.droppers
+    presag = cat.presag.midspan_m
+    presag_field = "catenary.presag.midspan_m"
+    if cat.presag.at_droppers_m is not None:
+        presag = max(cat.presag.at_droppers_m)
+        presag_field = f"catenary.presag.at_droppers_m[{cat.presag.at_droppers_m.index(presag)}]"
+    shortest = min(cat.span_lengths_m)
+    if presag > MAX_PRESAG_PER_SPAN * shortest:
+        raise InputError(
+            src, presag_field, presag,
+            f"must be at most {MAX_PRESAG_PER_SPAN:g} times the shortest span (catenary.span_length_m = "
+            f"{shortest:g} m): {MAX_PRESAG_PER_SPAN * shortest:.4g} m (real lines: about 1/1000 of the span)",
+        )
+    per_dropper = d.clamp_mass_contact_kg + d.clamp_mass_messenger_kg + d.mass_per_length_kg_per_m * cat.encumbrance_m
+    stitch = 0.0  # the stitch wires' weight hangs on the messenger too (one stitch wire per span)
+    if cat.stitch_wire is not None:
+        stitch = cat.stitch_wire.mass_per_length_kg_per_m * cat.stitch_wire.length_m * G
+    for length in sorted(set(cat.span_lengths_m)):
+        w = (cat.contact_wire.mass_per_length_kg_per_m + cat.messenger_wire.mass_per_length_kg_per_m) * G \
+            + (len(d.positions_m) * per_dropper * G + stitch) / length
+        sag = w * length ** 2 / (8.0 * cat.messenger_wire.tension_N)
+        if sag >= cat.encumbrance_m + presag:  # the mid-span dropper: encumbrance - sag + pre-sag
+            raise InputError(
+                src, "catenary.messenger_wire.tension_N", cat.messenger_wire.tension_N,
+                f"too low for this line: carrying both wires and the droppers ({w:.4g} N/m) over a span of "
+                f"catenary.span_length_m = {length:g} m, the messenger would sag about w L^2 / (8 T) = {sag:.4g} m, "
+                f"more than catenary.encumbrance_m = {cat.encumbrance_m:g} m plus the contact wire's pre-sag "
+                f"({presag:g} m): the droppers would need a negative length",
+            )
+
+
+def check_size(cat: CatenarySpec, sc: ScenarioSpec, src: str) -> None:
+    """The line within :data:`MAX_LINE_LENGTH_M` and the mesh within :data:`MAX_ELEMENTS_PER_WIRE` (an
+    absurd size is refused here, before any array is made). The run length is not checked here (the
+    verification runs a case at 1e-6 km/h for a set time); the sweep refuses variants of more than
+    :data:`warpcat.model.system.MAX_STEPS` time steps."""
+    if cat.length_m > MAX_LINE_LENGTH_M:
+        raise InputError(
+            src, "catenary.spans", cat.spans,
+            f"gives a line of {cat.length_m:g} m (catenary.spans times catenary.span_length_m); at most "
+            f"{MAX_LINE_LENGTH_M:g} m",
+        )
+    elements = cat.length_m / sc.element_length_m
+    if elements > MAX_ELEMENTS_PER_WIRE:
+        raise InputError(
+            src, "scenario.element_length_m", sc.element_length_m,
+            f"gives {elements:.3g} elements per wire on a line of {cat.length_m:g} m (catenary.spans = {cat.spans} "
+            f"times catenary.span_length_m); at most {MAX_ELEMENTS_PER_WIRE}: use longer elements or fewer spans",
+        )
