@@ -10,18 +10,20 @@ The limits live in ``warpcat/cases/criteria.toml``::
     max_pantograph_vertical_range_mm = 80.0       # Delta z <= 80 mm
     max_arcing_rate_percent = 0.2                 # NQ <= 0.2 % (loss of contact in simulation)
 
-The target-mean formula is parsed with :mod:`ast` and evaluated by a tiny
-interpreter that accepts only numbers, the name ``v_kmh``, ``+ - * / **`` and
-parentheses: nothing from the file is ever passed to ``eval``.
+The target-mean formula is compiled and evaluated by :mod:`warpcat.formula` (the
+one formula evaluator) in a grammar that accepts only numbers, the name ``v_kmh``,
+``+ - * / **``, unary ``+ -`` and parentheses: nothing from the file is ever passed
+to ``eval``.
 """
 from __future__ import annotations
 
 import ast
-import operator
 import tomllib
 from pathlib import Path
 
 import numpy as np
+
+from warpcat.formula import Formula, FormulaError, Grammar, compile_formula
 
 __all__ = [
     "load_criteria",
@@ -47,20 +49,14 @@ REQUIRED_KEYS = (
     "max_arcing_rate_percent",
 )
 
-_MAX_FORMULA_CHARS = 200
-_BINOPS = {
-    ast.Add: operator.add,
-    ast.Sub: operator.sub,
-    ast.Mult: operator.mul,
-    ast.Div: operator.truediv,
-    ast.Pow: operator.pow,
-}
-_UNARYOPS = {ast.UAdd: operator.pos, ast.USub: operator.neg}
 _VARIABLE = "v_kmh"
+#: The formulas of the criteria file: numbers, v_kmh, + - * / ** (and unary + -), at most 200 characters.
+_GRAMMAR = Grammar(binops=(ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow), comparisons=False, logic=False,
+                   conditional=False, functions=False, constants=False, names=(_VARIABLE,), max_chars=200)
 
 
-def parse_formula(text: str) -> ast.Expression:
-    """Parse and validate a formula in ``v_kmh`` [km/h].
+def parse_formula(text: str) -> Formula:
+    """Parse and validate a formula in ``v_kmh`` [km/h] (with :func:`warpcat.formula.compile_formula`).
 
     Allowed: int/float literals, the name ``v_kmh``, binary ``+ - * / **``, unary
     ``+ -`` and parentheses.  Anything else (calls, attributes, other names,
@@ -72,74 +68,34 @@ def parse_formula(text: str) -> ast.Expression:
 
     Returns
     -------
-    ast.Expression: the validated tree (for :func:`evaluate_formula`)
+    warpcat.formula.Formula: the compiled formula (for :func:`evaluate_formula`)
 
     Raises
     ------
-    ValueError : syntax error or a disallowed construct
+    ValueError : (a :class:`warpcat.formula.FormulaError`) syntax error or a disallowed construct
     """
-    if not isinstance(text, str):
-        raise ValueError(f"formula {text!r}: must be a string")
-    if len(text) > _MAX_FORMULA_CHARS:
-        raise ValueError(f"formula: longer than {_MAX_FORMULA_CHARS} characters")
     try:
-        tree = ast.parse(text.strip(), mode="eval")
-    except SyntaxError as exc:
-        raise ValueError(f"formula {text!r}: syntax error ({exc.msg})") from None
-
-    def check(node: ast.AST) -> None:
-        if isinstance(node, ast.Expression):
-            check(node.body)
-        elif isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
-            check(node.left)
-            check(node.right)
-        elif isinstance(node, ast.UnaryOp) and type(node.op) in _UNARYOPS:
-            check(node.operand)
-        elif isinstance(node, ast.Constant) and type(node.value) in (int, float):
-            pass
-        elif isinstance(node, ast.Name) and node.id == _VARIABLE and isinstance(node.ctx, ast.Load):
-            pass
-        else:
-            raise ValueError(
-                f"formula {text!r}: {type(node).__name__} "
-                f"{ast.unparse(node) if not isinstance(node, ast.Expression) else ''!r} not allowed; "
-                f"only numbers, the name {_VARIABLE}, + - * / ** and parentheses"
-            )
-
-    check(tree)
-    return tree
+        return compile_formula(text, _GRAMMAR)
+    except FormulaError as exc:
+        raise FormulaError(f"formula {text!r}: {exc}") from None
 
 
-def evaluate_formula(formula: str | ast.Expression, v_kmh):
+def evaluate_formula(formula: str | Formula, v_kmh):
     """Evaluate a validated formula for speed(s) ``v_kmh`` [km/h].
 
     Parameters
     ----------
-    formula : formula text or the tree from :func:`parse_formula`
+    formula : formula text or the Formula from :func:`parse_formula`
     v_kmh : speed [km/h], scalar or array
 
     Returns
     -------
-    float or ndarray (float64), the formula's value (unit as the formula's, e.g. [N])
+    float or ndarray (float64), the formula's value (unit as the formula's, e.g. [N]); IEEE
+    float64 arithmetic, so an overflow gives inf instead of an error
     """
-    tree = parse_formula(formula) if isinstance(formula, str) else formula
+    f = parse_formula(formula) if isinstance(formula, str) else formula
     v = np.asarray(v_kmh, dtype=float)
-
-    def ev(node: ast.AST):
-        if isinstance(node, ast.Expression):
-            return ev(node.body)
-        if isinstance(node, ast.BinOp):
-            return _BINOPS[type(node.op)](ev(node.left), ev(node.right))
-        if isinstance(node, ast.UnaryOp):
-            return _UNARYOPS[type(node.op)](ev(node.operand))
-        if isinstance(node, ast.Constant):
-            return np.float64(node.value)  # floats: no unbounded integer powers
-        if isinstance(node, ast.Name):
-            return v
-        raise ValueError(f"formula: {type(node).__name__} not allowed")  # pragma: no cover
-
-    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        out = np.asarray(ev(tree), dtype=float) * np.ones_like(v)
+    out = np.array([f.evaluate_ieee({_VARIABLE: x}) for x in v.ravel()], dtype=float).reshape(v.shape)
     return float(out) if out.ndim == 0 else out
 
 

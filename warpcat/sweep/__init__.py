@@ -9,7 +9,7 @@
 from __future__ import annotations
 
 from warpcat.sweep.design import expand
-from warpcat.sweep.formula import FormulaError, compile_formula
+from warpcat.formula import FormulaError, compile_formula
 from warpcat.sweep.runner import STATUS_CODES, run_sweep
 from warpcat.sweep.spec import SweepSpec, load_sweep, parse_sweep, shipped_sweeps
 from warpcat.sweep.store import read_manifest, read_summary, read_timeseries, read_variants

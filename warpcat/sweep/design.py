@@ -17,7 +17,7 @@ from typing import Optional
 import numpy as np
 import pandas as pd
 
-from warpcat.sweep.formula import FormulaError
+from warpcat.formula import FormulaError
 from warpcat.sweep.spec import Axis, Sampling, SweepSpec, load_sweep
 
 __all__ = ["expand", "unit_samples", "derived_values"]

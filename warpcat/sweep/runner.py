@@ -50,7 +50,7 @@ import pandas as pd
 from warpcat.errors import InputError, Interrupted, SimulationError, WarpcatError
 from warpcat.sweep import store
 from warpcat.sweep.design import derived_values, expand
-from warpcat.sweep.formula import FormulaError
+from warpcat.formula import FormulaError
 from warpcat.sweep.spec import STATISTICS, SweepSpec, check_output_size, load_sweep, overrides_for
 
 __all__ = ["run_sweep", "run_batch", "plan_batches", "variant_case", "BatchJob", "STATUS_CODES", "resume_command",

@@ -37,7 +37,7 @@ variants are evaluated and what is written::
 
     [[derived]]                            # set from the variant's parameters by a formula
     path = "pantograph.static_force_N"     # (names: swept and earlier derived parameters, else the
-    formula = "0.00097 * scenario.speed_kmh**2 + 70"   # base case's value; see warpcat.sweep.formula)
+    formula = "0.00097 * scenario.speed_kmh**2 + 70"   # base case's value; see warpcat.formula)
 
     [evaluation]                           # all optional: the case's settings by default
     window = [2, 3]                        # analysis spans, 1-based inclusive
@@ -79,7 +79,7 @@ from warpcat.errors import InputError
 from warpcat.spec import case_schema, schema
 from warpcat.spec import load as case_load
 from warpcat.spec.case import Case
-from warpcat.sweep.formula import CONSTANTS, Formula, FormulaError, compile_formula
+from warpcat.formula import CONSTANTS, Formula, FormulaError, compile_formula
 
 __all__ = ["SweepSpec", "Axis", "Derived", "Sampling", "EvaluationSettings", "OutputSettings",
            "ExecutionSettings", "load_sweep", "parse_sweep", "shipped_sweeps", "STATISTICS",
