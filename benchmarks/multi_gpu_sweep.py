@@ -3,7 +3,7 @@
 For every GPU count n (``--gpus``) the script starts a Dask cluster on this machine with one worker
 process per GPU (``--workers-per-gpu K``: K processes share each GPU), each worker pinned to its GPU
 through ``CUDA_VISIBLE_DEVICES`` (it sees it as ``cuda:0``), with ``nthreads=1`` and the resource
-``GPU=1`` that the sweep's tasks ask for on a CUDA device (:func:`warpcat.sweep.runner.run_sweep` with
+``GPU=1`` that the sweep's tasks ask for on a CUDA device (:func:`warpcat.sweep.run_sweep` with
 ``client=``). It runs the same sweep through ``run_sweep`` and reports, per configuration, the
 variants, the wall time, the variants per second and the scaling efficiency
 
@@ -327,7 +327,7 @@ def warm_up(client, case, device: str, layout: str | None = None) -> float:
 
 def warm_up_case(spec, design):
     """The first variant on a 3-span, 1 m line (None if it cannot be shortened)."""
-    from warpcat.sweep.runner import variant_case
+    from warpcat.sweep.plan import variant_case
 
     try:
         row = design.iloc[0].to_dict()
@@ -601,7 +601,7 @@ def _main(args, argv) -> int:
     out.mkdir(parents=True, exist_ok=True)
 
     from warpcat.sweep import expand, load_sweep
-    from warpcat.sweep.runner import DEFAULT_BATCH_SIZE, plan_batches
+    from warpcat.sweep.plan import DEFAULT_BATCH_SIZE, plan_batches
 
     if args.spec is not None:
         spec_path = Path(args.spec)

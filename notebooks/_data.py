@@ -70,7 +70,7 @@ def show(fig, name: str, notebook: str) -> Path:
     Works for pyplot figures and for the Agg figures of :mod:`warpcat.report` and
     :mod:`warpcat.plotting`; a pyplot figure is closed so that it is not drawn twice.
     """
-    from warpcat.sweep.store import atomic_write_bytes
+    from warpcat.io.atomic import atomic_write_bytes
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)

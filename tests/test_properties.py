@@ -627,7 +627,8 @@ def _cheap_enough(spec) -> bool:
     """Whether a valid sweep is small enough to simulate here (a few seconds)."""
     from warpcat.model.system import build_system
     from warpcat.sweep import expand
-    from warpcat.sweep.runner import MAX_STEPS, variant_case
+    from warpcat.sweep.batch import MAX_STEPS
+    from warpcat.sweep.plan import variant_case
 
     if spec.n_variants > 4:
         return False
@@ -677,7 +678,7 @@ def test_mutated_sweep_files_fail_cleanly_or_run(data, tmp_path, capsys):
     event("invalid" if spec is None else "valid, run" if _cheap_enough(spec) else "valid, planned only")
     if spec is not None and not _cheap_enough(spec):  # valid but too long to run here: plan it only
         from warpcat.sweep import expand
-        from warpcat.sweep.runner import plan_batches
+        from warpcat.sweep.plan import plan_batches
 
         design = expand(spec)
         batch_of, batches = plan_batches(spec, design)

@@ -528,7 +528,7 @@ def test_too_much_time_series_is_refused_before_the_start_with_the_estimate(tmp_
 
 def test_the_time_series_estimate_matches_the_output(baseline):
     from warpcat.sweep import load_sweep
-    from warpcat.sweep.spec import estimate_timeseries_mb
+    from warpcat.sweep.size import estimate_timeseries_mb
 
     spec_file, _, ts = baseline
     spec = load_sweep(spec_file)

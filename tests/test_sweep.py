@@ -179,7 +179,7 @@ def test_grid_zip_and_ranges():
     assert pairs == {(20000.0, 14000.0), (22000.0, 15000.0), (24000.0, 16000.0)}
     assert list(df["pantograph.masses_kg[0]"][:2]) == [7.0, 8.0]
     # a variant's case: indexed paths set one element of the list
-    from warpcat.sweep.runner import variant_case
+    from warpcat.sweep.plan import variant_case
 
     case = variant_case(spec, df.iloc[5].to_dict())
     assert case.pantograph.masses_kg == (8.0, 9.0, 6.0) and case.catenary.contact_wire.tension_N == 24000.0
@@ -370,7 +370,7 @@ def test_sweep_writes_the_dataset_with_metadata(run_dir):
     assert ok["mean_N"].notna().all() and ok["message"].eq("").all()
     # the same variant simulated alone gives the same statistics (batch independence)
     spec = load_sweep(spec_file)
-    from warpcat.sweep.runner import variant_case
+    from warpcat.sweep.plan import variant_case
 
     row = variants.iloc[0].to_dict()
     res = warpcat.simulate(variant_case(spec, row))

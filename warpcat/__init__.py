@@ -5,7 +5,7 @@ Public API: :func:`load_case`, :func:`statics`, :func:`simulate`, :func:`evaluat
 """
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from warpcat.version import __version__  # noqa: E402
 
 from warpcat.spec.load import load_case, shipped_cases  # noqa: E402
 from warpcat.spec.case import Case  # noqa: E402

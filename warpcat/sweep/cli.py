@@ -1,18 +1,39 @@
 """``warpcat sweep SPEC --out DIR``: run a parametric sweep to a Parquet dataset."""
 from __future__ import annotations
 
+import re
+
+# The arguments of run_sweep that its errors name (file "<api>"), as the flags of this command.
+_FLAGS = {"out_dir": "--out", "resume": "--resume", "overwrite": "--overwrite",
+          "resume/overwrite": "--resume/--overwrite", "device": "--device", "client": "--scheduler",
+          "workers": "--workers"}
+
+
+def _for_command_line(error):
+    """An InputError of run_sweep about one of its arguments, told in this command's flags: the field
+    becomes the flag, and ``resume=True (--resume)`` in the text becomes ``--resume``."""
+    from warpcat.errors import InputError
+
+    if error.file != "<api>" or error.field not in _FLAGS:
+        return error
+    allowed = re.sub(r"\b[a-z_]+=[^\s()]+ \((--[a-z-]+)\)", r"\1", error.allowed)
+    return InputError("<command line>", _FLAGS[error.field], error.value, allowed)
+
 
 def cmd_sweep(args) -> int:
     """Run the sweep; 0 when every batch completed and at least one variant succeeded, 1 otherwise."""
     from warpcat.errors import InputError
-    from warpcat.sweep.runner import run_sweep
+    from warpcat.sweep.run import run_sweep
 
     if args.scheduler and args.workers not in (None, 1):
         raise InputError("<command line>", "--workers", args.workers,
                          "not together with --scheduler (the cluster's workers run the batches)")
-    summary = run_sweep(args.spec, args.out, device=args.device, resume=args.resume, overwrite=args.overwrite,
-                        client=args.scheduler, timeseries=True if args.timeseries else None,
-                        progress=not args.quiet, workers=args.workers)
+    try:
+        summary = run_sweep(args.spec, args.out, device=args.device, resume=args.resume, overwrite=args.overwrite,
+                            client=args.scheduler, timeseries=True if args.timeseries else None,
+                            progress=not args.quiet, workers=args.workers)
+    except InputError as e:
+        raise _for_command_line(e) from None
     if summary.empty or not (summary["status"] == "ok").any():
         import sys
 

@@ -7,6 +7,9 @@ group (its axes vary together) and the random design of all distribution axes (`
 samples are mapped through the inverse CDF of each axis' distribution). The variants are the
 cartesian product of the factors, the first factor varying slowest; then the derived parameters are
 evaluated, in file order, for every variant. The same spec always gives the same table.
+
+:func:`variants_table` takes a :class:`~warpcat.sweep.sweepspec.SweepSpec`;
+:func:`warpcat.sweep.expand` also takes a sweep file or a shipped sweep's name.
 """
 from __future__ import annotations
 
@@ -18,9 +21,9 @@ import numpy as np
 import pandas as pd
 
 from warpcat.formula import FormulaError
-from warpcat.sweep.spec import Axis, Sampling, SweepSpec, load_sweep
+from warpcat.sweep.sweepspec import Axis, Sampling, SweepSpec, factor_label
 
-__all__ = ["expand", "unit_samples", "derived_values"]
+__all__ = ["variants_table", "unit_samples", "derived_values"]
 
 
 def unit_samples(sampling: Sampling, d: int) -> np.ndarray:
@@ -67,12 +70,7 @@ def _factors(spec: SweepSpec) -> list[list[dict]]:
     index: dict[str, int] = {}
     random_axes = [a for a in spec.axes if a.kind == "distribution"]
     for a in spec.axes:
-        if a.kind == "distribution":
-            label = "<sampling>"
-        elif a.zip is not None:
-            label = f"zip:{a.zip}"
-        else:
-            label = f"axis:{a.index}"
+        label = factor_label(a)
         if label in index:
             if label != "<sampling>":
                 for row, v in zip(factors[index[label]], a.values):
@@ -112,14 +110,13 @@ def derived_values(spec: SweepSpec, row: dict) -> tuple[dict, Optional[str]]:
     return out, error
 
 
-def expand(spec) -> pd.DataFrame:
+def variants_table(spec: SweepSpec) -> pd.DataFrame:
     """The variants table: one row per variant, ``variant`` (0, 1, ...) and every varied parameter.
 
-    ``spec`` is a :class:`SweepSpec` or a sweep name/path. Columns are the axes' dotted paths in file
-    order, then the derived parameters' (NaN where a formula failed for that variant: the run reports
-    it as an invalid variant). Float parameters are float64, integer ones int64.
+    Columns are the axes' dotted paths in file order, then the derived parameters' (NaN where a
+    formula failed for that variant: the run reports it as an invalid variant). Float parameters are
+    float64, integer ones int64 (nullable Int64 where a formula failed).
     """
-    spec = load_sweep(spec)
     factors = _factors(spec)
     rows: list[dict] = []
     for combo in itertools.product(*factors):

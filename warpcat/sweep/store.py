@@ -1,4 +1,5 @@
-"""The sweep dataset on disk: Parquet part files, the manifest, atomic writes and provenance metadata.
+"""The sweep dataset on disk: its layout, the manifest, the lock of a sweep directory and the
+provenance metadata of its Parquet files.
 
 Layout of an output directory::
 
@@ -7,10 +8,10 @@ Layout of an output directory::
     DIR/summary/part-00000.parquet          one row per variant and pantograph, one file per batch
     DIR/timeseries/batch=0/part-00000.parquet   optional: long format, float32 channels
 
-Every file is written to a temporary file in its own directory and moved into place with
-:func:`os.replace`, so a file that exists is complete. A batch is complete when its summary part
+Every file is written atomically (:mod:`warpcat.io.atomic`: a temporary file in its own directory,
+moved into place with :func:`os.replace`), so a file that exists is complete. A batch is complete when its summary part
 exists, carries the sweep's spec hash and the batch's variant count (and, with time series, its
-time-series part exists too): ``--resume`` skips exactly those.
+time-series part exists too): a resumed sweep skips exactly those.
 
 Every Parquet file carries key-value metadata ``warpcat.*``: version, warp_version, git_commit,
 spec (the sweep file's text), spec_sha256, base_case_sha256, device, dt_s, element_length_m,
@@ -37,14 +38,13 @@ from typing import Iterable, Optional
 
 import pandas as pd
 
-from warpcat.errors import OutputError
-from warpcat.io.atomic import (TEMPORARY_NAME, _remove_quietly, _temporary, atomic_write_bytes,  # noqa: F401
-                               atomic_write_text, write_parquet)
+from warpcat.errors import InputError, OutputError, WarpcatError, _os_error_text
+from warpcat.io.atomic import TEMPORARY_NAME, _remove_quietly, _temporary, atomic_write_text
+from warpcat.version import __version__
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "write_parquet", "read_metadata", "provenance",
-           "summary_part", "timeseries_part", "batch_complete", "prepare_out_dir", "write_manifest",
-           "read_manifest", "read_summary", "read_variants", "read_timeseries", "OWN_ENTRIES", "MANIFEST",
-           "LOCK", "acquire_lock", "release_lock"]
+__all__ = ["read_metadata", "provenance", "summary_part", "timeseries_part", "batch_complete", "prepare_out_dir",
+           "manifest", "write_manifest", "read_manifest", "read_summary", "read_variants", "read_timeseries",
+           "OWN_ENTRIES", "MANIFEST", "VARIANTS", "LOCK", "acquire_lock", "release_lock"]
 
 MANIFEST = "manifest.json"
 VARIANTS = "variants.parquet"
@@ -76,6 +76,7 @@ def git_commit() -> str:
 
 
 def warp_version() -> str:
+    """The installed Warp's version, or "unknown"."""
     try:
         import warp
 
@@ -85,16 +86,15 @@ def warp_version() -> str:
 
 
 def now() -> str:
+    """The local time with its UTC offset, to the second (ISO 8601)."""
     return datetime.datetime.now(datetime.timezone.utc).astimezone().isoformat(timespec="seconds")
 
 
 def provenance(spec, device: str) -> dict:
     """Metadata common to every file of a sweep."""
-    import warpcat
-
     sc = spec.base_case.scenario
     return {
-        "version": warpcat.__version__,
+        "version": __version__,
         "warp_version": warp_version(),
         "git_commit": git_commit(),
         "sweep": spec.name,
@@ -110,10 +110,12 @@ def provenance(spec, device: str) -> dict:
 
 
 def summary_part(out_dir, batch: int) -> Path:
+    """The summary part file of ``batch``."""
     return Path(out_dir) / "summary" / f"part-{batch:05d}.parquet"
 
 
 def timeseries_part(out_dir, batch: int) -> Path:
+    """The time-series part file of ``batch`` (in its ``batch=N`` partition folder)."""
     return Path(out_dir) / "timeseries" / f"batch={batch}" / f"part-{batch:05d}.parquet"
 
 
@@ -154,19 +156,18 @@ def prepare_out_dir(out_dir, resume: bool, overwrite: bool) -> Optional[dict]:
 
     An existing non-empty directory is refused unless ``resume`` (it must hold a warpcat sweep) or
     ``overwrite`` (the sweep's own files are removed; other files make it refuse). The lock file
-    (:data:`LOCK`, see :func:`acquire_lock`) does not count and is kept.
+    (:data:`LOCK`, see :func:`acquire_lock`) does not count and is kept. Errors name the arguments
+    of :func:`warpcat.sweep.run_sweep` (``out_dir``, ``resume``, ``overwrite``; file ``<api>``).
     """
-    from warpcat.errors import InputError
-
     out = Path(out_dir)
     if resume and overwrite:
-        raise InputError("<command line>", "--resume/--overwrite", "both", "give at most one of them")
+        raise InputError("<api>", "resume/overwrite", "both", "give at most one of them")
     if out.exists() and not out.is_dir():
-        raise InputError("<command line>", "--out", str(out), "a directory (this is a file)")
+        raise InputError("<api>", "out_dir", str(out), "a directory (this is a file)")
     try:
         entries = sorted(p.name for p in out.iterdir() if p.name != LOCK) if out.is_dir() else []
     except OSError as e:
-        raise InputError("<command line>", "--out", str(out), f"a readable directory ({_os_text(e)})") from None
+        raise InputError("<api>", "out_dir", str(out), f"a readable directory ({_os_error_text(e)})") from None
     if not entries:
         _make_dir(out)
         _check_writable(out)
@@ -181,19 +182,19 @@ def prepare_out_dir(out_dir, resume: bool, overwrite: bool) -> Optional[dict]:
                 _check_writable(out)
                 _remove_entries(out, entries)
                 return None
-            raise InputError("<command line>", "--out", str(out),
-                             f"--resume needs a sweep directory with {MANIFEST}; this one has none "
+            raise InputError("<api>", "out_dir", str(out),
+                             f"resume=True (--resume) needs a sweep directory with {MANIFEST}; this one has none "
                              f"(it holds: {', '.join(entries[:8])})")
         _check_writable(out)
         _clean_temporaries(out)
         return read_manifest(out)
     if not overwrite:
-        raise InputError("<command line>", "--out", str(out),
-                         "the directory exists and is not empty: pass --resume to continue the sweep in it, "
-                         "--overwrite to replace it, or choose another directory")
+        raise InputError("<api>", "out_dir", str(out),
+                         "the directory exists and is not empty: pass resume=True (--resume) to continue the sweep "
+                         "in it, overwrite=True (--overwrite) to replace it, or choose another directory")
     if foreign:
-        raise InputError("<command line>", "--out", str(out),
-                         "--overwrite only replaces a warpcat sweep directory; this one also holds "
+        raise InputError("<api>", "out_dir", str(out),
+                         "overwrite=True (--overwrite) only replaces a warpcat sweep directory; this one also holds "
                          f"{', '.join(foreign[:8])}: choose another directory")
     _check_writable(out)
     _remove_entries(out, entries)
@@ -201,6 +202,7 @@ def prepare_out_dir(out_dir, resume: bool, overwrite: bool) -> Optional[dict]:
 
 
 def _remove_entries(out: Path, entries) -> None:
+    """Remove the ``entries`` (files or folders) of ``out``; OutputError naming the one that cannot go."""
     for e in entries:
         p = out / e
         try:
@@ -212,32 +214,23 @@ def _remove_entries(out: Path, entries) -> None:
             raise OutputError(p, "remove", err) from None
 
 
-def _os_text(error: OSError) -> str:
-    from warpcat.errors import _os_error_text
-
-    return _os_error_text(error)
-
-
 def _make_dir(out: Path) -> None:
-    from warpcat.errors import InputError
-
+    """Create ``out`` (and its parents); InputError (argument ``out_dir``) if that fails."""
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise InputError("<command line>", "--out", str(out),
-                         f"a directory that can be created ({_os_text(e)})") from None
+        raise InputError("<api>", "out_dir", str(out),
+                         f"a directory that can be created ({_os_error_text(e)})") from None
 
 
 def _check_writable(out: Path) -> None:
     """InputError unless a file can be created in ``out`` (a probe file, removed at once).
 
     os.access is not enough: root ignores the mode bits, read-only mounts and quotas show only on writing."""
-    from warpcat.errors import InputError
-
     try:
         fd, probe = tempfile.mkstemp(dir=out, prefix=".warpcat-probe.", suffix=".tmp")
     except OSError as e:
-        raise InputError("<command line>", "--out", str(out), f"a writable directory ({_os_text(e)})") from None
+        raise InputError("<api>", "out_dir", str(out), f"a writable directory ({_os_error_text(e)})") from None
     os.close(fd)
     _remove_quietly(probe)
 
@@ -335,10 +328,9 @@ def acquire_lock(out_dir, note=None) -> Path:
     Another running sweep's lock makes it refuse (InputError naming the holder's pid and host). A lock
     whose process no longer runs on this host (a crashed or killed sweep) is taken over, and
     ``note(text)`` (default: print to stderr) says so. A lock of another host cannot be checked: it is
-    respected, and the message says how to remove it.
+    respected, and the message says how to remove it. Errors name the argument ``out_dir`` of
+    :func:`warpcat.sweep.run_sweep` (file ``<api>``).
     """
-    from warpcat.errors import InputError
-
     out = Path(out_dir)
     note = note or (lambda text: print(text, file=sys.stderr, flush=True))
     _make_dir(out)
@@ -356,12 +348,12 @@ def acquire_lock(out_dir, note=None) -> Path:
         if holder:
             same_host = holder.get("host") == me["host"]
             if not same_host:
-                raise InputError("<command line>", "--out", str(out),
+                raise InputError("<api>", "out_dir", str(out),
                                  f"another warpcat sweep holds this directory ({_describe_holder(holder)}); "
                                  f"it runs on another host, so its state cannot be checked from here: if it is "
                                  f"no longer running, delete {lock}")
             if _process_running(holder.get("pid"), holder.get("process_start")):
-                raise InputError("<command line>", "--out", str(out),
+                raise InputError("<api>", "out_dir", str(out),
                                  f"another warpcat sweep is running in this directory ({_describe_holder(holder)}): "
                                  "wait for it to finish, or choose another directory")
             what = f"of a sweep that no longer runs ({_describe_holder(holder)})"
@@ -384,7 +376,7 @@ def acquire_lock(out_dir, note=None) -> Path:
             continue
         _remove_quietly(aside)
         note(f"note: {out}: taking over the lock file {what}")
-    raise InputError("<command line>", "--out", str(out),
+    raise InputError("<api>", "out_dir", str(out),
                      f"the lock file {lock} could not be taken (other sweeps are starting in this directory)")
 
 
@@ -397,13 +389,41 @@ def release_lock(lock: Optional[Path]) -> None:
         _remove_quietly(lock)
 
 
+def manifest(spec, device, scheduler, timeseries, batches, done, reports, created, complete, meta) -> dict:
+    """The manifest of a sweep: the spec, its provenance (``meta``: :func:`provenance`), the settings of the
+    run and the state of every batch of ``batches`` (``done``: the complete ones; ``reports``: their
+    reports, by batch)."""
+    counts: dict = {}
+    for r in reports.values():
+        for s, c in r["status_counts"].items():
+            counts[s] = counts.get(s, 0) + c
+    return {
+        "format": "warpcat-sweep/1", "sweep": spec.name, "description": spec.description,
+        "spec_file": spec.source, "spec_sha256": spec.sha256, "base_case": spec.base_name,
+        "base_case_sha256": spec.base_sha256, "warpcat_version": meta["version"],
+        "warp_version": meta["warp_version"], "git_commit": meta["git_commit"], "device": device,
+        "scheduler": scheduler, "timeseries": timeseries, "timeseries_rate_hz": spec.output.timeseries_rate_hz,
+        "n_variants": sum(len(b["variants"]) for b in batches), "n_batches": len(batches),
+        "created": created, "updated": now(), "complete": complete, "status_counts": counts,
+        "batches": [
+            {"batch": b["batch"], "group": b["group"], "n_variants": len(b["variants"]),
+             "first_variant": b["variants"][0], "last_variant": b["variants"][-1],
+             "memory_mb": b.get("memory_mb"), "done": b["batch"] in done,
+             "part": str(summary_part(".", b["batch"])),
+             **({k: reports[b["batch"]][k] for k in ("status_counts", "device", "host", "worker", "dt_s", "timings")
+                 if k in reports[b["batch"]]} if b["batch"] in reports else {})}
+            for b in batches
+        ],
+    }
+
+
 def write_manifest(out_dir, manifest: dict) -> None:
+    """Write the manifest (:func:`manifest`) of the sweep directory ``out_dir`` atomically."""
     atomic_write_text(Path(out_dir) / MANIFEST, json.dumps(manifest, indent=1, default=str))
 
 
 def read_manifest(out_dir) -> dict:
-    from warpcat.errors import InputError
-
+    """The manifest of a sweep directory; InputError naming the file if it is missing or unreadable."""
     p = Path(out_dir) / MANIFEST
     try:
         return json.loads(p.read_text(encoding="utf-8"))
@@ -426,8 +446,6 @@ def read_summary(out_dir) -> pd.DataFrame:
 
 def _read_part(path: Path, **kw) -> pd.DataFrame:
     """One part file, or a WarpcatError naming it (a damaged file: not one that warpcat wrote)."""
-    from warpcat.errors import WarpcatError
-
     try:
         return pd.read_parquet(path, **kw)
     except Exception as e:  # noqa: BLE001: pyarrow raises several types for a damaged file

@@ -1,0 +1,175 @@
+"""A validated sweep: :class:`SweepSpec` and its parts (axes, derived parameters, sampling, settings).
+
+The data classes do no validation: :func:`warpcat.sweep.spec.parse_sweep` checks a sweep file and
+builds them. :func:`factor_sizes` gives the factors of the grid, from which the variant count follows.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+from warpcat.formula import Formula
+from warpcat.spec.case import Case
+
+__all__ = ["SweepSpec", "Axis", "Derived", "Sampling", "EvaluationSettings", "OutputSettings", "ExecutionSettings",
+           "STATISTICS", "DISTRIBUTIONS", "METHODS", "factor_label", "factor_sizes"]
+
+#: Statistics of :func:`warpcat.evaluate` that ``evaluation.statistics`` may select (unit in the name).
+STATISTICS = ("mean_N", "std_N", "stat_max_N", "stat_min_N", "actual_max_N", "actual_min_N",
+              "loss_of_contact_percent", "max_uplift_mm", "vertical_range_mm")
+
+DISTRIBUTIONS = ("uniform", "loguniform", "normal")
+METHODS = ("random", "lhs", "sobol")
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept parameter.
+
+    path: dotted path of the case parameter, optionally indexed (``pantograph.masses_kg[0]``)
+    kind: "values", "range" or "distribution"
+    values: the values (values and range axes), in order
+    distribution: "uniform", "loguniform" or "normal" (distribution axes)
+    params: the distribution's parameters (low, high, mean, std; as given)
+    zip: name of the zip group (axes of one group vary together), or None
+    index: position of the axis in the file's ``[[axes]]`` list
+    dtype: "float", "int", "str" or "list": the column type in the variants table
+    """
+
+    path: str
+    kind: str
+    values: tuple = ()
+    distribution: Optional[str] = None
+    params: dict = field(default_factory=dict)
+    zip: Optional[str] = None
+    index: int = 0
+    dtype: str = "float"
+
+    @property
+    def field(self) -> str:
+        return f"axes[{self.index}]"
+
+
+@dataclass(frozen=True)
+class Derived:
+    """A parameter set by a formula of the variant's other parameters (evaluated in file order)."""
+
+    path: str
+    formula: Formula
+    index: int
+    dtype: str = "float"
+
+    @property
+    def field(self) -> str:
+        return f"derived[{self.index}]"
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """The design of the distribution axes: ``method`` ("random", "lhs", "sobol"), ``samples``, ``seed``."""
+
+    method: str
+    samples: int
+    seed: int
+    scramble: bool = True
+
+
+@dataclass(frozen=True)
+class EvaluationSettings:
+    """How each variant is evaluated (None: the case's own setting)."""
+
+    window: Optional[tuple[int, int]] = None
+    lowpass_hz: Optional[float] = None
+    filter_order: Optional[int] = None
+    criteria: Optional[dict] = None          # the loaded criteria (None when criteria_enabled is False)
+    criteria_enabled: bool = True
+    criteria_source: str = "packaged"
+    statistics: tuple[str, ...] = STATISTICS
+
+
+@dataclass(frozen=True)
+class OutputSettings:
+    timeseries: bool = False
+    timeseries_rate_hz: float = 200.0
+    max_variants: int = 100_000
+    max_timeseries_mb: float = 2048.0
+
+
+@dataclass(frozen=True)
+class ExecutionSettings:
+    max_batch_size: Optional[int] = None
+    max_batch_memory_mb: Optional[float] = None
+    layout: Optional[str] = None  # the engine's kernel layout (warpcat.engine.LAYOUTS); None: its default
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep.
+
+    name, description: from ``[sweep]``; source: the file (for messages); text: its text, sha256 its hash
+    base_name: the base as written; base_case: the base case with the fixed overrides applied
+    base_sha256: hash of the base case's content (with the fixed overrides)
+    fixed: dotted path -> value; axes, derived: in file order; sampling: the random design or None
+    constants: values of the base case that formulas read (dotted path -> number)
+    """
+
+    name: str
+    description: str
+    source: str
+    text: str
+    sha256: str
+    base_name: str
+    base_case: Case
+    base_sha256: str
+    fixed: dict
+    axes: tuple[Axis, ...]
+    derived: tuple[Derived, ...]
+    sampling: Optional[Sampling]
+    evaluation: EvaluationSettings
+    output: OutputSettings
+    execution: ExecutionSettings
+    constants: dict = field(default_factory=dict)
+
+    @property
+    def parameters(self) -> list[str]:
+        """Columns of the variants table after ``variant``: the axes' paths, then the derived ones."""
+        return [a.path for a in self.axes] + [d.path for d in self.derived]
+
+    @property
+    def n_variants(self) -> int:
+        """Number of variants of the design (product of the factor sizes)."""
+        return math.prod(size for _, size in factor_sizes(self.axes, self.sampling))
+
+    def dtype_of(self, path: str) -> str:
+        for a in self.axes:
+            if a.path == path:
+                return a.dtype
+        for d in self.derived:
+            if d.path == path:
+                return d.dtype
+        raise KeyError(path)
+
+
+def factor_label(axis: Axis) -> str:
+    """The grid factor of ``axis``: ``"<sampling>"`` (all distribution axes), ``"zip:NAME"`` (the axes
+    of a zip group) or ``"axis:I"`` (a plain axis, its own factor)."""
+    if axis.kind == "distribution":
+        return "<sampling>"
+    if axis.zip is not None:
+        return f"zip:{axis.zip}"
+    return f"axis:{axis.index}"
+
+
+def factor_sizes(axes, sampling) -> list[tuple[str, int]]:
+    """(factor label, size) of the grid's factors in order of first appearance (see :func:`factor_label`;
+    the distribution axes' factor has ``sampling.samples`` points)."""
+    out: list[tuple[str, int]] = []
+    seen = set()
+    for a in axes:
+        label = factor_label(a)
+        size = sampling.samples if label == "<sampling>" else len(a.values)
+        if label not in seen:
+            seen.add(label)
+            out.append((label, size))
+    return out
