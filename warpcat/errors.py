@@ -46,7 +46,7 @@ class OutputError(WarpcatError):
     """An output file or directory that could not be written (permissions, a full disk, ...).
 
     ``str(error)`` is ``<path>: cannot <action>: <reason>``; the CLI exits with code 1. The writer
-    leaves no partial file behind (see :mod:`warpcat.sweep.store`).
+    leaves no partial file behind (see :mod:`warpcat.io.atomic`).
     """
 
     exit_code = 1
