@@ -75,65 +75,64 @@ def _to_int(value: Any, path: str, src: str) -> int:
     return int(value)
 
 
-def _check(x: Union[int, float], check: Check, path: str, src: str, shown: Any) -> None:
-    if not check.test(x):
-        raise InputError(src, path, shown, check.text)
-
-
 @dataclass(frozen=True)
-class Number:
-    """A finite float (ints accepted) within ``check``."""
+class _Scalar:
+    """One number, converted by ``convert`` and within ``check``; the subclasses name the kind."""
 
     check: Check = ANY
+    noun = "a number"              # class attributes, not fields
+    convert = staticmethod(_to_float)
 
     def describe(self) -> str:
-        return f"a number ({self.check.text})"
+        return f"{self.noun} ({self.check.text})"
 
-    def parse(self, value: Any, path: str, src: str) -> float:
-        x = _to_float(value, path, src)
-        _check(x, self.check, path, src, value)
+    def parse(self, value: Any, path: str, src: str) -> Union[int, float]:
+        x = self.convert(value, path, src)
+        if not self.check.test(x):
+            raise InputError(src, path, value, self.check.text)
         return x
 
 
 @dataclass(frozen=True)
-class Integer:
-    """An int within ``check``."""
-
-    check: Check = ANY
-
-    def describe(self) -> str:
-        return f"an integer ({self.check.text})"
-
-    def parse(self, value: Any, path: str, src: str) -> int:
-        n = _to_int(value, path, src)
-        _check(n, self.check, path, src, value)
-        return n
+class Number(_Scalar):
+    """A finite float (ints accepted) within ``check``."""
 
 
 @dataclass(frozen=True)
-class Boolean:
+class Integer(_Scalar):
+    """An int (bool and float refused) within ``check``."""
+
+    noun = "an integer"
+    convert = staticmethod(_to_int)
+
+
+@dataclass(frozen=True)
+class _OfType:
+    """A value of one TOML type, taken as it is; the subclasses name the type."""
+
+    python_type = str       # class attributes, not fields
+    expected = "a string"
+
+    def describe(self) -> str:
+        return self.expected
+
+    def parse(self, value: Any, path: str, src: str) -> Any:
+        if not isinstance(value, self.python_type):
+            raise InputError(src, path, value, f"expected {self.expected}, got {type(value).__name__}")
+        return value
+
+
+@dataclass(frozen=True)
+class Boolean(_OfType):
     """``true`` or ``false``."""
 
-    def describe(self) -> str:
-        return "true or false"
-
-    def parse(self, value: Any, path: str, src: str) -> bool:
-        if not isinstance(value, bool):
-            raise InputError(src, path, value, f"expected true or false, got {type(value).__name__}")
-        return value
+    python_type = bool
+    expected = "true or false"
 
 
 @dataclass(frozen=True)
-class Text:
+class Text(_OfType):
     """A string."""
-
-    def describe(self) -> str:
-        return "a string"
-
-    def parse(self, value: Any, path: str, src: str) -> str:
-        if not isinstance(value, str):
-            raise InputError(src, path, value, f"expected a string, got {type(value).__name__}")
-        return value
 
 
 @dataclass(frozen=True)
@@ -165,37 +164,36 @@ def _check_length(items: list, path: str, src: str, value: Any, min_len: int, le
 
 
 @dataclass(frozen=True)
-class NumberList:
-    """A list of finite floats, each within ``check``; returned as a tuple."""
+class _ListOf:
+    """A list of ``item`` values, each within ``check``, with at least ``min_len`` (or exactly
+    ``length``) of them; returned as a tuple. The subclasses name the item kind."""
 
     check: Check = ANY
     min_len: int = 0
     length: Optional[int] = None
+    item = Number     # the kind of one element (a class attribute, not a field)
+    items = "numbers"  # what the elements are, for messages
 
     def describe(self) -> str:
-        return f"a list of numbers (each {self.check.text})"
+        return f"a list of {self.items} (each {self.check.text})"
 
-    def parse(self, value: Any, path: str, src: str) -> tuple[float, ...]:
-        items = _as_list(value, path, src, "numbers")
-        _check_length(items, path, src, value, self.min_len, self.length)
-        return tuple(Number(self.check).parse(item, f"{path}[{i}]", src) for i, item in enumerate(items))
+    def parse(self, value: Any, path: str, src: str) -> tuple:
+        values = _as_list(value, path, src, self.items)
+        _check_length(values, path, src, value, self.min_len, self.length)
+        return tuple(self.item(self.check).parse(v, f"{path}[{i}]", src) for i, v in enumerate(values))
 
 
 @dataclass(frozen=True)
-class IntegerList:
+class NumberList(_ListOf):
+    """A list of finite floats, each within ``check``; returned as a tuple."""
+
+
+@dataclass(frozen=True)
+class IntegerList(_ListOf):
     """A list of ints, each within ``check``; returned as a tuple."""
 
-    check: Check = ANY
-    min_len: int = 0
-    length: Optional[int] = None
-
-    def describe(self) -> str:
-        return f"a list of integers (each {self.check.text})"
-
-    def parse(self, value: Any, path: str, src: str) -> tuple[int, ...]:
-        items = _as_list(value, path, src, "integers")
-        _check_length(items, path, src, value, self.min_len, self.length)
-        return tuple(Integer(self.check).parse(item, f"{path}[{i}]", src) for i, item in enumerate(items))
+    item = Integer
+    items = "integers"
 
 
 @dataclass(frozen=True)
