@@ -5,10 +5,9 @@ Public API: :func:`load_case`, :func:`statics`, :func:`simulate`, :func:`evaluat
 """
 from __future__ import annotations
 
-from warpcat.version import __version__  # noqa: E402
-
-from warpcat.spec.load import load_case, shipped_cases  # noqa: E402
-from warpcat.spec.case import Case  # noqa: E402
+from warpcat.spec.case import Case
+from warpcat.spec.load import load_case, shipped_cases
+from warpcat.version import __version__
 
 
 def statics(case):

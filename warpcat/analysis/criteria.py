@@ -77,7 +77,8 @@ def parse_formula(text: str) -> Formula:
     try:
         return compile_formula(text, _GRAMMAR)
     except FormulaError as exc:
-        raise FormulaError(f"formula {text!r}: {exc}") from None
+        shown = text if not isinstance(text, str) or len(text) <= 60 else text[:57] + "..."
+        raise FormulaError(f"formula {shown!r}: {exc}") from None
 
 
 def evaluate_formula(formula: str | Formula, v_kmh):

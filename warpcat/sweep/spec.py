@@ -221,7 +221,8 @@ def shipped_sweeps() -> list[str]:
 
 
 def load_sweep(path_or_name: Union[str, os.PathLike]) -> SweepSpec:
-    """Load a sweep by path or by the name of a shipped sweep (``"quickstart"`` -> ``sweeps/quickstart.toml``)."""
+    """Load a sweep by path or by the name of a shipped sweep (``"quickstart"`` -> ``sweeps/quickstart.toml``);
+    a :class:`SweepSpec` is returned as it is."""
     if isinstance(path_or_name, SweepSpec):
         return path_or_name
     name = os.fspath(path_or_name)
