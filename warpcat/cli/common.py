@@ -2,6 +2,7 @@
 translation of a library function's argument errors into the names of the command-line flags."""
 from __future__ import annotations
 
+import re
 import sys
 import time
 from contextlib import contextmanager
@@ -41,13 +42,16 @@ def add_solver(p) -> None:
 def flags_for(**flags):
     """Re-raise an :class:`InputError` of a library function about its argument ``name`` (file
     ``<api>``) as one about the command-line flag ``flags[name]`` (file ``<command line>``), e.g.
-    ``with flags_for(out_dir="--out"): make_report(...)``; other errors pass unchanged."""
+    ``with flags_for(out_dir="--out"): make_report(...)``; other errors pass unchanged. Where the
+    text names another argument as ``name=value (--flag)`` (``resume=True (--resume)``), it says
+    ``--flag`` instead."""
     try:
         yield
     except InputError as e:
         if e.file != "<api>" or e.field not in flags:
             raise
-        raise InputError(COMMAND_LINE, flags[e.field], e.value, e.allowed) from None
+        allowed = re.sub(r"\b[a-z_]+=[^\s()]+ \((--[a-z-]+)\)", r"\1", e.allowed)
+        raise InputError(COMMAND_LINE, flags[e.field], e.value, allowed) from None
 
 
 def progress_printer(label: str):

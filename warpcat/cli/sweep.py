@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import sys
 
-from warpcat.cli.common import COMMAND_LINE
+from warpcat.cli.common import COMMAND_LINE, flags_for
 from warpcat.errors import InputError
+
+# the arguments of run_sweep that its errors name (file "<api>"), as the flags of this command
+_FLAGS = {"out_dir": "--out", "resume": "--resume", "overwrite": "--overwrite",
+          "resume/overwrite": "--resume/--overwrite", "device": "--device", "client": "--scheduler",
+          "workers": "--workers"}
 
 
 def cmd_sweep(args) -> int:
@@ -15,9 +20,10 @@ def cmd_sweep(args) -> int:
     if args.scheduler and args.workers not in (None, 1):
         raise InputError(COMMAND_LINE, "--workers", args.workers,
                          "not together with --scheduler (the cluster's workers run the batches)")
-    summary = run_sweep(args.spec, args.out, device=args.device, resume=args.resume, overwrite=args.overwrite,
-                        client=args.scheduler, timeseries=True if args.timeseries else None,
-                        progress=not args.quiet, workers=args.workers)
+    with flags_for(**_FLAGS):
+        summary = run_sweep(args.spec, args.out, device=args.device, resume=args.resume, overwrite=args.overwrite,
+                            client=args.scheduler, timeseries=True if args.timeseries else None,
+                            progress=not args.quiet, workers=args.workers)
     if summary.empty or not (summary["status"] == "ok").any():
         print("error: no variant of the sweep succeeded (see the summary's status and message columns)",
               file=sys.stderr)
