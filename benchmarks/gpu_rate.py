@@ -7,29 +7,37 @@ BASE (``git archive HEAD warpcat | tar -x -C BASE``):
 
     for i in 1 2; do PYTHONPATH=BASE python benchmarks/gpu_rate.py --tag base
                      PYTHONPATH=. python benchmarks/gpu_rate.py --tag new; done
+
+It works with both forms of the layout settings: a :class:`warpcat.engine.LayoutOptions` (this
+package) and the module globals ``BLOCK_DIM``/``BLOCK_FAST_MATH`` of ``warpcat.engine`` (packages
+before the options object).
 """
 import argparse
 import json
 
 import warpcat.engine as eng
 from warpcat.bench.run import measure_steps
-from warpcat.engine import _init_warp
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--tag", default="")
 ap.add_argument("--variants", type=int, default=528)
 ap.add_argument("--steps", type=int, default=300)
-ap.add_argument("--block-dims", default="512")
-ap.add_argument("--fast-math", default="0", help="0, 1 or 0,1")
+ap.add_argument("--block-dims", default="384", help="threads per block, e.g. 384 or 384,512")
+ap.add_argument("--fast-math", default="1", help="0, 1 or 0,1")
 ap.add_argument("--device", default="cuda:0")
 args = ap.parse_args()
-_init_warp()
+has_options = hasattr(eng, "LayoutOptions")
+(eng.init_warp if has_options else eng._init_warp)()
 for fm in args.fast_math.split(","):
-    eng.BLOCK_FAST_MATH = fm == "1"
     for bd in args.block_dims.split(","):
-        eng.BLOCK_DIM = int(bd)
+        kw = {}
+        if has_options:
+            kw["options"] = eng.LayoutOptions(block_dim=int(bd), block_fast_math=fm == "1")
+        else:
+            eng.BLOCK_FAST_MATH, eng.BLOCK_DIM = fm == "1", int(bd)
         for share in (True, False):
-            m = measure_steps("batch", {}, args.variants, args.steps, args.device, layout="block", share_lines=share)
-            print(json.dumps(dict(tag=args.tag, package=eng.__file__, fast_math=eng.BLOCK_FAST_MATH, block_dim=int(bd),
+            m = measure_steps("batch", {}, args.variants, args.steps, args.device, layout="block", share_lines=share,
+                              **kw)
+            print(json.dumps(dict(tag=args.tag, package=eng.__file__, fast_math=fm == "1", block_dim=int(bd),
                                   share_lines=share, variants=args.variants, runs_per_s=round(m.runs_per_s, 3))),
                   flush=True)

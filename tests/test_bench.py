@@ -9,23 +9,23 @@ import numpy as np
 from tests.conftest import small_benchmark
 from warpcat.bench.numpy_step import NumpyStepper
 from warpcat.cli import main
-from warpcat.engine import Batch, _init_warp
+from warpcat.engine import Batch, init_warp, make_stepper
 from warpcat.model.system import build_system
 
 
 def test_numpy_step_follows_the_kernel_trajectory():
     system = build_system(small_benchmark(**{"scenario.precision": "float64"}))
-    _init_warp()
+    init_warp()
     batch = Batch([system], "cpu")
     steps = 1500
-    batch.advance(0, steps)
+    make_stepper(batch).advance(0, steps)
     stepper = NumpyStepper(system)
     for _ in range(steps):
         stepper.step()
-    u = batch.state["u"].numpy()[0]
+    u = batch.state.u.numpy()[0]
     assert np.abs(u).max() > 1e-3          # the wire has moved (contact and gravity waves)
     assert np.abs(u - stepper.u).max() < 1e-12
-    assert np.allclose(batch.state["py"].numpy()[0], stepper.py, rtol=0, atol=1e-12)
+    assert np.allclose(batch.state.py.numpy()[0], stepper.py, rtol=0, atol=1e-12)
 
 
 def test_bench_quick_report(tmp_path, capsys):
@@ -47,19 +47,32 @@ def test_bench_quick_report(tmp_path, capsys):
     assert "cost growth (fitted exponent, expected)" in md.read_text()
 
 
-def test_gpu_block_parts_edits_match_the_kernels():
-    """benchmarks/gpu_block_parts.py switches parts of the block kernels off by editing their
-    source: every edit must find its place exactly once (the GPU run would stop otherwise)."""
+def test_gpu_block_parts_switch_kernel_parts_off():
+    """benchmarks/gpu_block_parts.py switches parts of the block kernels off through the kernel
+    factory's flags (BlockParts, wp.static): every part of both schemes is a valid setting, and a
+    kernel built with a part switched off does what its name says (here on the CPU: the frozen
+    kernel computes every force of the step but leaves the line at rest, the full one moves it)."""
     import importlib.util
     from pathlib import Path
+
+    from warpcat.engine import LayoutOptions
+    from warpcat.kernels.parts import BlockParts
 
     path = Path(__file__).resolve().parents[1] / "benchmarks" / "gpu_block_parts.py"
     spec = importlib.util.spec_from_file_location("gpu_block_parts", path)
     parts = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(parts)
-    for scheme, (module, maker, _, _) in parts.EDITS.items():
-        src = Path(module.__file__).read_text()
-        assert hasattr(module, maker)
-        for name, edits in parts.parts(scheme).items():
-            for old, _ in edits:
-                assert src.count(old) == 1, (scheme, name, old)
+    for scheme in ("element", "node"):
+        table = parts.parts(scheme)
+        assert table["full"].complete and not table["nodes_only"].pantograph
+        for p in table.values():
+            assert isinstance(p, BlockParts) and LayoutOptions(block_scheme=scheme, block_parts=p)
+    init_warp()
+    system = build_system(small_benchmark(**{"scenario.element_length_m": 1.0}))
+    moved = {}
+    for name in ("full", "frozen"):
+        batch = Batch([system], "cpu")
+        options = LayoutOptions(block_scheme="element", block_parts=parts.parts("element")[name])
+        make_stepper(batch, "block", options).advance(0, 400)
+        moved[name] = np.abs(batch.state.u.numpy()).max()
+    assert moved["full"] > 1e-4 and moved["frozen"] < 1e-9

@@ -1,5 +1,5 @@
-"""The block layout (warpcat.kernels.block, both schemes: element-once and node) with real
-multi-lane blocks on the CPU.
+"""The block layout (warpcat.engine.block; both schemes: element-once, warpcat.kernels.block_element,
+and node-slot, warpcat.kernels.block_node) with real multi-lane blocks on the CPU.
 
 Warp's experimental CPU block execution (``wp.config.enable_cpu_blocks``, Warp >= 1.18) runs the
 lanes of a block as cooperative fibers, so the kernel's barriers, its split of the nodes and
@@ -14,9 +14,13 @@ import pytest
 import warp as wp
 
 import warpcat
-import warpcat.engine as engine
 from tests.conftest import small_benchmark
-from warpcat.engine import Batch, _init_warp
+from warpcat.engine import Batch, LayoutOptions, default_layout, init_warp, make_stepper
+from warpcat.engine.block import BlockStepper, block_scheme
+from warpcat.engine.block_records import (block_shared_bytes, block_slots, element_records, element_scheme_fits)
+from warpcat.engine.options import BLOCK_FAST_MATH
+from warpcat.kernels.block_element import element_items
+from warpcat.model.arrays import replace
 from warpcat.model.system import build_system
 
 STATE = ("u", "vel", "py", "pv", "p_elem", "acc_f", "acc_loss", "slack_prev", "status", "fail_step", "fail_node")
@@ -25,27 +29,26 @@ LANES = 32  # fewer lanes than nodes, and nodes not a multiple of them: every la
 
 @pytest.fixture(params=["element", "node"])
 def cpu_blocks(monkeypatch, request):
-    """CPU blocks of LANES lanes for the block layout (each scheme), switched off again afterwards."""
-    _init_warp()  # wp.config.enable_cpu_blocks exists from Warp 1.18 (pyproject: warp-lang >= 1.19)
+    """CPU blocks of LANES lanes for the block layout (each scheme): the layout options, with Warp's
+    CPU blocks switched on (and off again afterwards)."""
+    init_warp()  # wp.config.enable_cpu_blocks exists from Warp 1.18 (pyproject: warp-lang >= 1.19)
     monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
-    monkeypatch.setattr(engine, "BLOCK_DIM", LANES)
-    monkeypatch.setattr(engine, "BLOCK_SCHEME", request.param)
-    monkeypatch.delenv("WARPCAT_BLOCK_DIM", raising=False)
-    return request.param
+    return LayoutOptions(block_dim=LANES, block_scheme=request.param)
 
 
-def _run(systems, layout, steps, chunk, inject=None):
-    b = Batch(systems, "cpu", layout=layout)
+def _run(systems, layout, steps, chunk, inject=None, options=None):
+    b = Batch(systems, "cpu")
+    stepper = make_stepper(b, layout, options)
     done = 0
     while done < steps:
         n = min(chunk, steps - done)
-        b.advance(done, n)
+        stepper.advance(done, n)
         done += n
         if inject is not None and done == chunk:
             inject(b)
     wp.synchronize()
-    out = {k: b.state[k].numpy().copy() for k in STATE}
-    out.update({k: v.numpy().copy() for k, v in b.records.items()})
+    out = {k: getattr(b.state, k).numpy().copy() for k in STATE}
+    out.update({k: v.numpy().copy() for k, v in vars(b.records).items()})
     return out
 
 
@@ -57,9 +60,10 @@ def test_lanes_cover_the_nodes_unevenly():
 def test_multi_lane_blocks_equal_the_variant_loop_bit_for_bit(cpu_blocks):
     case = small_benchmark()  # float32, as on a GPU
     cases = [case, case.with_overrides({"catenary.contact_wire.tension_N": 20000.0})]
-    assert Batch([build_system(case)], "cpu", layout="block").block_scheme == cpu_blocks  # no fallback
+    stepper = make_stepper(Batch([build_system(case)], "cpu"), "block", cpu_blocks)
+    assert stepper.scheme == cpu_blocks.block_scheme  # no fallback
     a = warpcat.simulate(cases, 300.0, layout="variant")
-    b = warpcat.simulate(cases, 300.0, layout="block")
+    b = warpcat.simulate(cases, 300.0, layout="block", options=cpu_blocks)
     assert not np.array_equal(a.contact_force_N[0], a.contact_force_N[1])
     for name in ("contact_force_N", "contact_loss_fraction", "head_z_m", "stage_z_m", "uplift_m",
                  "slack_droppers", "dropper_slack_time_s", "dropper_slack_events", "status"):
@@ -74,15 +78,15 @@ def test_multi_lane_blocks_stop_like_the_variant_loop(cpu_blocks):
     systems = [build_system(small_benchmark())] * 4
 
     def inject(batch):
-        u = batch.state["u"].numpy()
+        u = batch.state.u.numpy()
         u[0, 200] = (np.nan, 0.0, 0.0)  # a contact-wire node, lane 200 % 32 = 8
         u[1, 0] = (0.0, 0.0, 1e3)       # lane 0
         u[2, 500] = (0.0, 0.0, 1e3)     # two lanes at once: the lower node is the place
         u[2, 100] = (0.0, 0.0, -1e3)
-        batch.state["py"].numpy()[3, 0, 1] = np.nan
+        batch.state.py.numpy()[3, 0, 1] = np.nan
 
     a = _run(systems, "variant", 600, 300, inject)
-    b = _run(systems, "block", 600, 300, inject)
+    b = _run(systems, "block", 600, 300, inject, options=cpu_blocks)
     assert np.all(a["status"] == 1)
     assert list(a["fail_node"]) == [199, 0, 99, -1]
     for k in a:
@@ -98,16 +102,14 @@ class _FakeGPU:
 
 def test_gpu_default_layout_is_block_for_float32_lines_that_fit(monkeypatch):
     """On a GPU the default is the block layout for a float32 line whose state fits a block's
-    shared memory; the node layout for float64 (block speed measured in float32 only) and for a
+    shared memory; the gather layout for float64 (block speed measured in float32 only) and for a
     line too large for one block (the 3-span test line at 0.0625 m: 5282 nodes, 233 kB in the
-    element-once scheme, 254 kB in the node scheme)."""
-    from warpcat.engine import BLOCK_SCHEME, _block_items, default_layout
-    from warpcat.kernels.block import block_shared_bytes
-
-    _init_warp()
+    element-once scheme, 254 kB in the node-slot scheme)."""
+    init_warp()
     monkeypatch.setattr(wp, "get_device", lambda device=None: _FakeGPU())
     fits = build_system(small_benchmark())
-    need = lambda s: block_shared_bytes(s.statics.mesh.n_nodes, 1, "float32", _block_items(s.topo), BLOCK_SCHEME)
+    items = lambda s: (s.topology.n_bars, s.topology.n_bends)
+    need = lambda s: block_shared_bytes(s.statics.mesh.n_nodes, 1, "float32", items(s), "element")
     assert need(fits) <= _FakeGPU.max_shared_memory_per_block
     assert default_layout([fits], "cuda:0") == "block"
     assert default_layout([build_system(small_benchmark(**{"scenario.precision": "float64"}))], "cuda:0") == "gather"
@@ -117,27 +119,22 @@ def test_gpu_default_layout_is_block_for_float32_lines_that_fit(monkeypatch):
 
 
 def _element_records(case):
-    from warpcat.kernels.block import block_slots
-    from warpcat.kernels.block_element import element_records
-
     s = build_system(case)
     n = s.statics.mesh.n_nodes
-    b = Batch([s], "cpu", layout="variant")
+    b = Batch([s], "cpu")
     names = ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca", "bend_abc", "bend_EIw", "f_static", "mass",
              "inv_mass")
-    model = {k: b.model[k].numpy() for k in names}
-    arrays, slot = block_slots(s.topo, n)
-    return s, n, model, arrays, slot, element_records(s.topo, arrays, slot, model)
+    model = {k: getattr(b.line, k).numpy() for k in names}
+    arrays, slot = block_slots(s.topology, n)
+    return s, n, model, arrays, slot, element_records(s.topology, arrays, slot, model)
 
 
 def test_element_records_unpack_to_the_line():
     """The element-once scheme's records give back the model's numbers and the topology: the bars
     with the droppers first and their nodes in 15-bit fields, each triplet at its first node, the
     node slots, springs, supports and free directions."""
-    from warpcat.kernels.block_element import element_items
-
     s, n, model, arrays, slot, r = _element_records(small_benchmark())
-    t = s.topo
+    t = vars(s.topology)
     nb, nd = len(t["bar_i"]), len(t["dropper_bar"])
     bars = r["bar_r"][0]
     ends = bars[:, 7].view(np.int32).astype(np.int64)
@@ -172,21 +169,25 @@ def test_element_records_unpack_to_the_line():
 
 
 def test_lines_the_element_scheme_cannot_hold_run_in_the_node_scheme():
-    """The node scheme takes a line with 4 bars at a node, a bending triplet that is not three
-    consecutive nodes, or a tension-only bar that is not a dropper; element_records refuses them."""
-    from warpcat.engine import block_scheme
-    from warpcat.kernels.block_element import element_records
-
+    """The node-slot scheme takes a line with 4 bars at a node, a bending triplet that is not three
+    consecutive nodes, or a tension-only bar that is not a dropper (the scheme "auto" picks is the
+    element-once one exactly where element_scheme_fits); element_records refuses them. A stitched
+    line whose stitch wire has bending stiffness is such a line."""
     s, n, model, arrays, slot, _ = _element_records(small_benchmark())
-    t = s.topo
-    assert block_scheme(t, n, slot) == "element"
-    bent = {**t, "bend_k": t["bend_k"].copy()}
-    bent["bend_k"][5] += 1
-    tonly = {**t, "bar_tonly": np.ones_like(t["bar_tonly"])}
+    t = s.topology
+    assert element_scheme_fits(n, t, slot) and block_scheme([s], LayoutOptions())[0] == "element"
+    bent_k = t.bend_k.copy()
+    bent_k[5] += 1
+    bent = replace(t, bend_k=bent_k)
+    tonly = replace(t, bar_tonly=np.ones_like(t.bar_tonly))
     for topo, sl in ((t, {**slot, "max_bars": 4}), (bent, slot), (tonly, slot)):
-        assert block_scheme(topo, n, sl) == "node"
+        assert not element_scheme_fits(n, topo, sl)
         with pytest.raises(ValueError):
             element_records(topo, arrays, sl, model)
+    stiff = build_system(warpcat.load_case("wuguang").with_overrides({
+        "catenary.spans": 4, "evaluation.analysis_spans": [2, 3], "scenario.element_length_m": 0.5,
+        "catenary.stitch_wire.EI_N_m2": 10.0}))
+    assert block_scheme([stiff], LayoutOptions())[0] == "node"
 
 
 def test_multi_lane_blocks_with_two_pantographs_equal_the_variant_loop(cpu_blocks):
@@ -195,7 +196,7 @@ def test_multi_lane_blocks_with_two_pantographs_equal_the_variant_loop(cpu_block
     records bit for bit."""
     case = small_benchmark(**{"scenario.pantographs": 2, "scenario.pantograph_spacing_m": 20.0})
     a = warpcat.simulate([case], 300.0, layout="variant")
-    b = warpcat.simulate([case], 300.0, layout="block")
+    b = warpcat.simulate([case], 300.0, layout="block", options=cpu_blocks)
     assert np.nanmax(a.contact_force_N[0, 1]) > 0  # the second pantograph is on the line
     for name in ("contact_force_N", "contact_loss_fraction", "head_z_m", "stage_z_m", "uplift_m",
                  "slack_droppers", "dropper_slack_time_s", "dropper_slack_events", "status"):
@@ -204,22 +205,20 @@ def test_multi_lane_blocks_with_two_pantographs_equal_the_variant_loop(cpu_block
 
 def test_block_environment_settings_are_checked(monkeypatch):
     """$WARPCAT_BLOCK_DIM and $WARPCAT_BLOCK_FAST_MATH: a bad value is an InputError naming the
-    variable, the value and what is allowed; fast math is never used on the CPU."""
-    from warpcat.engine import block_dim, block_fast_math
+    variable, the value and what is allowed (on every device: a bad value is never ignored); fast
+    math is never used on the CPU."""
     from warpcat.errors import InputError
 
-    _init_warp()
-    monkeypatch.setenv("WARPCAT_BLOCK_DIM", "100")
+    init_warp()
+    env = {"WARPCAT_BLOCK_DIM": "100"}
     with pytest.raises(InputError, match="WARPCAT_BLOCK_DIM.*100.*multiple of 32"):
-        block_dim()
-    monkeypatch.setenv("WARPCAT_BLOCK_DIM", "256")
-    assert block_dim() == 256
-    monkeypatch.setenv("WARPCAT_BLOCK_FAST_MATH", "yes")
-    assert block_fast_math("cpu") is False  # the CPU never reads it
-    monkeypatch.setattr(wp, "get_device", lambda device: _FakeGPU())
+        LayoutOptions.from_environment(env)
+    assert LayoutOptions.from_environment({"WARPCAT_BLOCK_DIM": "256"}).block_dim == 256
     with pytest.raises(InputError, match="WARPCAT_BLOCK_FAST_MATH.*yes.*1 \\(on\\) or 0 \\(off\\)"):
-        block_fast_math("cuda:0")
-    monkeypatch.setenv("WARPCAT_BLOCK_FAST_MATH", "0")
-    assert block_fast_math("cuda:0") is False
-    monkeypatch.delenv("WARPCAT_BLOCK_FAST_MATH")
-    assert block_fast_math("cuda:0") is engine.BLOCK_FAST_MATH
+        LayoutOptions.from_environment({"WARPCAT_BLOCK_FAST_MATH": "yes"})
+    assert LayoutOptions.from_environment({"WARPCAT_BLOCK_FAST_MATH": "0"}).block_fast_math is False
+    assert LayoutOptions.from_environment({}).block_fast_math is BLOCK_FAST_MATH
+    monkeypatch.setenv("WARPCAT_BLOCK_FAST_MATH", "0")  # from_environment() reads os.environ
+    assert LayoutOptions.from_environment().block_fast_math is False
+    on_cpu = BlockStepper(Batch([build_system(small_benchmark())], "cpu"), LayoutOptions(block_fast_math=True))
+    assert on_cpu.fast_math is False  # the CPU block kernels stay bit-identical to the other layouts

@@ -1,12 +1,15 @@
-"""The chain layout (warpcat.kernels.chain) is the variant-loop kernel's computation, faster on a CPU."""
+"""The chain layout (warpcat.kernels.chain, warpcat.engine.chain) is the variant loop's computation,
+faster on a CPU."""
 import numpy as np
 import pytest
 import warp as wp
 
 import warpcat
 from tests.conftest import small_benchmark
-from warpcat.engine import Batch, _init_warp
-from warpcat.kernels.chain import ChainLayoutError, ChainStepper, chain_topology
+from warpcat.engine import Batch, LayoutOptions, init_warp
+from warpcat.engine.chain import ChainLayoutError, ChainStepper, chain_topology
+from warpcat.engine.variant import VariantStepper
+from warpcat.model.arrays import replace
 from warpcat.model.system import build_system
 
 STATE = ("u", "vel", "py", "pv", "p_elem", "acc_f", "acc_loss", "slack_prev", "status", "fail_step", "fail_node")
@@ -14,7 +17,7 @@ STATE = ("u", "vel", "py", "pv", "p_elem", "acc_f", "acc_loss", "slack_prev", "s
 
 @pytest.fixture(scope="module", autouse=True)
 def warp_ready():
-    _init_warp()
+    init_warp()
 
 
 def _systems(precision, base=None, n=2):
@@ -24,11 +27,19 @@ def _systems(precision, base=None, n=2):
     return [build_system(case.with_overrides({"catenary.contact_wire.tension_N": T * (1 + 0.1 * i)})) for i in range(n)]
 
 
-def _run(systems, steps, chain: bool, chunk=4000, inject=None, **chain_args):
-    """Advance a batch by ``steps`` steps in chunks with the variant-loop kernel or the chain layout;
-    ``inject(batch)`` is called after the first chunk."""
-    b = Batch(systems, "cpu", layout="variant")
-    advance = ChainStepper(b, **chain_args).advance if chain else b.advance
+def _records(b) -> dict:
+    out = {k: getattr(b.state, k).numpy().copy() for k in STATE}
+    out.update({k: v.numpy().copy() for k, v in vars(b.records).items()})
+    return out
+
+
+def _run(systems, steps, chain: bool, chunk=4000, inject=None, **chain_options):
+    """Advance a batch by ``steps`` steps in chunks with the variant loop or the chain layout
+    (``chain_options``: LayoutOptions' chain_width, chain_lag); ``inject(batch)`` is called after
+    the first chunk."""
+    b = Batch(systems, "cpu")
+    stepper = ChainStepper if chain else VariantStepper
+    advance = stepper(b, LayoutOptions(**chain_options)).advance
     done = 0
     while done < steps:
         n = min(chunk, steps - done)
@@ -37,9 +48,7 @@ def _run(systems, steps, chain: bool, chunk=4000, inject=None, **chain_args):
         if inject is not None and done == min(chunk, steps):
             inject(b)
     wp.synchronize()
-    out = {k: b.state[k].numpy().copy() for k in STATE}
-    out.update({k: v.numpy().copy() for k, v in b.records.items()})
-    return out
+    return _records(b)
 
 
 def _assert_same(a, b):
@@ -78,8 +87,8 @@ def test_stitched_hinged_two_pantographs_bit_for_bit():
     base = warpcat.load_case("wuguang").with_overrides(
         {"catenary.spans": 3, "evaluation.analysis_spans": [2, 2], "scenario.element_length_m": 0.5})
     systems = _systems("float64", base)
-    b = Batch(systems, "cpu", layout="variant")
-    layout = ChainStepper(b).layout
+    b = Batch(systems, "cpu")
+    layout = ChainStepper(b, LayoutOptions()).layout
     assert len(layout["ghost_pos"]) > 0 and b.n_panto == 2
     steps = systems[0].n_steps
     a, c = _run(systems, steps, False, chunk=20000), _run(systems, steps, True, chunk=20000)
@@ -94,12 +103,12 @@ def test_runaway_and_pantograph_failure_match():
     systems = [build_system(small_benchmark(**{"scenario.precision": "float64"}))] * 4
 
     def inject(batch):
-        u = batch.state["u"].numpy()
+        u = batch.state.u.numpy()
         u[0, 200] = (np.nan, 0.0, 0.0)      # a plain contact-wire node
         u[1, 0] = (0.0, 0.0, 1e3)           # the contact wire's first node (special)
         u[2, 500] = (0.0, 0.0, 1e3)         # two at once: the lower node is the place
         u[2, 100] = (0.0, 0.0, -1e3)
-        batch.state["py"].numpy()[3, 0, 1] = np.nan
+        batch.state.py.numpy()[3, 0, 1] = np.nan
 
     a = _run(systems, 600, False, chunk=300, inject=inject)
     b = _run(systems, 600, True, chunk=300, inject=inject)
@@ -110,31 +119,29 @@ def test_runaway_and_pantograph_failure_match():
 
 
 def test_hand_over_and_variant_ranges():
-    """The chain layout reads and writes Batch.state at every launch: launches may alternate with the
-    variant-loop kernel, and launch disjoint variant ranges (v0, count) as the CPU threads do."""
+    """The chain layout reads and writes the batch's state at every launch: launches may alternate
+    with the variant loop, and launch disjoint variant ranges (v0, count) as the CPU threads do."""
     systems = _systems("float64", n=3)
     ref = _run(systems, 3000, False, chunk=1000)
-    b = Batch(systems, "cpu", layout="variant")
-    stepper = ChainStepper(b)
+    b = Batch(systems, "cpu")
+    stepper = ChainStepper(b, LayoutOptions())
     stepper.advance(0, 1000)
-    b.advance(1000, 1000)
+    VariantStepper(b, LayoutOptions()).advance(1000, 1000)
     stepper.advance(2000, 1000, v0=0, count=1)
     stepper.advance(2000, 1000, v0=1, count=2)
     wp.synchronize()
-    out = {k: b.state[k].numpy() for k in STATE}
-    out.update({k: v.numpy() for k, v in b.records.items()})
-    _assert_same(ref, out)
+    _assert_same(ref, _records(b))
 
 
 def test_topology_refused_without_chain_structure():
     system = _systems("float64", n=1)[0]
-    topo, chains, n = dict(system.topo), system.statics.mesh.chains, system.statics.mesh.n_nodes
+    topo, chains, n = system.topology, system.statics.mesh.chains, system.statics.mesh.n_nodes
     chain_topology(topo, chains, n, 8)
-    flipped = dict(topo, bar_i=topo["bar_j"].copy(), bar_j=topo["bar_i"].copy())  # bars j -> i
+    flipped = replace(topo, bar_i=topo.bar_j.copy(), bar_j=topo.bar_i.copy())  # bars j -> i
     with pytest.raises(ChainLayoutError, match="no bar"):
         chain_topology(flipped, chains, n, 8)
-    shuffled = dict(topo, bend_k=np.roll(topo["bend_k"], 1))  # triplets off the chains
+    shuffled = replace(topo, bend_k=np.roll(topo.bend_k, 1))  # triplets off the chains
     with pytest.raises(ChainLayoutError, match="triplet"):
         chain_topology(shuffled, chains, n, 8)
     with pytest.raises(ChainLayoutError, match="spring"):
-        chain_topology(dict(topo, spring_node=np.repeat(topo["spring_node"][:1], 2)), chains, n, 8)
+        chain_topology(replace(topo, spring_node=np.repeat(topo.spring_node[:1], 2)), chains, n, 8)

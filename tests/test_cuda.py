@@ -40,9 +40,9 @@ def test_block_layout_agrees_with_cpu_on_cuda(small_case):
 @pytest.mark.parametrize("precision", ["float32", "float64"])
 def test_kernel_compiles_for_cuda(tmp_path, precision):
     """The engine kernel compiles to CUDA (sm_90) through NVRTC, also on a machine without a GPU."""
-    from warpcat.kernels.physics import make_kernels
+    from warpcat.kernels.variant import make_variant_kernel
 
-    kernel, _, _ = make_kernels(precision)
+    kernel = make_variant_kernel(precision)
     try:
         wp.compile_aot_module(kernel.module, arch=90, module_dir=str(tmp_path))
     except Exception as e:  # no CUDA toolchain in this Warp build

@@ -129,17 +129,18 @@ def test_unstable_variant_is_stopped_with_time_and_place_others_untouched(layout
     """A variant stepped at three times its time step blows up; it is stopped at the first step
     where a displacement exceeds 10 m (or is not finite), with the node, and its neighbours in
     the batch give the records of a clean run."""
-    from warpcat.engine import Batch, _init_warp
+    from warpcat.engine import Batch, init_warp, make_stepper, run_to_end
     from warpcat.model.system import build_system
     from warpcat.result import Result
 
-    _init_warp()
+    init_warp()
     system = build_system(small_benchmark())
-    batch = Batch([system] * 3, "cpu", layout=layout)
-    dt = batch.model["dt"].numpy()
+    batch = Batch([system] * 3, "cpu")
+    stepper = make_stepper(batch, layout)
+    dt = batch.variant.dt.numpy()
     dt[1] *= 3.0
-    batch.model["dt"].assign(dt)
-    batch.run()
+    batch.variant.dt.assign(dt)
+    run_to_end(stepper)
     res = Result.from_batch(batch, {})
     clean = warpcat.simulate(system.case, layout=layout)
     assert list(res.status) == [0, 1, 0]

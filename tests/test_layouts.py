@@ -27,16 +27,17 @@ def test_layouts_equal_variant_layout_bit_for_bit(layout):
 def test_variants_of_one_line_share_its_arrays_and_give_their_own_runs(layout):
     """A speed sweep's variants have the same line: the batch stores its arrays once (read from
     cache by every variant) and every variant still gives exactly its own separate run."""
-    from warpcat.engine import Batch, _init_warp
+    from warpcat.engine import Batch, init_warp, make_stepper
     from warpcat.model.system import build_system
 
-    _init_warp()
+    init_warp()
     case = small_benchmark(**{"scenario.precision": "float64"})
     fast = case.with_overrides({"scenario.speed_kmh": 320.0})
     systems = [build_system(case), build_system(fast)]
-    assert Batch(systems, "cpu", layout=layout).n_lines == 1
+    assert make_stepper(Batch(systems, "cpu"), layout).batch.n_lines == 1
     tense = build_system(case.with_overrides({"catenary.contact_wire.tension_N": 20000.0}))
-    assert Batch([systems[0], tense, systems[1]], "cpu", layout=layout).model["line_of"].numpy().tolist() == [0, 1, 0]
+    batch = make_stepper(Batch([systems[0], tense, systems[1]], "cpu"), layout).batch
+    assert batch.schedule.line_of.numpy().tolist() == [0, 1, 0]
     both = warpcat.simulate([case, fast], layout=layout)
     for v, c in enumerate((case, fast)):
         alone = warpcat.simulate(c, layout=layout)

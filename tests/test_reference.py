@@ -58,8 +58,8 @@ def _free_string(n_mode=None, EI=0.0, L=20.0, periods=5, duration_s=None):
     # any speed: the empty line below keeps the head off the wire
     sys_ = V.string_system(L=L, T=T, rho=rho, EI=EI, speed_kmh=100.0, record_x=(0.5 / (n_mode or 1),),
                            duration_s=duration_s if duration_s is not None else periods / f)
-    sys_.arrays["p_uplift"] = 0.0
-    sys_.arrays["line_x1"] = -1.0      # an empty line: the head is never on the wire
+    sys_.variant.p_uplift = 0.0
+    sys_.variant.line_x1 = -1.0      # an empty line: the head is never on the wire
     return sys_, f
 
 

@@ -87,9 +87,9 @@ def test_line_arrays_are_shared_read_only_by_the_variants_of_a_line():
     case = small_benchmark()
     a = build_system(case)
     b = build_system(case.with_overrides({"scenario.speed_kmh": 250.0}))
-    assert a.arrays["bar_T0"] is b.arrays["bar_T0"] and a.topo is b.topo
-    assert not a.arrays["f_static"].flags.writeable
+    assert a.line.bar_T0 is b.line.bar_T0 and a.topology is b.topology
+    assert not a.line.f_static.flags.writeable
     fresh = build_system(case, statics=solve_statics(case))  # another Statics object: rebuilt
-    assert fresh.arrays["bar_T0"] is not a.arrays["bar_T0"]
+    assert fresh.line.bar_T0 is not a.line.bar_T0
     for k in ("bar_dX", "bar_T0", "bend_abc", "f_static", "inv_mass"):
-        assert np.array_equal(fresh.arrays[k], a.arrays[k]), k
+        assert np.array_equal(getattr(fresh.line, k), getattr(a.line, k)), k

@@ -18,12 +18,12 @@ def statics(case):
 
 
 def simulate(cases_or_case, speed_kmh=None, device="cpu", progress=None, solver="explicit", threads=None,
-             layout=None):
+             layout=None, options=None):
     """Simulate a case or a batch of cases; see :func:`warpcat.engine.simulate`."""
     from warpcat.engine import simulate as _simulate
 
     return _simulate(cases_or_case, speed_kmh=speed_kmh, device=device, progress=progress, solver=solver,
-                     threads=threads, layout=layout)
+                     threads=threads, layout=layout, options=options)
 
 
 def evaluate(result, window=None, lowpass_hz=None, filter_order=None, criteria=None):

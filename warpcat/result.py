@@ -22,8 +22,8 @@ def failure_place(mesh, node: int, time_s: float, system=None) -> str:
         p = -1 - node
         text = f"pantograph {p} (non-finite head state)"
         if system is not None and np.isfinite(time_s):
-            a = system.arrays
-            text += f" at x = {a['line_x0'] + a['speed'] * time_s - p * a['spacing']:.2f} m"
+            a = system.variant
+            text += f" at x = {a.line_x0 + a.speed * time_s - p * a.spacing:.2f} m"
         return text
     if node == NO_NODE or mesh is None or node >= len(mesh.node_x_m):
         return "unknown place"
@@ -84,14 +84,14 @@ class Result:
 
     @classmethod
     def from_batch(cls, batch, timings: dict) -> "Result":
-        rec = {k: v.numpy().astype(np.float64) for k, v in batch.records.items()}
-        st = batch.state
+        rec = {k: v.numpy().astype(np.float64) for k, v in vars(batch.records).items()}
+        st = {k: v.numpy() for k, v in vars(batch.state).items() if k in ("status", "fail_step", "fail_node")}
         V, P = len(batch.systems), batch.n_panto
         n = batch.n_samples
         # a batch runs as long as its slowest variant; the others stop at their own end, and
         # their samples after it hold no data: NaN (the slack count: 0; the head position too, as
         # in the variant's run alone, which has no such samples)
-        own = getattr(batch, "own_samples", np.full(V, n))
+        own = batch.own_samples
         for v in np.nonzero(own < n)[0]:
             for k in ("rec_force", "rec_loss", "rec_head_z", "rec_stage", "rec_uplift"):
                 rec[k][v, ..., own[v]:] = np.nan
@@ -100,14 +100,14 @@ class Result:
         tm = t - batch.sample_dt / 2
         head_x = np.full((V, P, n), np.nan)
         for v, s in enumerate(batch.systems):
-            a = s.arrays
+            a = s.variant
             for p in range(P):
-                x = a["line_x0"] + a["speed"] * tm - p * a["spacing"]
-                on = (x >= a["line_x0"]) & (x <= a["line_x1"]) & (np.arange(n) < own[v])
+                x = a.line_x0 + a.speed * tm - p * a.spacing
+                on = (x >= a.line_x0) & (x <= a.line_x1) & (np.arange(n) < own[v])
                 head_x[v, p, on] = x[on]
-        status = st["status"].numpy().copy()
-        fail = np.where(status != 0, (st["fail_step"].numpy() + 1) * batch.dt, np.nan)
-        fail_node = np.where(status != 0, st["fail_node"].numpy(), NO_NODE)
+        status = st["status"].copy()
+        fail = np.where(status != 0, (st["fail_step"] + 1) * batch.dt, np.nan)
+        fail_node = np.where(status != 0, st["fail_node"], NO_NODE)
         where = [failure_place(s.statics.mesh, int(k), float(tf), s) if st_ != 0 else ""
                  for s, k, tf, st_ in zip(batch.systems, fail_node, fail, status)]
         return cls(

@@ -20,8 +20,11 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from warpcat.engine import Batch, init_warp, make_stepper, run_to_end
+from warpcat.model.arrays import LineArrays, Topology, VariantParams
 from warpcat.model.statics import BAR_WIRE, Bars, _newton
 from warpcat.model.system import KMH, System
+from warpcat.result import Result
 
 FORCE_N = 100.0
 
@@ -92,22 +95,25 @@ def string_system(L=100.0, T=20000.0, rho=1.35, EA=1.44e7, EI=0.0, h=0.25, speed
     bend = EI > 0
     rec = np.array([int(round(f * n_el)) for f in record_x], dtype=np.int32)
     kc = case.scenario.contact_stiffness_N_per_m
-    topo = dict(
+    topo = Topology(
         bar_i=i.astype(np.int32), bar_j=j.astype(np.int32), bar_tonly=np.zeros(n - 1, np.int32),
-        bar_kind=np.full(n - 1, BAR_WIRE),
+        bar_dropper=np.full(n - 1, -1, np.int32),
         bend_i=(i[:-1] if bend else i[:0]).astype(np.int32), bend_j=(i[1:] if bend else i[:0]).astype(np.int32),
         bend_k=(j[1:] if bend else i[:0]).astype(np.int32), spring_node=np.zeros(0, np.int32),
-        cw_node=np.arange(n, dtype=np.int32), support_node=rec, dropper_bar=np.zeros(0, np.int32),
-        bar_dropper=np.full(n - 1, -1, np.int32),
+        cw_node=np.arange(n, dtype=np.int32), support_node=rec, bar_kind=np.full(n - 1, BAR_WIRE),
+        dropper_bar=np.zeros(0, np.int32),
     )
-    arrays = dict(
+    line = LineArrays(
         bar_dX=dX, bar_L=Lr, bar_T0=EA / L0 * (Lr - L0), bar_k=EA / L0, bar_ct=np.zeros(n - 1),
         bar_ca=np.zeros(n - 1),
         bend_abc=np.stack([a, -(a + c), c], 1) if bend else np.zeros((0, 3)),
         bend_EIw=EI * (h1 + h2) / 2 if bend else np.zeros(0),
         spring_k=np.zeros(0), spring_c=np.zeros(0),
         inv_mass=np.where(fixed, 0.0, 1.0 / mass[:, None]), mass=mass, f_static=np.zeros((n, 3)),
-        cw_x=x, cw_z=np.zeros(n), alpha=0.0, beta=0.0, speed=speed_kmh * KMH, spacing=0.0, kc=kc,
+        cw_x=x, cw_z=np.zeros(n),
+    )
+    variant = VariantParams(
+        alpha=0.0, beta=0.0, dt=0.0, speed=speed_kmh * KMH, spacing=0.0, kc=kc,
         head_z0=FORCE_N / kc, line_x0=0.0, line_x1=L, p_mass=np.array([0.01]), p_k=np.zeros(1),
         p_c=np.zeros(1), p_mu=np.zeros(1), p_vreg=1e-3, p_uplift=FORCE_N,
     )
@@ -118,8 +124,9 @@ def string_system(L=100.0, T=20000.0, rho=1.35, EA=1.44e7, EI=0.0, h=0.25, speed
     dur = duration_s if duration_s is not None else L / (speed_kmh * KMH)
     n_samples = int(dur * fs)
     statics = SimpleNamespace(mesh=SimpleNamespace(n_nodes=n, support_x_m=x[rec]), X_m=X, mass_kg=mass)
-    return System(case=case, statics=statics, topo=topo, arrays=arrays, dt_stable_s=dt, dt_s=1 / fs / sps,
-                  steps_per_sample=sps, n_steps=n_samples * sps, topology_key=("string", n))
+    variant.dt = 1 / fs / sps
+    return System(case=case, statics=statics, topology=topo, line=line, variant=variant, dt_stable_s=dt,
+                  dt_s=1 / fs / sps, steps_per_sample=sps, n_steps=n_samples * sps, topology_key=("string", n))
 
 
 def moving_force_deflection(x, t, v, L, T, rho, F=FORCE_N, modes=4000):
@@ -137,16 +144,13 @@ def moving_force_deflection(x, t, v, L, T, rho, F=FORCE_N, modes=4000):
 
 
 def _run(system: System, device="cpu", initial_u=None):
-    from warpcat.engine import Batch, _init_warp
-    from warpcat.result import Result
-
-    _init_warp()
+    init_warp()
     batch = Batch([system], device)
     if initial_u is not None:
         u = np.zeros((1, len(initial_u), 3))
         u[0, :, 2] = initial_u
-        batch.state["u"].assign(u.astype(batch.np_float))
-    batch.run()
+        batch.state.u.assign(u.astype(batch.np_float))
+    run_to_end(make_stepper(batch))
     return Result.from_batch(batch, {}), batch
 
 
@@ -183,8 +187,8 @@ def check_frequencies(L=20.0, T=20000.0, rho=1.35, EI=0.0, h=0.25, modes=(1, 2, 
         periods = 8
         sys_ = string_system(L=L, T=T, rho=rho, EI=EI, h=h, speed_kmh=1e-6, record_x=(0.5 / n,),
                              duration_s=periods / f_exact)
-        sys_.arrays["p_uplift"] = 0.0
-        sys_.arrays["line_x1"] = -1.0  # an empty line: the head is never on the wire
+        sys_.variant.p_uplift = 0.0
+        sys_.variant.line_x1 = -1.0  # an empty line: the head is never on the wire
         x = np.linspace(0, L, sys_.statics.mesh.n_nodes)
         res, _ = _run(sys_, initial_u=0.01 * np.sin(n * math.pi * x / L))
         f_sim = _frequency(res.uplift_m[0, 0], res.sample_rate_hz)
@@ -196,27 +200,26 @@ def check_frequencies(L=20.0, T=20000.0, rho=1.35, EI=0.0, h=0.25, modes=(1, 2, 
 def check_energy(L=100.0, T=20000.0, rho=1.35, h=0.25, tol=1e-3) -> list[Check]:
     """Total energy of the undamped string in free vibration: initial against final."""
     sys_ = string_system(L=L, T=T, rho=rho, h=h, speed_kmh=1e-6, duration_s=1.0)
-    sys_.arrays["p_uplift"] = 0.0
-    sys_.arrays["line_x1"] = -1.0  # an empty line: the head is never on the wire
+    sys_.variant.p_uplift = 0.0
+    sys_.variant.line_x1 = -1.0  # an empty line: the head is never on the wire
     n = sys_.statics.mesh.n_nodes
     x = np.linspace(0, L, n)
     u0 = 0.05 * np.sin(math.pi * x / L) + 0.02 * np.sin(3 * math.pi * x / L)
     res, batch = _run(sys_, initial_u=u0)
-    a, tp = sys_.arrays, sys_.topo
+    a, tp = sys_.line, sys_.topology
 
     def energy(u, vel):
-        du = u[tp["bar_j"]] - u[tp["bar_i"]]
-        dX = a["bar_dX"]
-        l = np.linalg.norm(dX + du, axis=1)
-        dl = l - a["bar_L"]
-        strain = np.sum(a["bar_T0"] * dl + 0.5 * a["bar_k"] * dl ** 2)
-        return strain + 0.5 * np.sum(a["mass"][:, None] * vel ** 2)
+        du = u[tp.bar_j] - u[tp.bar_i]
+        l = np.linalg.norm(a.bar_dX + du, axis=1)
+        dl = l - a.bar_L
+        strain = np.sum(a.bar_T0 * dl + 0.5 * a.bar_k * dl ** 2)
+        return strain + 0.5 * np.sum(a.mass[:, None] * vel ** 2)
 
     E0 = energy(np.stack([0 * x, 0 * x, u0], 1), np.zeros((n, 3)))
-    u1 = batch.state["u"].numpy()[0].astype(float)
+    u1 = batch.state.u.numpy()[0].astype(float)
     # the stored velocity is the leapfrog's half-step velocity: its energy differs from the exact
     # one by O((omega dt)^2), far below the tolerance here
-    v1 = batch.state["vel"].numpy()[0].astype(float)
+    v1 = batch.state.vel.numpy()[0].astype(float)
     E1 = energy(u1, v1)
     return [Check("string, free vibration, undamped", "total energy [J]", E0, E1, tol)]
 

@@ -34,6 +34,12 @@ from typing import Optional
 
 import numpy as np
 
+from warpcat.engine import (Batch, LayoutOptions, advance_steps, check_device, init_warp, make_stepper,
+                            run_to_end)
+from warpcat.engine.options import usable_cores
+from warpcat.model.system import build_system
+from warpcat.result import Result
+
 FULL = dict(case="benchmark-55m", speed_kmh=320.0)
 QUICK_OVERRIDES = {"catenary.spans": 3, "evaluation.analysis_spans": [2, 2], "scenario.element_length_m": 0.5}
 
@@ -75,10 +81,11 @@ def _device_mib(device: str) -> Optional[float]:
     return (d.total_memory - d.free_memory) / 2 ** 20
 
 
-def _case(overrides: dict):
+def _case(overrides: dict, name: Optional[str] = None):
+    """The case ``name`` (default: the full-run workload's) at the full run's speed, with ``overrides``."""
     import warpcat
 
-    return warpcat.load_case(FULL["case"]).with_overrides({"scenario.speed_kmh": FULL["speed_kmh"], **overrides})
+    return warpcat.load_case(name or FULL["case"]).with_overrides({"scenario.speed_kmh": FULL["speed_kmh"], **overrides})
 
 
 def _variants(case, n: int):
@@ -89,25 +96,24 @@ def _variants(case, n: int):
     return [case.with_overrides({"catenary.contact_wire.tension_N": float(t)}) for t in np.linspace(0.9 * T, 1.1 * T, n)]
 
 
-def measure_full(overrides: dict, device: str, layout: Optional[str] = None) -> Measurement:
+def measure_full(overrides: dict, device: str, layout: Optional[str] = None,
+                 options: Optional[LayoutOptions] = None) -> Measurement:
     """One complete run with the phases timed (compile, statics, dynamics, evaluation, output)."""
     import warpcat
-    from warpcat.engine import Batch, _init_warp
-    from warpcat.model.system import build_system
-    from warpcat.result import Result
 
-    _init_warp()
+    init_warp()
     case = _case(overrides)
     phases = {}
     t = time.perf_counter()
     system = build_system(case)
     phases["statics_s"] = time.perf_counter() - t
-    batch = Batch([system], device, layout=layout)
+    batch = Batch([system], device)
+    stepper = make_stepper(batch, layout, options or LayoutOptions.from_environment())
     t = time.perf_counter()
-    batch.load_kernels()
+    stepper.load()
     phases["compile_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    batch.run()
+    run_to_end(stepper)
     phases["dynamics_s"] = time.perf_counter() - t
     dev_mib = _device_mib(device)
     result = Result.from_batch(batch, dict(phases))
@@ -123,31 +129,31 @@ def measure_full(overrides: dict, device: str, layout: Optional[str] = None) -> 
     dyn = phases["dynamics_s"]
     return Measurement("full run", "explicit", device, 1, case.catenary.spans, case.scenario.element_length_m, n,
                        batch.n_steps, batch.n_steps, dyn, dyn, False, 1.0 / dyn, n * batch.n_steps / dyn,
-                       phases, _peak_host_mib(), dev_mib, note=f"layout {batch.layout}")
+                       phases, _peak_host_mib(), dev_mib, note=f"layout {stepper.name}")
 
 
 def measure_steps(workload: str, overrides: dict, variants: int, steps: int, device: str,
-                  threads: int = 1, layout: Optional[str] = None, share_lines: bool = True) -> Measurement:
+                  threads: int = 1, layout: Optional[str] = None, share_lines: bool = True,
+                  options: Optional[LayoutOptions] = None, case: Optional[str] = None) -> Measurement:
     """Dynamics of ``steps`` steps of a batch of ``variants`` (after a warm-up launch), extrapolated.
-    threads: CPU threads over the variants (1: one core)."""
+    threads: CPU threads over the variants (1: one core); options: the layouts' settings (default:
+    :meth:`LayoutOptions.from_environment`); case: a shipped case (default: benchmark-55m)."""
     import warp as wp
 
-    from warpcat.engine import Batch, _init_warp
-    from warpcat.model.system import build_system
-
-    _init_warp()
-    case = _case(overrides)
+    init_warp()
+    case = _case(overrides, case)
     t = time.perf_counter()
     s0 = build_system(case)
     # variants of one topology: statics once per distinct case would dominate large batches; the
     # dynamics cost does not depend on the values, so the batch repeats the case's arrays
     systems = [s0] * variants
     statics_s = time.perf_counter() - t
-    batch = Batch(systems, device, layout=layout, share_lines=share_lines)
-    batch.advance(0, 2)  # warm-up (and the CUDA graph capture of the node layout, which steps in pairs)
+    batch = Batch(systems, device, share_lines=share_lines)
+    stepper = make_stepper(batch, layout, options or LayoutOptions.from_environment())
+    stepper.advance(0, 2)  # warm-up (and the CUDA graph capture of the gather layout, which steps in pairs)
     wp.synchronize_device(device)
     t = time.perf_counter()
-    batch._advance_all(2, steps, threads)
+    advance_steps(stepper, 2, steps, threads)
     wp.synchronize_device(device)
     dyn = time.perf_counter() - t
     n = s0.statics.mesh.n_nodes
@@ -156,7 +162,7 @@ def measure_steps(workload: str, overrides: dict, variants: int, steps: int, dev
                        steps, batch.n_steps, dyn, full, True, variants / full, variants * n * steps / dyn,
                        {"statics_s": statics_s}, _peak_host_mib(), _device_mib(device),
                        note=(f"{threads} CPU threads, " if wp.get_device(device).is_cpu else "")
-                       + f"layout {batch.layout}, {batch.n_lines} line(s)")
+                       + f"layout {stepper.name}, {batch.n_lines} line(s)")
 
 
 def measure_numpy(overrides: dict, steps: int) -> Measurement:
@@ -215,10 +221,8 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
     spans and mesh workloads use the default (the block layout does not fit their longer lines)."""
     import warp as wp
 
-    from warpcat.engine import _check_device, _init_warp
-
-    _init_warp()
-    device = _check_device(device)
+    init_warp()
+    device = check_device(device)
     base = dict(QUICK_OVERRIDES) if quick else {}
     steps = steps or (200 if quick else 2000)
     batches = batches or ([1, 4] if quick else ([1, 16, 256, 4096, 16384] if device != "cpu" else [1, 2, 8]))
@@ -238,9 +242,7 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
     for v in batches:
         add(measure_steps("batch", base, v, steps, device, layout=layout))
     if wp.get_device(device).is_cpu:
-        from warpcat.engine import cpu_threads
-
-        n_thr = cpu_threads()
+        n_thr = LayoutOptions.from_environment().cpu_threads or usable_cores()
         v = max(batches[-1], 2 * n_thr)
         # 4x the steps: the per-launch cost (argument packing, thread hand-off) is then below 1 %
         add(measure_steps("cpu cores", base, v, 4 * steps, device, threads=1))

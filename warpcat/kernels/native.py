@@ -8,7 +8,7 @@ element-once kernel took 8 scalar loads and about a dozen integer instructions f
 arithmetic and, on a GPU, load it in 16-byte pieces through the read-only cache (``__ldg``); on
 the CPU they copy it component by component. The values are the same as ``a[line, i]``.
 
-They assume what the engine guarantees for the arrays it packs (``Batch._init_block``): contiguous
+They assume what the engine guarantees for the arrays it packs (:mod:`warpcat.engine.block`): contiguous
 rows of whole records, allocated by Warp (256-byte aligned, so every 16-byte piece is aligned), at
 most 2**31 components, and read-only during the launch (the read-only cache is not coherent with
 writes made during a launch).
@@ -16,8 +16,8 @@ writes made during a launch).
 
 import warp as wp
 
-from warpcat.kernels.block import VEC8
-
+#: the packed records' vector types by precision
+VEC8 = {"float32": wp.types.vector(8, wp.float32), "float64": wp.types.vector(8, wp.float64)}
 VEC4F = {"float32": wp.types.vector(4, wp.float32), "float64": wp.types.vector(4, wp.float64)}
 
 

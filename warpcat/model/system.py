@@ -1,7 +1,8 @@
-"""The discrete model the engine advances: arrays of one variant, and batches of them.
+"""The discrete model the engine advances, for one variant: :func:`build_system`.
 
-:func:`build_system` turns a case and its statics into plain NumPy arrays (float64, SI units);
-:func:`stack_systems` stacks variants of equal topology into a batch (leading axis V).
+:func:`build_system` turns a case and its statics into the typed arrays of
+:mod:`warpcat.model.arrays` (NumPy, float64, SI units) and the time step;
+:class:`warpcat.engine.batch.Batch` stacks systems of equal topology for a device.
 Stiffness-proportional (beta) damping is applied to the transverse (tension) stiffness of the
 wires, their bending, the droppers and the support springs, not to the wires' axial stiffness: the
 axial modes reach ~2.6e4 rad/s at 0.25 m elements, where beta = 1e-4 s would over-damp them
@@ -16,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from warpcat.errors import InputError
+from warpcat.model.arrays import LineArrays, Topology, VariantParams
 from warpcat.model.mesh import CONTACT, MESSENGER, STITCH
 from warpcat.model.statics import BAR_DROPPER, BAR_LOCATOR, BAR_WIRE, Statics, solve_statics
 from warpcat.spec.case import Case
@@ -26,12 +28,20 @@ MAX_STEPS = 100_000_000  # a run longer than this is a wrong input (days of comp
 
 @dataclass
 class System:
-    """Everything the engine needs for one variant (see :mod:`warpcat.kernels.physics`)."""
+    """Everything the engine needs for one variant.
+
+    topology, line: shared read-only by the systems of one line (cached, see :func:`line_statics`);
+    variant: this variant's parameters (its own object);
+    dt_stable_s: the stable limit of the explicit step [s]; dt_s: the time step [s], an integer
+    number ``steps_per_sample`` of which make one recorded sample; n_steps: steps of the run;
+    topology_key: equal for systems that can share a batch (spans, droppers, element count, ...).
+    """
 
     case: Case
     statics: Statics
-    topo: dict      # integer arrays shared by variants of the same topology
-    arrays: dict    # float arrays of this variant
+    topology: Topology
+    line: LineArrays
+    variant: VariantParams
     dt_stable_s: float
     dt_s: float
     steps_per_sample: int
@@ -66,7 +76,7 @@ def _bending(statics: Statics, case: Case):
     return (np.concatenate(I), np.concatenate(J), np.concatenate(K), np.concatenate(abc), np.concatenate(EIw))
 
 
-def stable_time_step(statics: Statics, arrays: dict, topo: dict, case: Case) -> float:
+def stable_time_step(statics: Statics, line: LineArrays, topo: Topology, case: Case) -> float:
     """Upper bound of the explicit stable time step [s], damping included.
 
     Gershgorin: every eigenvalue of M^-1 K is below max_i sum_j |K_ij| / m_i, so
@@ -76,22 +86,22 @@ def stable_time_step(statics: Statics, arrays: dict, topo: dict, case: Case) -> 
     n = statics.mesh.n_nodes
     row = np.zeros(n)      # all stiffness
     row_d = np.zeros(n)    # beta-damped stiffness
-    k = arrays["bar_k"]
-    T_over_L = np.abs(arrays["bar_T0"]) / arrays["bar_L"]
+    k = line.bar_k
+    T_over_L = np.abs(line.bar_T0) / line.bar_L
     stiff = 2 * (k + T_over_L)
-    damped = np.where(topo["bar_kind"] == BAR_WIRE, 2 * T_over_L, np.where(topo["bar_kind"] == BAR_DROPPER, 2 * k, 0.0))
-    for ends in (topo["bar_i"], topo["bar_j"]):
+    damped = np.where(topo.bar_kind == BAR_WIRE, 2 * T_over_L, np.where(topo.bar_kind == BAR_DROPPER, 2 * k, 0.0))
+    for ends in (topo.bar_i, topo.bar_j):
         np.add.at(row, ends, stiff)
         np.add.at(row_d, ends, damped)
-    if len(topo["bend_i"]):
-        abc = np.abs(arrays["bend_abc"])
-        s = abc.sum(axis=1) * arrays["bend_EIw"]
-        for col, ends in enumerate((topo["bend_i"], topo["bend_j"], topo["bend_k"])):
+    if len(topo.bend_i):
+        abc = np.abs(line.bend_abc)
+        s = abc.sum(axis=1) * line.bend_EIw
+        for col, ends in enumerate((topo.bend_i, topo.bend_j, topo.bend_k)):
             np.add.at(row, ends, abc[:, col] * s)
             np.add.at(row_d, ends, abc[:, col] * s)
-    np.add.at(row, topo["spring_node"], arrays["spring_k"])
-    np.add.at(row_d, topo["spring_node"], arrays["spring_k"])
-    row[topo["cw_node"]] += 2 * case.scenario.contact_stiffness_N_per_m
+    np.add.at(row, topo.spring_node, line.spring_k)
+    np.add.at(row_d, topo.spring_node, line.spring_k)
+    row[topo.cw_node] += 2 * case.scenario.contact_stiffness_N_per_m
     free = ~np.all(statics.fixed_dynamic, axis=1)
     m = statics.mass_kg[free]
     omega = np.sqrt(row[free] / m)
@@ -134,7 +144,7 @@ def line_statics(case: Case) -> Statics:
 _LINE_PARTS: dict = {}  # (catenary repr, element length) -> (statics, line arrays, topology)
 
 
-def _line_part(st: Statics, case: Case) -> tuple[dict, dict]:
+def _line_part(st: Statics, case: Case) -> tuple[LineArrays, Topology]:
     """The arrays and the topology of a system that depend on the line alone (its statics and its
     catenary), computed once per line: the variants of a speed or pantograph sweep share them (read
     only; a process-wide cache of the last 32 lines, checked against the Statics object itself)."""
@@ -174,21 +184,20 @@ def _line_part(st: Statics, case: Case) -> tuple[dict, dict]:
 
     inv_mass = np.where(st.fixed_dynamic, 0.0, 1.0 / st.mass_kg[:, None])
     cw = mesh.contact_nodes
-    topo = dict(
+    dropper_bar = np.nonzero(bars.kind == BAR_DROPPER)[0].astype(np.int32)
+    topo = Topology(
         bar_i=bars.i.astype(np.int32), bar_j=bars.j.astype(np.int32),
-        bar_tonly=bars.tension_only.astype(np.int32), bar_kind=bars.kind,
+        bar_tonly=bars.tension_only.astype(np.int32), bar_dropper=dropper_index_of_bars(dropper_bar, len(bars.i)),
         bend_i=bi.astype(np.int32), bend_j=bj.astype(np.int32), bend_k=bk.astype(np.int32),
         spring_node=spring_node.astype(np.int32), cw_node=cw.astype(np.int32),
-        support_node=mesh.support_contact_node.astype(np.int32),
-        dropper_bar=np.nonzero(bars.kind == BAR_DROPPER)[0].astype(np.int32),
+        support_node=mesh.support_contact_node.astype(np.int32), bar_kind=bars.kind, dropper_bar=dropper_bar,
     )
-    topo["bar_dropper"] = dropper_index_of_bars(topo["dropper_bar"], len(bars.i))
-    line = dict(
+    line = LineArrays(
         bar_dX=dX, bar_L=L, bar_T0=T0, bar_k=bars.k_N_per_m, bar_ct=ct, bar_ca=ca,
         bend_abc=abc, bend_EIw=EIw, spring_k=spring_k, spring_c=beta * spring_k,
         inv_mass=inv_mass, mass=st.mass_kg, f_static=f_static, cw_x=X[cw, 0], cw_z=X[cw, 2],
     )
-    for a in list(line.values()) + list(topo.values()):
+    for a in list(vars(line).values()) + list(vars(topo).values()):
         a.flags.writeable = False  # shared by the variants of the line
     if len(_LINE_PARTS) >= 32:
         _LINE_PARTS.pop(next(iter(_LINE_PARTS)))
@@ -203,8 +212,6 @@ def build_system(case: Case, statics: Statics | None = None) -> System:
     mesh = st.mesh
     X = st.X_m
     line, topo = _line_part(st, case)
-    spring_node = topo["spring_node"]
-    bi = topo["bend_i"]
     cw = mesh.contact_nodes
     pan = case.pantograph
     uplift = pan.uplift_force_N(sc.speed_kmh)
@@ -214,16 +221,15 @@ def build_system(case: Case, statics: Statics | None = None) -> System:
     head_z0 = float(X[cw[0], 2]) + uplift / kc
 
     fr = pan.friction_N or (0.0,) * pan.stages
-    arrays = dict(
-        line,
-        alpha=case.catenary.damping.rayleigh_alpha_per_s, beta=case.catenary.damping.rayleigh_beta_s,
+    variant = VariantParams(
+        alpha=case.catenary.damping.rayleigh_alpha_per_s, beta=case.catenary.damping.rayleigh_beta_s, dt=0.0,
         speed=sc.speed_kmh * KMH, spacing=sc.pantograph_spacing_m, kc=kc, head_z0=head_z0,
         line_x0=line_x0, line_x1=line_x1,
         p_mass=np.asarray(pan.masses_kg, float), p_k=np.asarray(pan.stiffness_N_per_m, float),
         p_c=np.asarray(pan.damping_N_s_per_m, float), p_mu=np.asarray(fr, float),
         p_vreg=pan.friction_velocity_m_per_s, p_uplift=uplift,
     )
-    dt_stable = stable_time_step(st, arrays, topo, case)
+    dt_stable = stable_time_step(st, line, topo, case)
     sample_dt = 1.0 / sc.sample_rate_hz
     if sc.time_step_s > 0:
         if sc.time_step_s > dt_stable:
@@ -235,7 +241,7 @@ def build_system(case: Case, statics: Statics | None = None) -> System:
         dt_target = sc.time_step_safety * dt_stable
     steps_per_sample = int(np.ceil(sample_dt / dt_target - 1e-9))
     dt = sample_dt / steps_per_sample  # an integer number of steps per recorded sample
-    arrays["dt"] = dt
+    variant.dt = dt
     # run until the last pantograph leaves the line
     duration = (line_x1 - line_x0 + (sc.pantographs - 1) * sc.pantograph_spacing_m) / (sc.speed_kmh * KMH)
     n_samples = int(np.floor(duration / sample_dt))
@@ -247,6 +253,6 @@ def build_system(case: Case, statics: Statics | None = None) -> System:
             f"over {line_x1 - line_x0:.0f} m at {sc.speed_kmh:g} km/h, more than {MAX_STEPS:.0e}: a speed "
             "too low, a stiffness too high or a mass too small (scenario.contact_stiffness_N_per_m, the wires' "
             "EA_N, the dropper and support stiffnesses, pantograph.masses_kg), or scenario.sample_rate_hz too high")
-    key = mesh.topology_key() + (sc.pantographs, pan.stages, len(spring_node), len(bi))
-    return System(case=case, statics=st, topo=topo, arrays=arrays, dt_stable_s=dt_stable, dt_s=dt,
+    key = mesh.topology_key() + (sc.pantographs, pan.stages, len(topo.spring_node), len(topo.bend_i))
+    return System(case=case, statics=st, topology=topo, line=line, variant=variant, dt_stable_s=dt_stable, dt_s=dt,
                   steps_per_sample=steps_per_sample, n_steps=n_samples * steps_per_sample, topology_key=key)

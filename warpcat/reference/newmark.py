@@ -104,15 +104,15 @@ def assemble_catenary(system: System):
     Damping as in the engine (module docstring): alpha M + beta on the wires' transverse stiffness,
     the bending, the droppers' axial stiffness and the springs; none on axial wire stiffness or locators.
     """
-    a, t = system.arrays, system.topo
-    n = len(a["mass"])
-    dX, L, T0, k = a["bar_dX"], a["bar_L"], a["bar_T0"], a["bar_k"]
+    a, t, par = system.line, system.topology, system.variant
+    n = len(a.mass)
+    dX, L, T0, k = a.bar_dX, a.bar_L, a.bar_T0, a.bar_k
     e0 = dX / L[:, None]
     P = e0[:, :, None] * e0[:, None, :]
     Q = np.eye(3)[None] - P
     Kb = k[:, None, None] * P + (T0 / L)[:, None, None] * Q
-    Cb = a["bar_ct"][:, None, None] * Q + a["bar_ca"][:, None, None] * P
-    bi, bj = t["bar_i"].astype(np.int64), t["bar_j"].astype(np.int64)
+    Cb = a.bar_ct[:, None, None] * Q + a.bar_ca[:, None, None] * P
+    bi, bj = t.bar_i.astype(np.int64), t.bar_j.astype(np.int64)
     rK, cK, vK = [], [], []
     rC, cC, vC = [], [], []
     r, c, v = _block_coo(bi, bj, Kb)
@@ -120,24 +120,24 @@ def assemble_catenary(system: System):
     r, c, v = _block_coo(bi, bj, Cb)
     rC.append(r); cC.append(c); vC.append(v)
     # bending of the wires: EI w (c c^T) on the y and z components of the triplet (i, j, k)
-    if len(t["bend_i"]):
-        nodes = np.stack([t["bend_i"], t["bend_j"], t["bend_k"]], axis=1).astype(np.int64)
-        abc = a["bend_abc"]
-        blk = a["bend_EIw"][:, None, None] * abc[:, :, None] * abc[:, None, :]
+    if len(t.bend_i):
+        nodes = np.stack([t.bend_i, t.bend_j, t.bend_k], axis=1).astype(np.int64)
+        abc = a.bend_abc
+        blk = a.bend_EIw[:, None, None] * abc[:, :, None] * abc[:, None, :]
         for comp in (1, 2):
             d = 3 * nodes + comp
             rr = np.broadcast_to(d[:, :, None], blk.shape).ravel()
             cc = np.broadcast_to(d[:, None, :], blk.shape).ravel()
             rK.append(rr); cK.append(cc); vK.append(blk.ravel())
-            rC.append(rr); cC.append(cc); vC.append(a["beta"] * blk.ravel())
+            rC.append(rr); cC.append(cc); vC.append(par.beta * blk.ravel())
     # vertical support springs
-    if len(t["spring_node"]):
-        d = 3 * t["spring_node"].astype(np.int64) + 2
-        rK.append(d); cK.append(d); vK.append(np.asarray(a["spring_k"], float))
-        rC.append(d); cC.append(d); vC.append(np.asarray(a["spring_c"], float))
-    m_dof = np.repeat(np.asarray(a["mass"], float), 3)
+    if len(t.spring_node):
+        d = 3 * t.spring_node.astype(np.int64) + 2
+        rK.append(d); cK.append(d); vK.append(np.asarray(a.spring_k, float))
+        rC.append(d); cC.append(d); vC.append(np.asarray(a.spring_c, float))
+    m_dof = np.repeat(np.asarray(a.mass, float), 3)
     d = np.arange(3 * n)
-    rC.append(d); cC.append(d); vC.append(a["alpha"] * m_dof)
+    rC.append(d); cC.append(d); vC.append(par.alpha * m_dof)
     shape = (3 * n, 3 * n)
     K = sp.coo_matrix((np.concatenate(vK), (np.concatenate(rK), np.concatenate(cK))), shape=shape).tocsr()
     C = sp.coo_matrix((np.concatenate(vC), (np.concatenate(rC), np.concatenate(cC))), shape=shape).tocsr()
@@ -156,18 +156,18 @@ class NewmarkModel:
         if int(steps_per_sample) != steps_per_sample or steps_per_sample < 1:
             raise InputError("<api>", "steps_per_sample", steps_per_sample, "a positive integer")
         self.system = system
-        a, t = system.arrays, system.topo
+        a, t, par = system.line, system.topology, system.variant
         sc = system.case.scenario
         self.sample_dt = 1.0 / sc.sample_rate_hz
         self.sps = int(steps_per_sample)
         self.dt = dt = self.sample_dt / self.sps
         self.c1, self.c2, self.cd = 1.0 / (BETA_NM * dt * dt), 1.0 / (BETA_NM * dt), GAMMA / (BETA_NM * dt)
         self.max_iter = int(max_iter)
-        n_nodes = len(a["mass"])
+        n_nodes = len(a.mass)
         self.n_nodes = n_nodes
 
         # --- catenary: free DOFs, assembly, factorisation of the all-taut effective matrix
-        free = np.asarray(a["inv_mass"], float).reshape(-1) != 0.0
+        free = np.asarray(a.inv_mass, float).reshape(-1) != 0.0
         self.free_dofs = np.nonzero(free)[0]
         N = len(self.free_dofs)
         self.N = N
@@ -181,50 +181,50 @@ class NewmarkModel:
         self.m = m_dof[fd]
         A0 = (self.K0 + self.cd * self.C0 + sp.diags(self.c1 * self.m)).tocsc()
         self.lu = spla.splu(A0, permc_spec="COLAMD")
-        self.f_static = np.asarray(a["f_static"], float).reshape(-1)[fd]
+        self.f_static = np.asarray(a.f_static, float).reshape(-1)[fd]
 
         # --- droppers (tension only)
-        db = t["dropper_bar"].astype(np.int64)
+        db = t.dropper_bar.astype(np.int64)
         self.nd = len(db)
-        di, dj = t["bar_i"][db].astype(np.int64), t["bar_j"][db].astype(np.int64)
+        di, dj = t.bar_i[db].astype(np.int64), t.bar_j[db].astype(np.int64)
         self.d_idof = gmap[3 * di[:, None] + np.arange(3)]     # (nd, 3), N where fixed
         self.d_jdof = gmap[3 * dj[:, None] + np.arange(3)]
-        L = a["bar_L"][db]
-        self.d_e0 = a["bar_dX"][db] / L[:, None]
-        self.d_T0 = np.asarray(a["bar_T0"][db], float)
-        self.d_k = np.asarray(a["bar_k"][db], float)
+        L = a.bar_L[db]
+        self.d_e0 = a.bar_dX[db] / L[:, None]
+        self.d_T0 = np.asarray(a.bar_T0[db], float)
+        self.d_k = np.asarray(a.bar_k[db], float)
         P = self.d_e0[:, :, None] * self.d_e0[:, None, :]
         Kb = self.d_k[:, None, None] * P + (self.d_T0 / L)[:, None, None] * (np.eye(3)[None] - P)
-        self.d_Cd = a["bar_ca"][db][:, None, None] * P + a["bar_ct"][db][:, None, None] * (np.eye(3)[None] - P)
+        self.d_Cd = a.bar_ca[db][:, None, None] * P + a.bar_ct[db][:, None, None] * (np.eye(3)[None] - P)
         self.d_E = Kb + self.cd * self.d_Cd          # effective 3x3 block of a taut dropper
         self._zd: dict = {}                          # dropper -> A0^-1 B_d, (N, 3)
 
         # --- contact wire and supports
-        self.cw_x = np.asarray(a["cw_x"], float)
-        self.cw_z = np.asarray(a["cw_z"], float)
-        self.cw_dof = gmap[3 * t["cw_node"].astype(np.int64) + 2]
-        self.support_dof = gmap[3 * t["support_node"].astype(np.int64) + 2]
+        self.cw_x = np.asarray(a.cw_x, float)
+        self.cw_z = np.asarray(a.cw_z, float)
+        self.cw_dof = gmap[3 * t.cw_node.astype(np.int64) + 2]
+        self.support_dof = gmap[3 * t.support_node.astype(np.int64) + 2]
         self._zn: OrderedDict = OrderedDict()        # contact-wire DOF -> A0^-1 e_dof, (N,)
         self._zn_size = max(int(node_cache), 4 * sc.pantographs + 4)
 
         # --- pantographs: one dense block of S stage DOFs per pantograph
         self.P = P_ = int(sc.pantographs)
-        self.S = S = len(a["p_mass"])
-        self.kc = float(a["kc"])
-        self.head_z0 = float(a["head_z0"])
-        self.line_x0, self.line_x1 = float(a["line_x0"]), float(a["line_x1"])
-        self.speed, self.spacing = float(a["speed"]), float(a["spacing"])
-        self.p_uplift = float(a["p_uplift"])
-        self.p_mass = np.asarray(a["p_mass"], float)
-        self.p_mu = np.asarray(a["p_mu"], float)
-        self.p_vreg = float(a["p_vreg"])
+        self.S = S = len(par.p_mass)
+        self.kc = float(par.kc)
+        self.head_z0 = float(par.head_z0)
+        self.line_x0, self.line_x1 = float(par.line_x0), float(par.line_x1)
+        self.speed, self.spacing = float(par.speed), float(par.spacing)
+        self.p_uplift = float(par.p_uplift)
+        self.p_mass = np.asarray(par.p_mass, float)
+        self.p_mu = np.asarray(par.p_mu, float)
+        self.p_vreg = float(par.p_vreg)
         # stage joint s joins stage s to s+1 (the last one to the roof): incidence D (S x S), rel = D y
         D = np.eye(S)
         for s in range(S - 1):
             D[s, s + 1] = -1.0
         self.p_D = D
-        self.p_K = D.T @ np.diag(np.asarray(a["p_k"], float)) @ D
-        self.p_C = D.T @ np.diag(np.asarray(a["p_c"], float)) @ D
+        self.p_K = D.T @ np.diag(np.asarray(par.p_k, float)) @ D
+        self.p_C = D.T @ np.diag(np.asarray(par.p_c, float)) @ D
         self.p_M = np.diag(self.p_mass)
         self.p_f = np.zeros(S)
         self.p_f[0] = self.p_uplift      # net constant load in perturbation form (preloads cancel)
@@ -235,20 +235,20 @@ class NewmarkModel:
         self._nl = None
         self.max_outer, self.nl_tol_N, self.outer_iterations = int(max_outer), float(nl_tol_N), 0
         if nonlinear_bars:
-            sel = np.asarray(t["bar_tonly"]) == 0
-            Lb = a["bar_L"][sel]
-            e0b = a["bar_dX"][sel] / Lb[:, None]
+            sel = np.asarray(t.bar_tonly) == 0
+            Lb = a.bar_L[sel]
+            e0b = a.bar_dX[sel] / Lb[:, None]
             Pb = e0b[:, :, None] * e0b[:, None, :]
             nb = int(sel.sum())
             # incidence: du (3 nb) = Dm u (free DOFs); fixed DOFs drop out
             rows = np.repeat(np.arange(3 * nb), 2)
-            cols = np.stack([gmap[3 * t["bar_j"][sel].astype(np.int64)[:, None] + np.arange(3)].ravel(),
-                             gmap[3 * t["bar_i"][sel].astype(np.int64)[:, None] + np.arange(3)].ravel()], axis=1).ravel()
+            cols = np.stack([gmap[3 * t.bar_j[sel].astype(np.int64)[:, None] + np.arange(3)].ravel(),
+                             gmap[3 * t.bar_i[sel].astype(np.int64)[:, None] + np.arange(3)].ravel()], axis=1).ravel()
             vals = np.tile([1.0, -1.0], 3 * nb)
             keep = cols < N
             Dm = sp.csr_matrix((vals[keep], (rows[keep], cols[keep])), shape=(3 * nb, N))
-            self._nl = dict(D=Dm, DT=Dm.T.tocsr(), dX=a["bar_dX"][sel], L=Lb, T0=a["bar_T0"][sel], k=a["bar_k"][sel],
-                            Kb=a["bar_k"][sel][:, None, None] * Pb + (a["bar_T0"][sel] / Lb)[:, None, None] * (np.eye(3)[None] - Pb))
+            self._nl = dict(D=Dm, DT=Dm.T.tocsr(), dX=a.bar_dX[sel], L=Lb, T0=a.bar_T0[sel], k=a.bar_k[sel],
+                            Kb=a.bar_k[sel][:, None, None] * Pb + (a.bar_T0[sel] / Lb)[:, None, None] * (np.eye(3)[None] - Pb))
 
         # --- state
         self.u = np.zeros(N)
@@ -603,7 +603,7 @@ def simulate_newmark(cases: Sequence[Case], progress: Optional[Callable[[int, in
         raise InputError("<api>", "scenario.sample_rate_hz", "differs between variants", "one sample rate per call")
     V, P, S = len(systems), s0.case.scenario.pantographs, s0.case.pantograph.stages
     n = max(s.n_steps // s.steps_per_sample for s in systems)
-    N, D = len(s0.topo["support_node"]), len(s0.topo["dropper_bar"])
+    N, D = len(s0.topology.support_node), s0.topology.n_droppers
     out = dict(force=np.zeros((V, P, n)), loss=np.zeros((V, P, n)), head_z=np.zeros((V, P, n)),
                stage=np.zeros((V, P, S, n)), uplift=np.zeros((V, N, n)), slack=np.zeros((V, n), int),
                slack_time=np.zeros((V, D)), slack_events=np.zeros((V, D), int))
@@ -632,10 +632,10 @@ def simulate_newmark(cases: Sequence[Case], progress: Optional[Callable[[int, in
     tm = t - sample_dt / 2          # the force is the mean of its interval: position at the middle
     head_x = np.full((V, P, n), np.nan)
     for v, s in enumerate(systems):
-        a = s.arrays
+        a = s.variant
         for p in range(P):
-            x = a["line_x0"] + a["speed"] * tm - p * a["spacing"]
-            on = (x >= a["line_x0"]) & (x <= a["line_x1"])
+            x = a.line_x0 + a.speed * tm - p * a.spacing
+            on = (x >= a.line_x0) & (x <= a.line_x1)
             head_x[v, p, on] = x[on]
     res = Result(
         time_s=t, sample_rate_hz=1.0 / sample_dt, head_x_m=head_x,

@@ -17,9 +17,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Optional
 
+from warpcat.engine import Batch, LayoutOptions, check_device, init_warp, make_stepper, run_to_end
 from warpcat.errors import InputError, SimulationError
 from warpcat.io.atomic import write_parquet
-from warpcat.model.system import MAX_STEPS
+from warpcat.model.system import MAX_STEPS, build_system
+from warpcat.result import Result
 from warpcat.sweep.evaluate import evaluate_groups, summary_table, timeseries_table
 from warpcat.sweep.plan import BatchJob, variant_case
 from warpcat.sweep.store import now, summary_part, timeseries_part
@@ -78,8 +80,6 @@ def prepare_batch(job: BatchJob) -> PreparedBatch:
     """Cases and engine systems (statics) of a batch's variants; a variant whose input or statics
     fail gets its status and message instead. Pure CPU work: the in-process runner does it for the
     next batch while the device runs the current one."""
-    from warpcat.model.system import build_system
-
     t_start = time.perf_counter()
     spec = job.spec
     status, message, cases, systems, n_panto = {}, {}, {}, {}, {}
@@ -132,14 +132,12 @@ def simulate_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = 
     """The engine part of :func:`run_batch`: the batch's variants simulated, grouped by engine
     key (one Batch each). The in-process runner evaluates one batch (:func:`finish_batch`) in a
     thread while the device runs the next."""
-    from warpcat.engine import Batch, _check_device, _init_warp
-    from warpcat.result import Result
-
     t_start = time.perf_counter()
     spec = job.spec
     tick = progress or (lambda x: None)
-    _init_warp()
-    device = _check_device(job.device)
+    init_warp()
+    device = check_device(job.device)
+    options = LayoutOptions.from_environment()
     prep = prepared if prepared is not None else prepare_batch(job)
     systems = prep.systems
     status, message = dict(prep.status), dict(prep.message)
@@ -154,21 +152,22 @@ def simulate_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = 
         t0 = time.perf_counter()
         V = len(members)
         try:
-            batch = Batch([systems[v] for v in members], device, layout=spec.execution.layout)
+            batch = Batch([systems[v] for v in members], device)
+            stepper = make_stepper(batch, spec.execution.layout, options)
             last = [0]
 
             def engine_progress(done, total, V=V, last=last):
                 tick(V * (done - last[0]) / total)
                 last[0] = done
 
-            batch.run(progress=engine_progress)
+            run_to_end(stepper, progress=engine_progress)
             result = Result.from_batch(batch, {})
         except Exception as e:  # noqa: BLE001
             for v in members:
                 status[v], message[v] = "engine_error", f"{type(e).__name__}: {e}"
             continue
         finally:
-            batch = None  # the device arrays go before the next group's
+            batch = stepper = None  # the device arrays go before the next group's
         timings["dynamics_s"] += time.perf_counter() - t0
         done.append((members, result))
     return SimulatedBatch(job, prep, device, done, status, message, timings, t_start)

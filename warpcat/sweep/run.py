@@ -27,6 +27,7 @@ from typing import Optional
 import pandas as pd
 
 import warpcat.sweep.store as store
+from warpcat.engine import check_device, init_warp
 from warpcat.errors import InputError, Interrupted, WarpcatError
 from warpcat.io.atomic import write_parquet
 from warpcat.sweep.batch import finish_batch, prepare_batch, simulate_batch
@@ -89,13 +90,8 @@ def _check_arguments(device, client, workers) -> None:
                          "only on the CPU; for several GPUs start a Dask cluster with one worker per GPU "
                          "and pass client=ADDRESS (--scheduler)")
     if client is None and (workers is None or workers <= 1):
-        from warpcat.engine import _check_device, _init_warp
-
-        _init_warp()
-        try:
-            _check_device(device)
-        except InputError as e:
-            raise InputError("<api>", "device", device, e.allowed) from None
+        init_warp()
+        check_device(device)
     if isinstance(client, str):
         require_dask("client", client)
     elif client is None and workers is not None and workers > 1:

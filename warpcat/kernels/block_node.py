@@ -1,18 +1,26 @@
-"""The GPU block layout: one thread block per variant, its state in shared memory, many steps per launch.
+"""The block layout's node-slot scheme: one thread block per variant, its state in shared memory,
+many steps per launch; every node computes the bars and bending triplets it touches.
 
-The node layout (:mod:`warpcat.kernels.gather`) reads and writes every node's state in global
+The block layout's default is the element-once scheme (:mod:`warpcat.kernels.block_element`,
+each bar and triplet once per step); this scheme serves the lines that one cannot hold
+(:func:`warpcat.engine.block_records.element_scheme_fits`: more than 3 bars or triplets at a
+node, triplets that are not three consecutive nodes, such as those of a stitch wire with bending
+stiffness at its clamps).
+
+The gather layout (:mod:`warpcat.kernels.gather`) reads and writes every node's state in global
 memory twice per step and launches two kernels per step. Here a variant's whole catenary state
 (u and v of every node, float32) lives in the shared memory of one streaming multiprocessor for a
 whole chunk of steps:
 
 - ``S[par, n]`` holds (u, v) of node n; step k reads buffer ``par = k % 2`` and writes ``1 - par``,
   so neighbours read u_n while u_{n+1} is written (the same double buffer as the node layout).
-- Lane 0 advances the pantographs from u_n (:func:`contact_locate`, :func:`pantograph_advance`) and
-  broadcasts each contact (nodes, weight, force) through a small shared tile.
+- Lane 0 advances the pantographs from u_n (:mod:`warpcat.kernels.pantograph`) and broadcasts each
+  contact (nodes, weight, force) through a small shared tile.
 - Every lane then updates the nodes lane, lane + block_dim, ... by gathering the forces of the
   node's bars and bending triplets, which sit in a fixed number of slots per node
-  (:func:`block_slots`, the node layout's incidence lists padded; constants packed by slot,
-  :func:`block_constants`), so that a node's loads do not depend on each other. The summation
+  (:func:`warpcat.engine.block_records.block_slots`, the gather layout's incidence lists padded;
+  constants packed by slot, :func:`warpcat.engine.block_records.node_slot_constants`), so that a
+  node's loads do not depend on each other. The summation
   order is the other layouts': bit-identical to them on the CPU (also with multi-lane CPU blocks,
   tests/test_block_kernel.py), equal to rounding on a GPU.
 - Writes go through ``wp.tile_scatter_masked``, which ends with a block barrier; a one-element flag
@@ -21,151 +29,54 @@ whole chunk of steps:
 Only the model's per-line and per-variant constants are read from global memory (L2-resident for
 a speed sweep, whose variants share one line). The shared state costs 2 x 6 x 4 B per node: 211 kB for the
 4402 nodes of ``benchmark-55m`` at 0.25 m, within the 227 kB an H100/H200 block may opt in to.
-Longer lines, finer meshes or float64 do not fit; :func:`block_fits` says so, and a Batch asked for
-the block layout then refuses with an InputError that names the node layout instead. The block
-size is fixed at compile time with the kernel's launch bound (512 threads by default: the
-fastest of 256/512/1024 on an H200, docs/performance.md).
+Longer lines, finer meshes or float64 do not fit; :func:`warpcat.engine.block_records.block_fits`
+says so, and the block layout then refuses with an InputError that names the gather layout
+instead. The block size is fixed at compile time with the kernel's launch bound.
 """
 
 import functools
 
-import numpy as np
 import warp as wp
 
-from warpcat.kernels.physics import make_funcs
-
-
-VEC8 = {"float32": wp.types.vector(8, wp.float32), "float64": wp.types.vector(8, wp.float64)}
-
-
-def block_shared_bytes(n_nodes: int, n_panto: int, precision: str, items: tuple = (0, 0),
-                       scheme: str = "node") -> int:
-    """Shared memory [B] of the block kernel for a line of ``n_nodes`` nodes and ``items`` = (bars,
-    bending triplets): the node scheme's two state buffers, or the element-once scheme's one state
-    buffer and element tiles (:func:`warpcat.kernels.block_element.element_shared_bytes`)."""
-    if scheme == "element":
-        from warpcat.kernels.block_element import element_shared_bytes
-
-        return element_shared_bytes(n_nodes, items[0], items[1], n_panto, precision)
-    size = 4 if precision == "float32" else 8
-    return 2 * n_nodes * 6 * size + n_panto * 4 * size + 64
-
-
-def block_fits(n_nodes: int, n_panto: int, precision: str, device, items: tuple = (0, 0),
-               scheme: str = "node") -> bool:
-    """True when the block kernel's shared state fits one block of ``device`` (a CUDA device)."""
-    dev = wp.get_device(device)
-    if dev.is_cpu:
-        return True
-    need = block_shared_bytes(n_nodes, n_panto, precision, items, scheme)
-    return need <= int(getattr(dev, "max_shared_memory_per_block", 0))
-
-
-def block_slots(topo: dict, n_nodes: int) -> tuple[dict, dict]:
-    """The node slots of the block layout: the incidence lists of the node layout
-    (:func:`warpcat.kernels.gather.gather_topology`) padded to a fixed number of slots per node.
-
-    Node n's bars are slots ``n * MB + k`` (k < MB, the most bars at any node) in the incidence
-    order, each with the bar's other node (-1: empty slot), which end n is (0: node i), whether
-    the bar is tension-only and its dropper (-1: none, or n is not the dropper's first node); its
-    bending triplets likewise (``n * ME + k``: the triplet's three nodes, n's column in it). The
-    kernel adds the slots in this order, so its sums are the other layouts' sums.
-
-    Returns (topology arrays, slot -> bar / triplet index maps ``bar`` and ``bend``, which pick
-    the per-line constants, -1 for an empty slot); numpy int32."""
-    from warpcat.kernels.gather import gather_topology
-
-    g = gather_topology(topo, n_nodes)
-
-    def pad(ptr, entries):
-        count = np.diff(ptr)
-        width = max(int(count.max()) if len(count) else 0, 1)
-        slot = np.full((n_nodes, width), -1, np.int64)
-        rows = np.repeat(np.arange(n_nodes), count)
-        cols = np.arange(len(entries)) - np.repeat(ptr[:-1], count)
-        slot[rows, cols] = np.arange(len(entries))
-        return slot.ravel(), width
-
-    bar_i, bar_j = np.asarray(topo["bar_i"]), np.asarray(topo["bar_j"])
-    r, mb = pad(g["node_bar_ptr"], g["node_bar"])
-    full = r >= 0
-    b = np.where(full, g["node_bar"][np.maximum(r, 0)], -1)
-    end = np.where(full, g["node_bar_end"][np.maximum(r, 0)], 0)
-    bb = np.maximum(b, 0)
-    other = np.where(full, np.where(end == 0, bar_j[bb], bar_i[bb]), -1)
-    dropper = np.where(full & (end == 0), np.asarray(topo["bar_dropper"])[bb], -1)
-    first = np.asarray(topo["bar_i"])[np.asarray(topo["bar_dropper"]) >= 0]
-    if len(np.unique(first)) != len(first):
-        raise ValueError("the block layout allows each node to be the first node of at most one dropper")
-    q, me = pad(g["node_bend_ptr"], g["node_bend"])
-    full_e = q >= 0
-    e = np.where(full_e, g["node_bend"][np.maximum(q, 0)], -1)
-    ee = np.maximum(e, 0)
-    tri = {k: np.where(full_e, np.asarray(topo[f"bend_{k}"])[ee], -1) for k in "ijk"}
-    col = np.where(full_e, g["node_bend_col"][np.maximum(q, 0)], 0)
-    i32 = lambda *cols: np.ascontiguousarray(np.stack(cols, axis=-1), np.int32)
-    tonly = np.where(full, np.asarray(topo["bar_tonly"])[bb], 0)
-    arrays = dict(sb_int=i32(other, end, tonly, dropper), se_int=i32(tri["i"], tri["j"], tri["k"], col),
-                  node_int=i32(g["node_spring"], g["node_support"]))
-    return arrays, dict(bar=b.astype(np.int32), bend=e.astype(np.int32), max_bars=mb, max_bends=me)
-
-
-def block_constants(model: dict, slot: dict) -> dict:
-    """The per-line constants of the block kernel, packed so that a node slot is one load:
-    ``sb_c`` (lines, nodes x MB, 8) = bar dX [m] (3), L [m], T0 [N], k [N/m], ct, ca [N s/m];
-    ``se_c`` (lines, nodes x ME, 4) = the triplet's curvature weights a, b, c [1/m^2] and EI/w;
-    ``node_c`` (lines, nodes, 8) = static load [N] (3), mass [kg], 1/mass [1/kg] (3), 0.
-    ``model``: the Batch's line arrays as numpy (bar_dX, bar_L, ..., f_static, mass, inv_mass);
-    ``slot``: the slot maps of :func:`block_slots`. Empty slots hold zeros (the kernel skips them)."""
-    def pick(name, index):
-        a = np.asarray(model[name])
-        a = a.reshape(a.shape[0], a.shape[1], -1)
-        return np.where((index >= 0)[None, :, None], a[:, np.maximum(index, 0)], 0)
-
-    bar, bend = slot["bar"], slot["bend"]
-    sb_c = np.concatenate([pick(k, bar) for k in ("bar_dX", "bar_L", "bar_T0", "bar_k", "bar_ct", "bar_ca")], axis=-1)
-    se_c = np.concatenate([pick("bend_abc", bend), pick("bend_EIw", bend)], axis=-1)
-    fs, m, im = (np.asarray(model[k]).reshape(len(model[k]), -1, 1 if k == "mass" else 3)
-                 for k in ("f_static", "mass", "inv_mass"))
-    node_c = np.concatenate([fs, m, im, np.zeros_like(m)], axis=-1)
-    dtype = np.asarray(model["bar_L"]).dtype
-    return {k: np.ascontiguousarray(v, dtype) for k, v in dict(sb_c=sb_c, se_c=se_c, node_c=node_c).items()}
+from warpcat.kernels.native import VEC8
+from warpcat.kernels.pantograph import pantograph_funcs
+from warpcat.kernels.parts import BlockParts
+from warpcat.kernels.physics import bending_moment, bar_force, dropper_slack, node_update, runaway, support_spring_force
 
 
 @functools.lru_cache(maxsize=None)
-def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", block_dim: int = 512,
-                      max_bars: int = 3, max_bends: int = 3, fast_math: bool = False):
-    """The block kernel for lines of ``n_nodes`` nodes and ``n_panto`` pantographs, launched with
+def make_node_slot_kernel(n_nodes: int, n_panto: int, precision: str, block_dim: int, max_bars: int,
+                          max_bends: int, fast_math: bool, parts: BlockParts):
+    """The node-slot kernel for lines of ``n_nodes`` nodes and ``n_panto`` pantographs, launched with
     ``block_dim`` threads per block, with ``max_bars`` and ``max_bends`` node slots
-    (:func:`block_slots`) (tile shapes and slot counts are compile-time constants, so one kernel per
-    line size; Warp caches the compiled module). The block size is also the kernel's CUDA launch bound,
-    so that the compiler keeps the registers per thread within what a block of that size may use
-    (without it, 512 threads ask for more registers than an SM has). ``fast_math``: CUDA's
-    approximate division and square root (a benchmark option, see benchmarks/gpu_block.py)."""
-    fn = make_funcs(precision)
-    scalar, vec3, bar_force = fn.scalar, fn.vec3, fn.bar_force
-    contact_locate, pantograph_advance = fn.contact_locate, fn.pantograph_advance
-    record_pantographs, dropper_slack = fn.record_pantographs, fn.dropper_slack
+    (:func:`warpcat.engine.block_records.block_slots`) (tile shapes and slot counts are compile-time
+    constants, so one kernel per line size; Warp caches the compiled module). The block size is also
+    the kernel's CUDA launch bound, so that the compiler keeps the registers per thread within what a
+    block of that size may use (without it, 512 threads ask for more registers than an SM has).
+    ``fast_math``: CUDA's approximate division and square root. ``parts``: the parts of the step
+    to compute (:class:`warpcat.kernels.parts.BlockParts`; all, except in benchmarks)."""
+    pan = pantograph_funcs(precision)
+    scalar = pan.scalar
+    vec3 = wp.types.vector(3, scalar)
     vec4 = wp.types.vector(4, scalar)
     vec6 = wp.types.vector(6, scalar)
     vec8 = VEC8[precision]
     N = int(n_nodes)
     NP = int(n_panto)
-    MB = int(max_bars)
-    ME = int(max_bends)
+    MB = int(max_bars) if parts.bars else 0
+    ME = int(max_bends) if parts.bends else 0
+    PANTOGRAPH = bool(parts.pantograph)
 
     @wp.kernel(enable_backward=False, module="unique", launch_bounds=int(block_dim),
                module_options={"fast_math": bool(fast_math)})
-    def advance_block(
-        # Model (topology, shared by the batch; node slots packed, see block_slots):
+    def advance_node_slots(
+        # The node slots (NodeSlots: topology shared by the batch, constants per line):
         sb_int: wp.array(dtype=wp.vec4i), se_int: wp.array(dtype=wp.vec4i), node_int: wp.array(dtype=wp.vec2i),
-        cw_node: wp.array(dtype=int),
-        # Model (per line, packed: bar and bending constants by node slot, node constants):
         sb_c: wp.array2d(dtype=vec8), se_c: wp.array2d(dtype=vec4), node_c: wp.array2d(dtype=vec8),
-        # Model (per line or per variant):
-        spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
+        # Topology, line arrays, variant parameters, schedule:
+        cw_node: wp.array(dtype=int), spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
         cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
-        alpha: wp.array(dtype=scalar), beta: wp.array(dtype=scalar), dt_arr: wp.array(dtype=scalar),
+        alpha: wp.array(dtype=scalar), beta: wp.array(dtype=scalar), dt: wp.array(dtype=scalar),
         speed: wp.array(dtype=scalar), spacing: wp.array(dtype=scalar), kc: wp.array(dtype=scalar),
         head_z0: wp.array(dtype=scalar), line_x0: wp.array(dtype=scalar), line_x1: wp.array(dtype=scalar),
         p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
@@ -192,7 +103,7 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", bl
         npt = (N + nb_lanes - 1) // nb_lanes  # nodes per lane
         zero = scalar(0.0)
         one = scalar(1.0)
-        dt = dt_arr[v]
+        h = dt[v]
         av = alpha[v]
         bv = beta[v]
         S = wp.tile_zeros(shape=(2, N), dtype=vec6, storage="shared")
@@ -207,21 +118,19 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", bl
             wp.tile_scatter_masked(S, 0, nn, vec6(x[0], x[1], x[2], y[0], y[1], y[2]), ok)
         par = int(0)
         for step in range(step0, wp.min(step0 + n_steps, end_step[v])):  # the variant's own end (uniform per block)
-            t = scalar(step) * dt
+            t = scalar(step) * h
             record = (step + 1) % steps_per_sample == 0
             smp = (step + 1) // steps_per_sample - 1
             # --- pantographs from u_n (lane 0), contacts broadcast to the block
             for p in range(NP):
                 c = vec4(-one, -one, zero, zero)
-                if lane == 0:
+                if lane == 0 and wp.static(PANTOGRAPH):
                     fc = zero
-                    e, xi = contact_locate(v, p, t, cw_x, line_x0, line_x1, speed, spacing, p_elem)
+                    e, na, nb, xi = pan.locate(v, p, t, cw_node, cw_x, line_x0, line_x1, speed, spacing, lv, p_elem)
                     if e >= 0:
-                        na = cw_node[e]
-                        nb = cw_node[e + 1]
-                        fc = pantograph_advance(v, p, e, xi, wp.tile_extract(S, par, na)[2],
-                                                wp.tile_extract(S, par, nb)[2], dt, n_stage, cw_z, kc, head_z0,
-                                                p_mass, p_k, p_c, p_mu, p_vreg, p_uplift, py, pv)
+                        fc = pan.advance(v, p, e, xi, wp.tile_extract(S, par, na)[2], wp.tile_extract(S, par, nb)[2],
+                                         h, n_stage, lv, cw_z, kc, head_z0, p_mass, p_k, p_c, p_mu, p_vreg,
+                                         p_uplift, py, pv)
                         c = vec4(scalar(na), scalar(nb), xi, fc)
                     acc_f[v, p] = acc_f[v, p] + fc
                     if fc <= zero:
@@ -278,10 +187,10 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", bl
                             si = wp.tile_extract(S, par, e4[0])
                             sj = wp.tile_extract(S, par, e4[1])
                             sk = wp.tile_extract(S, par, e4[2])
-                            kap = (c4[0] * (vec3(si[0], si[1], si[2]) + bv * vec3(si[3], si[4], si[5]))
-                                   + c4[1] * (vec3(sj[0], sj[1], sj[2]) + bv * vec3(sj[3], sj[4], sj[5]))
-                                   + c4[2] * (vec3(sk[0], sk[1], sk[2]) + bv * vec3(sk[3], sk[4], sk[5])))
-                            m = c4[3] * vec3(zero, kap[1], kap[2])
+                            m = bending_moment(vec3(c4[0], c4[1], c4[2]), c4[3], vec3(si[0], si[1], si[2]),
+                                               vec3(si[3], si[4], si[5]), vec3(sj[0], sj[1], sj[2]),
+                                               vec3(sj[3], sj[4], sj[5]), vec3(sk[0], sk[1], sk[2]),
+                                               vec3(sk[3], sk[4], sk[5]), bv)
                             acol = c4[0]
                             if e4[3] == 1:
                                 acol = c4[1]
@@ -289,27 +198,27 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", bl
                                 acol = c4[2]
                             f = f - acol * m
                     if pend_d >= 0:
-                        if dropper_slack(v, pend_d, pend_T, dt, slack_prev, slack_time, slack_events) == 1:
+                        if dropper_slack(v, pend_d, pend_T, h, slack_prev, slack_time, slack_events) == 1:
                             if record and smp < rec_slack.shape[1]:
                                 wp.atomic_add(rec_slack, v, smp, 1)
                     ni = node_int[n]  # support spring, support (-1: none)
                     if ni[0] >= 0:
-                        f = f + vec3(zero, zero, -spring_k[lv, ni[0]] * un[2] - spring_c[lv, ni[0]] * vn[2])
+                        f = f + vec3(zero, zero, support_spring_force(spring_k[lv, ni[0]], spring_c[lv, ni[0]], un[2],
+                                                                      vn[2]))
                     for p in range(NP):
                         c = wp.tile_extract(contact, p)
                         if int(c[0]) == n:
                             f = f + vec3(zero, zero, (one - c[2]) * c[3])
                         if int(c[1]) == n:
                             f = f + vec3(zero, zero, c[2] * c[3])
-                    v_new = vn + dt * wp.cw_mul(vec3(nc[4], nc[5], nc[6]), f)
-                    u_new = un + dt * v_new
+                    u_new, v_new = node_update(un, vn, f, vec3(nc[4], nc[5], nc[6]), h)
                     s_new = vec6(u_new[0], u_new[1], u_new[2], v_new[0], v_new[1], v_new[2])
                     sup = ni[1]
                     if sup >= 0 and record and smp < rec_uplift.shape[2]:
                         rec_uplift[v, sup, smp] = u_new[2]
-                    # a displacement above 10 m or not finite stops the variant; the lowest such
-                    # node is the place (atomic min: deterministic whichever lane comes first)
-                    if not (wp.dot(u_new, u_new) <= scalar(100.0)):
+                    # a runaway node stops the variant; the lowest such node is the place
+                    # (atomic min: deterministic whichever lane comes first)
+                    if runaway(u_new):
                         bad = 1
                         fail_step[v] = step
                         wp.atomic_min(fail_node, v, n)
@@ -323,8 +232,8 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", bl
             # head height is not finite stops the variant
             if record:  # the same for every lane: the barrier below is reached by all
                 if lane == 0 and smp < rec_force.shape[2]:
-                    if record_pantographs(v, smp, steps_per_sample, NP, n_stage, head_z0, acc_f, acc_loss, py,
-                                          rec_force, rec_loss, rec_head_z, rec_stage, fail_node) == 0:
+                    if pan.record(v, smp, steps_per_sample, NP, n_stage, head_z0, acc_f, acc_loss, py, rec_force,
+                                  rec_loss, rec_head_z, rec_stage, fail_node) == 0:
                         bad = 1
                         fail_step[v] = step
                 wp.tile_scatter_masked(stop, 0, 1, bad != 0)
@@ -339,4 +248,4 @@ def make_block_kernel(n_nodes: int, n_panto: int, precision: str = "float32", bl
                 u[v, n] = vec3(sn[0], sn[1], sn[2])
                 vel[v, n] = vec3(sn[3], sn[4], sn[5])
 
-    return advance_block
+    return advance_node_slots

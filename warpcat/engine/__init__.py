@@ -1,0 +1,112 @@
+"""Run batches of variants on a Warp device and collect the recorded channels.
+
+``simulate(cases, speed_kmh, device)``: the systems of every variant (statics, arrays), one
+:class:`~warpcat.engine.batch.Batch` for their topology, advanced to its end by a layout's
+stepper (:mod:`warpcat.engine.layouts`), and a :class:`warpcat.result.Result`.
+
+Modules: ``options`` (the layouts' settings, the environment), ``batch`` (device arrays),
+``arrays`` (schedule, state, records), ``bind`` (kernel arguments by name), ``stepper`` (the
+protocol), ``layouts`` (the registry, the default layout, the run loop) and one stepper module per
+layout (``variant``, ``chain``, ``gather``, ``block``).
+"""
+from __future__ import annotations
+
+import time
+from typing import Callable, Iterable, Optional, Union
+
+import numpy as np
+import warp as wp
+
+from warpcat.engine.batch import Batch
+from warpcat.engine.layouts import LAYOUTS, advance_steps, default_layout, make_stepper, run_to_end
+from warpcat.engine.options import LayoutOptions
+from warpcat.errors import InputError
+from warpcat.model.system import build_system
+from warpcat.result import Result
+from warpcat.spec.case import Case
+
+__all__ = ["simulate", "Batch", "LayoutOptions", "LAYOUTS", "SOLVERS", "default_layout", "make_stepper",
+           "advance_steps", "run_to_end", "init_warp", "check_device"]
+
+SOLVERS = ("explicit", "newmark")
+
+
+def init_warp() -> None:
+    """Initialise Warp without its start-up banner or module-load lines on stdout."""
+    if hasattr(wp, "LOG_WARNING"):  # Warp >= 1.19
+        wp.config.log_level = wp.LOG_WARNING
+    else:
+        wp.config.quiet = True
+    wp.init()
+
+
+def check_device(device: str) -> str:
+    """The Warp device name of ``device``, or an InputError naming the argument and the devices."""
+    try:
+        return str(wp.get_device(device))
+    except Exception:
+        allowed = ["cpu"] + [f"cuda:{i}" for i in range(wp.get_cuda_device_count())]
+        raise InputError("<api>", "device", device, f"one of {', '.join(allowed)}") from None
+
+
+def _as_cases(cases_or_case, speed_kmh) -> list[Case]:
+    cases = [cases_or_case] if isinstance(cases_or_case, Case) else list(cases_or_case)
+    if not cases:
+        raise InputError("<api>", "cases", cases, "at least one case")
+    if speed_kmh is None:
+        return cases
+    speeds = np.broadcast_to(np.asarray(speed_kmh, float), (len(cases),))
+    out = []
+    for c, v in zip(cases, speeds):
+        out.append(c.with_overrides({"scenario.speed_kmh": float(v)}) if v != c.scenario.speed_kmh else c)
+    return out
+
+
+def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device: str = "cpu",
+             progress: Optional[Callable[[int, int], None]] = None, solver: str = "explicit",
+             threads: Optional[int] = None, layout: Optional[str] = None,
+             options: Optional[LayoutOptions] = None) -> Result:
+    """Simulate one case or a batch of cases; returns a :class:`Result`.
+
+    cases_or_case: a Case or a list of Cases (the variants)
+    speed_kmh: speed [km/h] for all variants (scalar) or per variant; None keeps each case's own
+    device: "cpu" or "cuda:N"
+    solver: "explicit" (this engine, Warp) or "newmark" (the implicit reference solver of
+    :mod:`warpcat.reference`, SciPy on the CPU; ``device`` must then be "cpu")
+    threads: CPU threads over the variants (default: ``options.cpu_threads``); results do not depend on it
+    layout: "chain" or "variant" (CPU), "gather" or "block" (GPUs); default :func:`default_layout`
+    options: the layouts' settings (default: :meth:`LayoutOptions.from_environment`)
+    Variants of one topology run as one batch (an InputError for several); the Result keeps the
+    input order.
+    """
+    if solver not in SOLVERS:
+        raise InputError("<api>", "solver", solver, f"one of {', '.join(SOLVERS)}")
+    if solver == "newmark":
+        from warpcat.reference.newmark import simulate_newmark
+
+        if device != "cpu":
+            raise InputError("<api>", "device", device, '"cpu" (the Newmark reference solver runs on the CPU)')
+        return simulate_newmark(_as_cases(cases_or_case, speed_kmh), progress=progress)
+    init_warp()
+    device = check_device(device)
+    options = options or LayoutOptions.from_environment()
+    if threads is not None:
+        options = options.replace(cpu_threads=threads)
+    cases = _as_cases(cases_or_case, speed_kmh)
+    timings = {}
+    t0 = time.perf_counter()
+    systems = [build_system(c) for c in cases]
+    timings["statics_s"] = time.perf_counter() - t0
+    keys = {s.topology_key for s in systems}
+    if len(keys) > 1:
+        raise InputError("<api>", "cases", f"{len(keys)} topologies",
+                         "one topology per simulate() call (equal spans, droppers, element count); "
+                         "sweeps group variants by topology")
+    t0 = time.perf_counter()
+    batch = Batch(systems, device)
+    stepper = make_stepper(batch, layout, options)
+    timings["setup_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    run_to_end(stepper, progress=progress)
+    timings["dynamics_s"] = time.perf_counter() - t0
+    return Result.from_batch(batch, timings)
