@@ -17,10 +17,13 @@ import warpcat.cli.statics as statics
 import warpcat.cli.sweep as sweep
 import warpcat.cli.validate as validate
 import warpcat.cli.verify as verify
+from warpcat.cli.common import flags_for
 from warpcat.errors import InputError, WarpcatError
 
 #: the subcommands' modules, in the order of ``warpcat --help``
 COMMANDS = (statics, run, verify, validate, cases, bench, plot, sweep, report)
+#: the arguments of the library's functions that the commands take as flags of the same name
+ENGINE_FLAGS = ("device", "layout", "solver")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -47,7 +50,9 @@ def main(argv=None) -> int:
         print(f"error: --speed = {args.speed!r}: a speed > 0 km/h", file=sys.stderr)
         return 2
     try:
-        return args.func(args)
+        # the engine's argument errors (file "<api>") about the settings every command names alike
+        with flags_for(**{k: f"--{k}" for k in ENGINE_FLAGS if hasattr(args, k)}):
+            return args.func(args)
     except InputError as e:
         print(f"error: {_one_line(e)}", file=sys.stderr)
         return 2

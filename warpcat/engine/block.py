@@ -116,8 +116,11 @@ class BlockStepper(Stepper):
     def kernels(self) -> list:
         return [self.kernel]
 
+    def own_containers(self) -> tuple:
+        return (self.packed,)
+
     def advance(self, step0: int, n_steps: int, v0: int = 0, count: Optional[int] = None) -> None:
         """All variants (v0, count are not used: one block per variant)."""
-        inputs = self.arguments(self.kernel, self.packed, **self.launch_values(step0, n_steps))
+        inputs = self.arguments(self.kernel, step0, n_steps)
         wp.launch_tiled(self.kernel, dim=[len(self.batch.systems)], block_dim=self.options.block_dim,
                         device=self.batch.device, inputs=inputs)

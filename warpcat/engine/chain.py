@@ -314,8 +314,13 @@ class ChainStepper(Stepper):
     def kernels(self) -> list:
         return [self.k.advance]
 
+    def own_containers(self) -> tuple:
+        return self.ctopo, self.lanes, self.work
+
+    def launch_values(self, step0: int = 0, n_steps: int = 0, v0: int = 0) -> dict:
+        return dict(super().launch_values(step0, n_steps, v0), lag=self.lag)
+
     def advance(self, step0: int, n_steps: int, v0: int = 0, count: Optional[int] = None) -> None:
         count = len(self.batch.systems) - v0 if count is None else count
-        inputs = self.arguments(self.k.advance, self.ctopo, self.lanes, self.work, lag=self.lag,
-                                **self.launch_values(step0, n_steps, v0))
+        inputs = self.arguments(self.k.advance, step0, n_steps, v0)
         wp.launch(self.k.advance, dim=count, inputs=inputs, device=self.batch.device)

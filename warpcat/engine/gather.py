@@ -98,21 +98,29 @@ class GatherStepper(Stepper):
         self.gstate = GatherState(u2=zeros((V, n), batch.vec3), vel2=zeros((V, n), batch.vec3),
                                   step_ctr=zeros(V, int), active=zeros(V, int), c_na=zeros((V, P), int),
                                   c_nb=zeros((V, P), int), c_xi=zeros((V, P)), c_f=zeros((V, P)))
-        s, g = batch.state, self.gstate
-        # the launches of a step from one buffer into the other, bound once: there and back
-        self._pairs = [self._bound(s.u, s.vel, g.u2, g.vel2), self._bound(g.u2, g.vel2, s.u, s.vel)]
+        # the launches of a step from one buffer into the other, bound once: there and back (the
+        # kernels count the steps themselves)
+        self._pairs = [self._bound(self.launch_table(back=False)), self._bound(self.launch_table(back=True))]
         self._graph = None
         self._steps_done = 0
 
     def kernels(self) -> list:
         return [self.k_panto, self.k_node]
 
-    def _bound(self, u_in, vel_in, u_out, vel_out) -> tuple:
-        b = self.batch
-        launch = dict(n_panto=b.n_panto, n_stage=b.n_stage, steps_per_sample=b.steps_per_sample)
-        skip = {"u", "vel"}  # read through u_in/vel_in, written through u_out/vel_out
-        table = {k: v for k, v in self.batch_values(self.gtopo, self.gstate, **launch).items() if k not in skip}
+    def own_containers(self) -> tuple:
+        return self.gtopo, self.gstate
+
+    def launch_table(self, step0: int = 0, n_steps: int = 0, v0: int = 0, back: bool = False) -> dict:
+        """The table of a step from the batch's state into the second buffer (``back``: the other
+        way): u_in, vel_in are read, u_out, vel_out written (the state's u, vel are not bound)."""
+        s, g = self.batch.state, self.gstate
+        table = {k: v for k, v in super().launch_table(step0, n_steps, v0).items() if k not in ("u", "vel")}
+        ends = [(s.u, s.vel), (g.u2, g.vel2)]
+        (u_in, vel_in), (u_out, vel_out) = ends[::-1] if back else ends
         table.update(u_in=u_in, vel_in=vel_in, u_out=u_out, vel_out=vel_out)
+        return table
+
+    def _bound(self, table: dict) -> tuple:
         return kernel_arguments(self.k_panto, table), kernel_arguments(self.k_node, table)
 
     def _step(self, inputs: tuple) -> None:

@@ -50,17 +50,24 @@ class Stepper:
         for k in self.kernels():
             wp.load_module(k.module, device=self.batch.device)
 
-    def batch_values(self, *extra, **launch) -> dict:
-        """Name -> value of the batch's containers, ``extra`` containers and launch values."""
+    def launch_table(self, step0: int = 0, n_steps: int = 0, v0: int = 0) -> dict:
+        """Name -> value of everything this layout's kernels may take for a launch from ``step0``:
+        the batch's containers, the layout's own (:meth:`own_containers`) and the launch values
+        (:meth:`launch_values`). :meth:`advance` binds its kernels' arguments from it."""
         b = self.batch
-        return named_values(b.topology, b.line, b.variant, b.schedule, b.state, b.records, *extra, **launch)
+        return named_values(b.topology, b.line, b.variant, b.schedule, b.state, b.records, *self.own_containers(),
+                            **self.launch_values(step0, n_steps, v0))
 
-    def arguments(self, kernel, *extra, **launch) -> list:
-        """The inputs of ``kernel``, bound by name (:func:`warpcat.engine.bind.kernel_arguments`)."""
-        return kernel_arguments(kernel, self.batch_values(*extra, **launch))
+    def own_containers(self) -> tuple:
+        """The layout's own typed containers (packed records, lanes, scratch), if any."""
+        return ()
 
     def launch_values(self, step0: int = 0, n_steps: int = 0, v0: int = 0) -> dict:
         """The scalar launch values every layout's kernels may take."""
         b = self.batch
         return dict(n_panto=b.n_panto, n_stage=b.n_stage, step0=int(step0), n_steps=int(n_steps),
                     steps_per_sample=b.steps_per_sample, v0=int(v0))
+
+    def arguments(self, kernel, step0: int = 0, n_steps: int = 0, v0: int = 0) -> list:
+        """The inputs of ``kernel`` for a launch, bound by name from :meth:`launch_table`."""
+        return kernel_arguments(kernel, self.launch_table(step0, n_steps, v0))

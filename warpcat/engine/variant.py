@@ -24,5 +24,5 @@ class VariantStepper(Stepper):
 
     def advance(self, step0: int, n_steps: int, v0: int = 0, count: Optional[int] = None) -> None:
         count = len(self.batch.systems) - v0 if count is None else count
-        inputs = self.arguments(self.kernel, **self.launch_values(step0, n_steps, v0))
+        inputs = self.arguments(self.kernel, step0, n_steps, v0)
         wp.launch(self.kernel, dim=count, inputs=inputs, device=self.batch.device)
