@@ -52,7 +52,8 @@ def main() -> None:
             print(json.dumps(row), flush=True)
     print(f"{'workload':24s} {'layout':8s} {'scheme':8s} {'nodes':>6s} {'runs/s':>9s}")
     for r in rows:
-        print(f"{r['workload']:24s} {r['layout']:8s} {str(r['scheme'] or ''):8s} {r['nodes']:6d} {r['runs_per_s']:9.3f}")
+        scheme = r["scheme"] or ""
+        print(f"{r['workload']:24s} {r['layout']:8s} {scheme:8s} {r['nodes']:6d} {r['runs_per_s']:9.3f}")
 
 
 if __name__ == "__main__":

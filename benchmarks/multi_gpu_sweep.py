@@ -258,9 +258,9 @@ def _worker_probe(kind: str) -> dict:
     if kind == "cuda":
         import warp as wp
 
-        from warpcat.engine import _init_warp
+        from warpcat.engine import init_warp
 
-        _init_warp()
+        init_warp()
         info["cuda_devices"] = wp.get_cuda_device_count()
         if info["cuda_devices"]:
             d = wp.get_device("cuda:0")
@@ -334,7 +334,7 @@ def warm_up_case(spec, design):
         case = variant_case(spec, row)
         return case.with_overrides({"catenary.spans": 3, "scenario.element_length_m": 1.0,
                                     "evaluation.analysis_spans": [2, 2]})
-    except Exception as e:  # noqa: BLE001: no warm-up is a note, not an error
+    except Exception as e:  # noqa: BLE001 -- no warm-up is a note, not an error
         log(f"no warm-up case ({type(e).__name__}: {e}); the first batches include the kernel load")
         return None
 
@@ -496,9 +496,9 @@ def markdown(doc: dict) -> str:
                                                           ("yes" if eq.get("equal") else "**NO**"))
         if "error" in r:
             eq_text = "**run failed**"
-        lines.append(f"| {r['gpus']} | {r['workers']} ({r['workers_per_gpu']}/{per}) | {r['variants']} | {r['batches']} | "
-                     f"{r['wall_s']:.1f} | {_fmt(r['variants_per_s'])} | {_fmt(r.get('efficiency'), '{:.2f}')} | "
-                     f"{_fmt(r.get('busy_fraction'), '{:.2f}')} | {eq_text} | "
+        lines.append(f"| {r['gpus']} | {r['workers']} ({r['workers_per_gpu']}/{per}) | {r['variants']} | "
+                     f"{r['batches']} | {r['wall_s']:.1f} | {_fmt(r['variants_per_s'])} | "
+                     f"{_fmt(r.get('efficiency'), '{:.2f}')} | {_fmt(r.get('busy_fraction'), '{:.2f}')} | {eq_text} | "
                      f"{_fmt(eq.get('max_rel_diff') if not r.get('baseline') else None, '{:.2g}')} |")
     lines += ["", "efficiency = rate / ((n / n0) × rate0), n0 = the baseline's GPU count "
               f"({doc['baseline']['gpus']}, {doc['baseline']['workers_per_gpu']} worker/GPU); busy = the summed "
@@ -582,9 +582,10 @@ def _main(args, argv) -> int:
         else:
             counts = _int_list("--gpus", args.gpus)
             if max(counts) > avail:
+                visible = os.environ.get("CUDA_VISIBLE_DEVICES")
                 raise UsageError(f"--gpus {args.gpus}: asks for {max(counts)} GPUs, but {avail} "
                                  f"{'is' if avail == 1 else 'are'} visible ({gpu_info['how']} = {avail}"
-                                 f"{', CUDA_VISIBLE_DEVICES=' + os.environ['CUDA_VISIBLE_DEVICES'] if 'CUDA_VISIBLE_DEVICES' in os.environ else ''}"
+                                 f"{'' if visible is None else ', CUDA_VISIBLE_DEVICES=' + visible}"
                                  ")" + (f"; give counts up to {avail}" if avail else
                                         "; use --device-kind cpu to run on CPU worker processes"))
     else:
@@ -669,8 +670,10 @@ def _main(args, argv) -> int:
                 if row is not base_row and base_summary is not None:
                     row["comparison"] = compare_summaries(base_summary, summary)
                     c = row["comparison"]
-                    log(f"{n}x{k}: summary vs baseline: {'identical' if c['identical'] else 'equal' if c['equal'] else 'DIFFERENT'}"
-                        f" ({c['rows']} rows, max abs diff {c['max_abs_diff']:.3g}, max rel diff {c['max_rel_diff']:.3g})"
+                    verdict = 'identical' if c['identical'] else 'equal' if c['equal'] else 'DIFFERENT'
+                    log(f"{n}x{k}: summary vs baseline: {verdict}"
+                        f" ({c['rows']} rows, max abs diff {c['max_abs_diff']:.3g}, "
+                        f"max rel diff {c['max_rel_diff']:.3g})"
                         + ("".join(f"\n    {m}" for m in c["mismatches"][:5])))
                     ok = ok and c["equal"]
                 elif row is not base_row:

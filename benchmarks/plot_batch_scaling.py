@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 rows = [r for r in json.load(open(sys.argv[1])) if r.get("check") == "batch"]
 V = [r["variants"] for r in rows]
 fig, ax = plt.subplots(figsize=(6, 4))
-ax.loglog(V, [r["runs_per_s"] for r in rows], "o-", label="node layout (measured step rate)")
+ax.loglog(V, [r["runs_per_s"] for r in rows], "o-", label="gather layout (measured step rate)")
 ax.axhline(100, color="C3", ls=":", label="issue 6 target, 100 runs/s")
 ax.set_xlabel("variants per batch")
 ax.set_ylabel("full benchmark-55m runs per second")

@@ -31,7 +31,8 @@ def cache_dir() -> Path:
 
 
 def figure_dir(notebook: str) -> Path:
-    """The folder of one notebook's PNG files (``WARPCAT_FIGURE_DIR``/notebook, default ``<cache>/figures/notebook``)."""
+    """The folder of one notebook's PNG files (``WARPCAT_FIGURE_DIR``/notebook, default
+    ``<cache>/figures/notebook``)."""
     d = os.environ.get("WARPCAT_FIGURE_DIR")
     return (Path(d) if d else cache_dir() / "figures") / notebook
 

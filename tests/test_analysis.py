@@ -329,7 +329,8 @@ def _fake_result(n_pantographs=2, spacing_m=100.0):
             x = speeds[v] / 3.6 * t - p * spacing_m
             x[(x < 0) | (x > SUPPORTS[-1])] = np.nan
             hx[v, p] = x
-    low = 120.0 + 10.0 * np.arange(V)[:, None, None] + 15.0 * np.sin(2 * np.pi * 2.0 * t + 0.1 * np.arange(P)[None, :, None])
+    low = (120.0 + 10.0 * np.arange(V)[:, None, None]
+           + 15.0 * np.sin(2 * np.pi * 2.0 * t + 0.1 * np.arange(P)[None, :, None]))
     high = 20.0 * np.sin(2 * np.pi * 150.0 * t)  # removed by the 20 Hz filter
     force = low + high
     force = np.where(np.isnan(hx), np.nan, force)

@@ -55,7 +55,8 @@ def test_speed_above_wave_speed_exits_2(tmp_path, capsys):
 
 
 def test_unknown_device_exits_2(tmp_path, capsys):
-    assert main(["run", "en50318-2002", "--device", "cuda:7", "--element-length", "1.0", "--out", str(tmp_path / "o")]) == 2
+    argv = ["run", "en50318-2002", "--device", "cuda:7", "--element-length", "1.0", "--out", str(tmp_path / "o")]
+    assert main(argv) == 2
     err = capsys.readouterr().err
     assert "device" in err and "cuda:7" in err and "cpu" in err
 

@@ -82,7 +82,8 @@ def test_time_step_above_stable_limit_is_refused(small_case):
 
 
 def test_two_pantographs_both_record(small_case):
-    r = warpcat.simulate(small_case.with_overrides({"scenario.pantographs": 2, "scenario.pantograph_spacing_m": 60.0}), 250.0)
+    two = small_case.with_overrides({"scenario.pantographs": 2, "scenario.pantograph_spacing_m": 60.0})
+    r = warpcat.simulate(two, 250.0)
     assert r.status[0] == 0
     for p in range(2):
         on = np.isfinite(r.head_x_m[0, p])

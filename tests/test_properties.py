@@ -635,7 +635,7 @@ def _cheap_enough(spec) -> bool:
     for row in expand(spec).to_dict("records"):
         try:
             case = variant_case(spec, row)
-        except Exception:  # noqa: BLE001: an invalid variant costs nothing
+        except Exception:  # noqa: BLE001 -- an invalid variant costs nothing
             continue
         sc = case.scenario
         seconds = (case.catenary.length_m + (sc.pantographs - 1) * sc.pantograph_spacing_m) / (sc.speed_kmh / 3.6)
@@ -644,7 +644,7 @@ def _cheap_enough(spec) -> bool:
             return False
         try:
             system = build_system(case)
-        except Exception:  # noqa: BLE001: the run reports it (statics_failed, invalid_input)
+        except Exception:  # noqa: BLE001 -- the run reports it (statics_failed, invalid_input)
             continue
         if system.n_steps * system.statics.mesh.n_nodes > 3e8 and system.n_steps <= MAX_STEPS:
             return False  # valid, but tens of seconds here (beyond MAX_STEPS the run refuses it at once)
@@ -761,4 +761,5 @@ def test_values_invalid_only_with_the_rest_of_a_variant_fail_that_variant(tmp_pa
     outside = bad["catenary.droppers.positions_m"].map(lambda v: 70.0 in list(v))
     assert bad[outside]["message"].str.contains("catenary.droppers.positions_m[8] = 70.0", regex=False).all()
     fast = bad[~outside]
-    assert len(fast) == 1 and "scenario.speed_kmh" in fast["message"].iloc[0] and "wave speed" in fast["message"].iloc[0]
+    message = fast["message"].iloc[0] if len(fast) else ""
+    assert len(fast) == 1 and "scenario.speed_kmh" in message and "wave speed" in message

@@ -26,7 +26,8 @@ def _compare(stats_newmark, stats_explicit):
             e, n = float(stats_explicit[col].iloc[p]), float(stats_newmark[col].iloc[p])
             rel = abs(n - e) / abs(e)
             if not rel <= tol:
-                bad.append(f"pantograph {p} {col}: newmark {n:.3f} explicit {e:.3f} ({100 * rel:.2f} % > {100 * tol:g} %)")
+                bad.append(f"pantograph {p} {col}: newmark {n:.3f} explicit {e:.3f} "
+                           f"({100 * rel:.2f} % > {100 * tol:g} %)")
     return bad
 
 
@@ -54,7 +55,9 @@ def newmark_runs(small_320):
 
 def _free_string(n_mode=None, EI=0.0, L=20.0, periods=5, duration_s=None):
     T, rho = 20000.0, 1.35
-    f = n_mode / (2 * L) * math.sqrt(T / rho) * math.sqrt(1 + (n_mode * math.pi) ** 2 * EI / (T * L ** 2)) if n_mode else None
+    f = None
+    if n_mode:
+        f = n_mode / (2 * L) * math.sqrt(T / rho) * math.sqrt(1 + (n_mode * math.pi) ** 2 * EI / (T * L ** 2))
     # any speed: the empty line below keeps the head off the wire
     sys_ = V.string_system(L=L, T=T, rho=rho, EI=EI, speed_kmh=100.0, record_x=(0.5 / (n_mode or 1),),
                            duration_s=duration_s if duration_s is not None else periods / f)

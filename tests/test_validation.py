@@ -58,7 +58,8 @@ def test_sensitivity_runs_each_parameter_down_and_up(small_sensitivity):
     base, effects, _ = small_sensitivity
     assert list(base) == [250.0]
     assert [(e.path, e.factor) for e in effects] == [
-        ("catenary.supports.steady_arm_stiffness_N_per_m", 0.8), ("catenary.supports.steady_arm_stiffness_N_per_m", 1.2),
+        ("catenary.supports.steady_arm_stiffness_N_per_m", 0.8),
+        ("catenary.supports.steady_arm_stiffness_N_per_m", 1.2),
         ("pantograph.masses_kg[0]", 0.8), ("pantograph.masses_kg[0]", 1.2)]
     assert all(e.status == "ok" for e in effects)
     for e in effects:

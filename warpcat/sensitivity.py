@@ -71,7 +71,8 @@ def tagged_parameters(source: str) -> list[Parameter]:
             varied, reason = False, f"tag {tag} (not uncertain)"
         elif path in _GEOMETRY:
             varied, reason = False, "geometry (scaling would move droppers out of their span)"
-        elif isinstance(value, (bool, str, int)) or (isinstance(value, list) and not all(isinstance(x, float) for x in value)):
+        elif isinstance(value, (bool, str, int)) or (
+                isinstance(value, list) and not all(isinstance(x, float) for x in value)):
             varied, reason = False, "not a real number"
         elif not np.any(np.asarray(value, float)):
             varied, reason = False, "zero"

@@ -238,7 +238,8 @@ def check_sag(L=50.0, H=20000.0, rho=1.35, EA=1.44e7, h=0.25, tol=1e-3) -> list[
     l = np.linalg.norm(d, axis=1)
     T_el = H * l / np.abs(d[:, 0])
     L0 = l / (1 + T_el / EA)
-    bars = Bars(np.arange(n - 1), np.arange(1, n), np.zeros(n - 1, int), EA / L0, L0, np.zeros(n - 1, bool), np.zeros(n - 1, int))
+    bars = Bars(np.arange(n - 1), np.arange(1, n), np.zeros(n - 1, int), EA / L0, L0, np.zeros(n - 1, bool),
+                np.zeros(n - 1, int))
     mass = np.zeros(n)
     np.add.at(mass, bars.i, rho * l / 2)  # rho per length of the tensioned wire, as in the catenary
     np.add.at(mass, bars.j, rho * l / 2)

@@ -48,7 +48,8 @@ def main():
                         d = abs(v - float(other[c].iloc[p]))
                         if d > worst[key][c][0]:
                             worst[key][c] = (d, d / abs(v), f"{name} {speed:g} p{p}")
-                    print(f"{name:14s} {speed:5g} p{p} {c:14s} f32 {v:12.6f}  f32-variant {v - float(var[c].iloc[p]):+.2e}"
+                    print(f"{name:14s} {speed:5g} p{p} {c:14s} f32 {v:12.6f}  "
+                          f"f32-variant {v - float(var[c].iloc[p]):+.2e}"
                           f"  f32-f64 {v - float(f64[c].iloc[p]):+.2e}", flush=True)
     for key, cols in worst.items():
         print(f"\nlargest |difference|, {key}:")

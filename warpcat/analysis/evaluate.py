@@ -185,7 +185,8 @@ def evaluate(
                 "or give the case an evaluation.analysis_spans"
             )
         fc = float(lowpass_hz if lowpass_hz is not None else (d_fc if d_fc is not None else DEFAULT_LOWPASS_HZ))
-        order = int(filter_order if filter_order is not None else (d_order if d_order is not None else DEFAULT_FILTER_ORDER))
+        default_order = d_order if d_order is not None else DEFAULT_FILTER_ORDER
+        order = int(filter_order if filter_order is not None else default_order)
         x0, x1 = window_bounds_m(sx, spans)  # validates the spans
         first, last = int(spans[0]), int(spans[1])
         for p in range(P):

@@ -70,7 +70,8 @@ class NumpyStepper:
             kap = abc[:, 0:1] * w[bi] + abc[:, 1:2] * w[bj] + abc[:, 2:3] * w[bk]
             m = a.bend_EIw[:, None] * kap
             m[:, 0] = 0.0
-            f -= self._scatter(bi, abc[:, 0:1] * m) + self._scatter(bj, abc[:, 1:2] * m) + self._scatter(bk, abc[:, 2:3] * m)
+            f -= (self._scatter(bi, abc[:, 0:1] * m) + self._scatter(bj, abc[:, 1:2] * m)
+                  + self._scatter(bk, abc[:, 2:3] * m))
         # support springs (vertical)
         sn = t.spring_node
         if len(sn):

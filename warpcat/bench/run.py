@@ -85,7 +85,8 @@ def _case(overrides: dict, name: Optional[str] = None):
     """The case ``name`` (default: the full-run workload's) at the full run's speed, with ``overrides``."""
     import warpcat
 
-    return warpcat.load_case(name or FULL["case"]).with_overrides({"scenario.speed_kmh": FULL["speed_kmh"], **overrides})
+    case = warpcat.load_case(name or FULL["case"])
+    return case.with_overrides({"scenario.speed_kmh": FULL["speed_kmh"], **overrides})
 
 
 def _variants(case, n: int):
@@ -93,7 +94,8 @@ def _variants(case, n: int):
     T = case.catenary.contact_wire.tension_N
     if n == 1:
         return [case]
-    return [case.with_overrides({"catenary.contact_wire.tension_N": float(t)}) for t in np.linspace(0.9 * T, 1.1 * T, n)]
+    tensions = np.linspace(0.9 * T, 1.1 * T, n)
+    return [case.with_overrides({"catenary.contact_wire.tension_N": float(t)}) for t in tensions]
 
 
 def measure_full(overrides: dict, device: str, layout: Optional[str] = None,
@@ -233,7 +235,8 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
     def add(m):
         if m is not None:
             rows.append(m)
-            progress(f"{m.workload:12s} {m.solver:8s} V={m.variants:<6d} spans={m.spans:<4d} h={m.element_length_m:<6g} "
+            progress(f"{m.workload:12s} {m.solver:8s} V={m.variants:<6d} spans={m.spans:<4d} "
+                     f"h={m.element_length_m:<6g} "
                      f"{m.runs_per_s:10.4g} runs/s {m.node_steps_per_s:10.4g} node-steps/s")
 
     add(measure_full(base, device, layout=layout))
@@ -297,7 +300,8 @@ def to_markdown(report: dict) -> str:
     for r in report["rows"]:
         full = f"{r['full_run_dynamics_s']:.4g}" + (" (extrap.)" if r["extrapolated"] else "")
         lines.append(f"| {r['workload']} | {r['solver']} | {r['device']} | {r['variants']} | {r['spans']} | "
-                     f"{r['element_length_m']:g} | {r['nodes']} | {r['steps_timed']} | {full} | {r['runs_per_s']:.4g} | "
+                     f"{r['element_length_m']:g} | {r['nodes']} | {r['steps_timed']} | {full} | "
+                     f"{r['runs_per_s']:.4g} | "
                      f"{r['node_steps_per_s']:.4g} | {r['peak_host_mib']:.0f} | {r['note']} |")
     full = [r for r in report["rows"] if r["workload"] == "full run"]
     if full:

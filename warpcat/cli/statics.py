@@ -25,7 +25,8 @@ def cmd_statics(args) -> int:
     for k in range(st.dropper_lengths_m.shape[1]):
         x = case.catenary.support_x_m[mid] + case.catenary.droppers.positions_m[k]
         print(f"{k + 1:>27d} {x:7.2f} {st.dropper_lengths_m[mid, k]:11.4f} {st.dropper_forces_N[mid, k]:10.2f}"
-              f" {st.contact_height_at_droppers_m[mid, k] * 1e3:14.3f} {st.design_height_at_droppers_m[mid, k] * 1e3:14.3f}")
+              f" {st.contact_height_at_droppers_m[mid, k] * 1e3:14.3f}"
+              f" {st.design_height_at_droppers_m[mid, k] * 1e3:14.3f}")
     err = np.abs(st.contact_height_at_droppers_m - st.design_height_at_droppers_m).max()
     print(f"largest contact-wire height error at the droppers: {err * 1e3:.4f} mm")
     if args.json:

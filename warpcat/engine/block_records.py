@@ -163,7 +163,8 @@ def element_records(topo, arrays: dict, slot: dict, model: dict) -> dict:
       zero item :func:`element_items`, so a node adds all its slots without a branch.
 
     ``topo``: the line's Topology; ``arrays``, ``slot``: block_slots's output; ``model``: the
-    batch's line arrays as numpy (lines first). The line must pass :func:`element_scheme_fits` (ValueError otherwise)."""
+    batch's line arrays as numpy (lines first). The line must pass :func:`element_scheme_fits`
+    (ValueError otherwise)."""
     n = len(arrays["node_int"])
     if not element_scheme_fits(n, topo, slot):
         raise ValueError("the element-once scheme cannot hold this line (element_scheme_fits)")

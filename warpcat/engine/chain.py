@@ -260,7 +260,8 @@ class ChainStepper(Stepper):
         self.k = make_chain_kernels(batch.precision, W)
         ct = self.layout = chain_topology(s0.topology, s0.statics.mesh.chains, batch.n_nodes, W)
         dev = batch.device
-        self.ctopo = ChainTopology(**{f.name: wp.array(ct[f.name], dtype=int, device=dev) for f in fields(ChainTopology)})
+        self.ctopo = ChainTopology(**{f.name: wp.array(ct[f.name], dtype=int, device=dev)
+                                      for f in fields(ChainTopology)})
         self.lanes = self._lanes(ct)
         V, P = len(batch.systems), batch.n_panto
         rows = lambda shape, dtype=None: own_cache_lines(shape, dtype or batch.scalar, dev)  # no false sharing

@@ -117,7 +117,8 @@ def make_chain_kernels(precision: str, width: int):
 
     @wp.func
     def special_node(
-        v: int, lv: int, n: int, fu: int, fud: int, dt: scalar, al: scalar, bad: int, S: Ds, xfb: wp.array2d(dtype=vec3),
+        v: int, lv: int, n: int, fu: int, fud: int, dt: scalar, al: scalar, bad: int, S: Ds,
+        xfb: wp.array2d(dtype=vec3),
         node_pos: wp.array(dtype=int), node_bar_ptr: wp.array(dtype=int), node_bar: wp.array(dtype=int),
         node_bar_end: wp.array(dtype=int), bar_src: wp.array(dtype=int), node_bend_ptr: wp.array(dtype=int),
         node_bend: wp.array(dtype=int), node_bend_col: wp.array(dtype=int), bend_pos: wp.array(dtype=int),
@@ -299,10 +300,10 @@ def make_chain_kernels(precision: str, width: int):
                             a1 = D[v, F_A1, B]
                             a2 = D[v, F_A2, B]
                             eiw = D[v, F_EIW, B]
-                            D[v, F_MY, B] = bending_moment_component(a0, a1, a2, eiw, Dm1[v, fu + 1, B], Dm1[v, fu + 4, B],
-                                                                     uy0, vy0, uy1, vy1, bv)
-                            D[v, F_MZ, B] = bending_moment_component(a0, a1, a2, eiw, Dm1[v, fu + 2, B], Dm1[v, fu + 5, B],
-                                                                     uz0, vz0, uz1, vz1, bv)
+                            D[v, F_MY, B] = bending_moment_component(a0, a1, a2, eiw, Dm1[v, fu + 1, B],
+                                                                     Dm1[v, fu + 4, B], uy0, vy0, uy1, vy1, bv)
+                            D[v, F_MZ, B] = bending_moment_component(a0, a1, a2, eiw, Dm1[v, fu + 2, B],
+                                                                     Dm1[v, fu + 5, B], uz0, vz0, uz1, vz1, bv)
                     Bq = B - lag
                     if Bq >= b0:
                         ux0 = D[v, fu, Bq]

@@ -19,6 +19,7 @@ import warp as wp
 #: the packed records' vector types by precision
 VEC8 = {"float32": wp.types.vector(8, wp.float32), "float64": wp.types.vector(8, wp.float64)}
 VEC4F = {"float32": wp.types.vector(4, wp.float32), "float64": wp.types.vector(4, wp.float64)}
+VEC8_F32, VEC8_F64, VEC4_F32, VEC4_F64 = VEC8["float32"], VEC8["float64"], VEC4F["float32"], VEC4F["float64"]
 
 
 def _snippet(ctype: str, n: int, piece: str, per_piece: int, two_d: bool) -> str:
@@ -38,25 +39,25 @@ def _snippet(ctype: str, n: int, piece: str, per_piece: int, two_d: bool) -> str
 
 
 @wp.func_native(_snippet("float", 8, "float4", 4, True))
-def load8_f32(a: wp.array2d(dtype=VEC8["float32"]), line: int, i: int) -> VEC8["float32"]:
+def load8_f32(a: wp.array2d(dtype=VEC8_F32), line: int, i: int) -> VEC8_F32:
     """a[line, i], a record of 8 float32."""
     ...
 
 
 @wp.func_native(_snippet("float", 4, "float4", 4, True))
-def load4_f32(a: wp.array2d(dtype=VEC4F["float32"]), line: int, i: int) -> VEC4F["float32"]:
+def load4_f32(a: wp.array2d(dtype=VEC4_F32), line: int, i: int) -> VEC4_F32:
     """a[line, i], a record of 4 float32."""
     ...
 
 
 @wp.func_native(_snippet("double", 8, "double2", 2, True))
-def load8_f64(a: wp.array2d(dtype=VEC8["float64"]), line: int, i: int) -> VEC8["float64"]:
+def load8_f64(a: wp.array2d(dtype=VEC8_F64), line: int, i: int) -> VEC8_F64:
     """a[line, i], a record of 8 float64."""
     ...
 
 
 @wp.func_native(_snippet("double", 4, "double2", 2, True))
-def load4_f64(a: wp.array2d(dtype=VEC4F["float64"]), line: int, i: int) -> VEC4F["float64"]:
+def load4_f64(a: wp.array2d(dtype=VEC4_F64), line: int, i: int) -> VEC4_F64:
     """a[line, i], a record of 4 float64."""
     ...
 

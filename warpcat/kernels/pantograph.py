@@ -62,7 +62,8 @@ def pantograph_funcs(precision: str):
     def record(v: int, smp: int, steps_per_sample: int, n_panto: int, n_stage: int, head_z0: wp.array(dtype=scalar),
                acc_f: wp.array2d(dtype=scalar), acc_loss: wp.array2d(dtype=scalar), py: wp.array3d(dtype=scalar),
                rec_force: wp.array3d(dtype=scalar), rec_loss: wp.array3d(dtype=scalar),
-               rec_head_z: wp.array3d(dtype=scalar), rec_stage: wp.array4d(dtype=scalar), fail_node: wp.array(dtype=int)):
+               rec_head_z: wp.array3d(dtype=scalar), rec_stage: wp.array4d(dtype=scalar),
+               fail_node: wp.array(dtype=int)):
         """Sample smp of every pantograph of variant v (:func:`pantograph_sample`; the sums are
         reset) and its stage heights. Returns 0, with fail_node = -1 - p, when pantograph p's force
         or head is not finite, else 1."""

@@ -166,7 +166,6 @@ def build_mesh(cat: CatenarySpec, element_length_m: float = 0.25) -> Mesh:
         return base + i
 
     next_node = n_cw + n_mw
-    stitch_y = []
     stitch_interior = {}
     for s in stitch_supports:
         inner = [sx[s]] + list(dx[dstitch == s])

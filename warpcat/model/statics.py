@@ -26,7 +26,7 @@ import scipy.sparse.linalg as spla
 from warpcat.errors import SimulationError
 from warpcat.model.classical import G, ClassicalStatics, classical_statics, messenger_tension_changes
 from warpcat.model.mesh import CONTACT, MESSENGER, STITCH, Mesh, build_mesh
-from warpcat.spec.case import Case, CatenarySpec
+from warpcat.spec.case import Case
 
 BAR_WIRE, BAR_DROPPER, BAR_LOCATOR = 0, 1, 2
 

@@ -19,7 +19,7 @@ import numpy as np
 from warpcat.errors import InputError
 from warpcat.model.arrays import LineArrays, Topology, VariantParams
 from warpcat.model.mesh import CONTACT, MESSENGER, STITCH
-from warpcat.model.statics import BAR_DROPPER, BAR_LOCATOR, BAR_WIRE, Statics, solve_statics
+from warpcat.model.statics import BAR_DROPPER, BAR_WIRE, Statics, solve_statics
 from warpcat.spec.case import Case
 
 KMH = 1.0 / 3.6  # m/s per km/h
@@ -113,7 +113,8 @@ def stable_time_step(statics: Statics, line: LineArrays, topo: Topology, case: C
     pan = case.pantograph
     mk = np.asarray(pan.masses_kg)
     kk = np.asarray(pan.stiffness_N_per_m)
-    cc = np.asarray(pan.damping_N_s_per_m) + np.asarray(pan.friction_N or [0.0] * pan.stages) / pan.friction_velocity_m_per_s
+    friction = np.asarray(pan.friction_N or [0.0] * pan.stages)
+    cc = np.asarray(pan.damping_N_s_per_m) + friction / pan.friction_velocity_m_per_s
     k_row = kk + np.concatenate([[case.scenario.contact_stiffness_N_per_m], kk[:-1]])
     c_row = cc + np.concatenate([[0.0], cc[:-1]])
     w_p = np.sqrt(2 * k_row / mk)
@@ -249,7 +250,8 @@ def build_system(case: Case, statics: Statics | None = None) -> System:
     if n_steps > MAX_STEPS:
         raise InputError(
             case.source, "scenario.time_step_s", sc.time_step_s,
-            f"the time step of this case, {dt:.3g} s (stable limit {dt_stable:.3g} s), needs {n_steps:.3g} steps for the run "
+            f"the time step of this case, {dt:.3g} s (stable limit {dt_stable:.3g} s), needs {n_steps:.3g} "
+            "steps for the run "
             f"over {line_x1 - line_x0:.0f} m at {sc.speed_kmh:g} km/h, more than {MAX_STEPS:.0e}: a speed "
             "too low, a stiffness too high or a mass too small (scenario.contact_stiffness_N_per_m, the wires' "
             "EA_N, the dropper and support stiffnesses, pantograph.masses_kg), or scenario.sample_rate_hz too high")

@@ -165,7 +165,8 @@ def heatmaps_figure(rows: pd.DataFrame, x: str, y: str, sd: Optional[SweepData] 
         if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="upper right", fontsize=6, framealpha=0.8)
     fig.suptitle((title + "\n" if title else "") + "hatched: all four limits met "
-                 f"(σ < {lim['std_fraction']:g}·Fm, Fm+3σ < {lim['stat_max_N']:g} N, Fm−3σ > {lim['stat_min_N']:g} N, uplift ≤ {lim['uplift_mm']:g} mm); "
+                 f"(σ < {lim['std_fraction']:g}·Fm, Fm+3σ < {lim['stat_max_N']:g} N, "
+                 f"Fm−3σ > {lim['stat_min_N']:g} N, uplift ≤ {lim['uplift_mm']:g} mm); "
                  "dotted: v/c of the contact wire", fontsize=9)
     return fig
 
@@ -221,7 +222,8 @@ def statistics_figure(rows: pd.DataFrame, x: str, title: str = "", lim: Optional
     fig = _figure(14.0, 4.4)
     axs = [fig.add_subplot(1, 3, k + 1) for k in range(3)]
     pans = sorted(int(p) for p in rows["pantograph"].unique())
-    quantities = (("mean_N", "-", "o", "Fm"), ("stat_max_N", "--", "^", "Fm + 3σ"), ("stat_min_N", "--", "v", "Fm − 3σ"),
+    quantities = (("mean_N", "-", "o", "Fm"), ("stat_max_N", "--", "^", "Fm + 3σ"),
+                  ("stat_min_N", "--", "v", "Fm − 3σ"),
                   ("actual_max_N", ":", "", "actual max / min"), ("actual_min_N", ":", "", None))
     for p in pans:
         r = rows[rows["pantograph"] == p].groupby(x, as_index=False).mean(numeric_only=True)
@@ -246,7 +248,8 @@ def statistics_figure(rows: pd.DataFrame, x: str, title: str = "", lim: Optional
     pan_handles = ([Line2D([], [], color=_COLOURS[p % len(_COLOURS)], lw=2,
                            label=f"pantograph {p}" + (" (front)" if p == 0 else "")) for p in pans]
                    if len(pans) > 1 else [])
-    h0 = [Line2D([], [], color="0.2", ls=ls, marker=mk or None, ms=4, label=lab) for _c, ls, mk, lab in quantities if lab]
+    h0 = [Line2D([], [], color="0.2", ls=ls, marker=mk or None, ms=4, label=lab)
+          for _c, ls, mk, lab in quantities if lab]
     h0 += [Line2D([], [], color="tab:red", ls=":", label=f"Fm + 3σ < {lim['stat_max_N']:g} N"),
            Line2D([], [], color="tab:red", ls="-.", label=f"Fm − 3σ > {lim['stat_min_N']:g} N")]
     if speed_axis:

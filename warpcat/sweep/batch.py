@@ -97,7 +97,7 @@ def prepare_batch(job: BatchJob) -> PreparedBatch:
             status[vid], message[vid] = "invalid_input", str(e)
         except SimulationError as e:
             status[vid], message[vid] = "statics_failed", str(e)
-        except Exception as e:  # noqa: BLE001: any failure of one variant's statics is reported, not raised
+        except Exception as e:  # noqa: BLE001 -- any failure of one variant's statics is reported, not raised
             status[vid], message[vid] = "statics_failed", f"{type(e).__name__}: {e}"
     return PreparedBatch(cases, systems, status, message, n_panto, time.perf_counter() - t_start)
 

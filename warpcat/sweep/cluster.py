@@ -69,7 +69,7 @@ def run_dask(client, jobs: list, device: str, resources: Optional[dict], finishe
                 report = fut.result()
             except InputError:
                 raise
-            except Exception as e:  # noqa: BLE001: a lost worker or a failed write: retried by --resume
+            except Exception as e:  # noqa: BLE001 -- a lost worker or a failed write: retried by --resume
                 errors.append(f"{type(e).__name__}: {e}")
                 continue
             finished(report)

@@ -448,7 +448,7 @@ def _read_part(path: Path, **kw) -> pd.DataFrame:
     """One part file, or a WarpcatError naming it (a damaged file: not one that warpcat wrote)."""
     try:
         return pd.read_parquet(path, **kw)
-    except Exception as e:  # noqa: BLE001: pyarrow raises several types for a damaged file
+    except Exception as e:  # noqa: BLE001 -- pyarrow raises several types for a damaged file
         raise WarpcatError(f"{path}: not a readable Parquet part file ({type(e).__name__}: {e}); delete it and "
                            "rerun with --resume to recompute its batch") from None
 
