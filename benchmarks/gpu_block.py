@@ -160,7 +160,7 @@ for scheme, fm, pf, dims in configs:
           f"slack counts differ in {int((a.slack_droppers != b.slack_droppers).sum())} of "
           f"{a.slack_droppers.size} samples (by at most "
           f"{int(np.abs(a.slack_droppers.astype(int) - b.slack_droppers).max())}), "
-          f"status {list(b.status)}", flush=True)
+          f"status {[int(x) for x in b.status]}", flush=True)
     rows.append(dict(check="agreement", scheme=scheme, fast_math=fm, block_dim=dims[0], max_diff_N=float(d.max()),
                      rms_diff_N=float(np.sqrt((d**2).mean())), uplift_max_diff_m=float(du),
                      slack_samples_differing=int((a.slack_droppers != b.slack_droppers).sum())))

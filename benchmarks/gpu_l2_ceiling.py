@@ -1,7 +1,7 @@
 """The card's L2 read rate and the block layout's per-line constant traffic, side by side (issue 6).
 
 The element-once block kernel reads its line's constants (packed topology and per-item constants,
-567 kB per variant-step for benchmark-55m, see docs/performance.md) from L2 when the variants
+425 kB per variant-step for benchmark-55m, see docs/performance.md) from L2 when the variants
 share one line, and from DRAM when every variant has its own. Those constants are the fields of
 the block stepper's packed container (``BlockStepper.packed``: the element-once scheme's
 ``ElementRecords``, or the node-slot scheme's ``NodeSlots``). This script measures in one

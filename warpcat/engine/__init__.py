@@ -21,7 +21,7 @@ from warpcat.engine.batch import Batch
 from warpcat.engine.layouts import LAYOUTS, advance_steps, default_layout, make_stepper, run_to_end
 from warpcat.engine.options import LayoutOptions
 from warpcat.errors import InputError
-from warpcat.model.system import build_system
+from warpcat.model.system import build_systems
 from warpcat.result import Result
 from warpcat.spec.case import Case
 
@@ -95,13 +95,8 @@ def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device:
     cases = _as_cases(cases_or_case, speed_kmh)
     timings = {}
     t0 = time.perf_counter()
-    systems = [build_system(c) for c in cases]
+    systems = build_systems(cases)
     timings["statics_s"] = time.perf_counter() - t0
-    keys = {s.topology_key for s in systems}
-    if len(keys) > 1:
-        raise InputError("<api>", "cases", f"{len(keys)} topologies",
-                         "one topology per simulate() call (equal spans, droppers, element count); "
-                         "sweeps group variants by topology")
     t0 = time.perf_counter()
     batch = Batch(systems, device)
     stepper = make_stepper(batch, layout, options)

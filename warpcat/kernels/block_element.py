@@ -18,7 +18,7 @@ two phases:
    its own state in this phase; every other read of the state happened in phase 1). A barrier that
    also carries "some node ran away" ends the step.
 
-The state is held once (the node scheme holds two buffers), which makes room for ``E``: 4402
+The state is held once (the node-slot scheme holds two buffers), which makes room for ``E``: 4402
 nodes x 24 B + 4490 items x 20 B = 195 kB for ``benchmark-55m`` at 0.25 m, within the 227 kB an
 H100/H200 block may opt in to.
 
@@ -49,7 +49,8 @@ import warp as wp
 
 from warpcat.kernels.parts import BlockParts
 from warpcat.kernels.native import FLOAT_BITS, LOADERS, TILE_PUT, VEC8, block_sync, load4_i32
-from warpcat.kernels.physics import (bar_force, bending_moment, contact_force, dropper_slack, element_place,
+from warpcat.kernels.physics import (bar_force, bending_moment, contact_force, contact_on_nodes, dropper_slack,
+                                     element_place,
                                      head_on_line, head_past, head_position, node_update, pantograph_sample,
                                      pantograph_stages, runaway, support_spring_force)
 
@@ -369,10 +370,11 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int
                     f = f + vec3(zero, zero, support_spring_force(k_spr, c_spr, un[2], vn[2]))
                     for p in range(NP):
                         cn = wp.tile_extract(contact, p)
+                        fca, fcb = contact_on_nodes(cn[2], cn[3])
                         if int(cn[0]) == n:
-                            f = f + vec3(zero, zero, (one - cn[2]) * cn[3])
+                            f = f + vec3(zero, zero, fca)
                         if int(cn[1]) == n:
-                            f = f + vec3(zero, zero, cn[2] * cn[3])
+                            f = f + vec3(zero, zero, fcb)
                     # the inverse mass in the directions the node moves in (bit c of sf >> 12)
                     im = wc[3]
                     free = sf >> 12

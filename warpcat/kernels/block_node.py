@@ -13,7 +13,7 @@ memory twice per step and launches two kernels per step. Here a variant's whole 
 whole chunk of steps:
 
 - ``S[par, n]`` holds (u, v) of node n; step k reads buffer ``par = k % 2`` and writes ``1 - par``,
-  so neighbours read u_n while u_{n+1} is written (the same double buffer as the node layout).
+  so neighbours read u_n while u_{n+1} is written (the same double buffer as the gather layout).
 - Lane 0 advances the pantographs from u_n (:mod:`warpcat.kernels.pantograph`) and broadcasts each
   contact (nodes, weight, force) through a small shared tile.
 - Every lane then updates the nodes lane, lane + block_dim, ... by gathering the forces of the
@@ -41,7 +41,8 @@ import warp as wp
 from warpcat.kernels.native import VEC8
 from warpcat.kernels.pantograph import pantograph_funcs
 from warpcat.kernels.parts import BlockParts
-from warpcat.kernels.physics import bending_moment, bar_force, dropper_slack, node_update, runaway, support_spring_force
+from warpcat.kernels.physics import (bar_force, bending_moment, contact_on_nodes, dropper_slack, node_update, runaway,
+                                     support_spring_force)
 
 
 @functools.lru_cache(maxsize=None)
@@ -207,10 +208,11 @@ def make_node_slot_kernel(n_nodes: int, n_panto: int, precision: str, block_dim:
                                                                       vn[2]))
                     for p in range(NP):
                         c = wp.tile_extract(contact, p)
+                        fca, fcb = contact_on_nodes(c[2], c[3])
                         if int(c[0]) == n:
-                            f = f + vec3(zero, zero, (one - c[2]) * c[3])
+                            f = f + vec3(zero, zero, fca)
                         if int(c[1]) == n:
-                            f = f + vec3(zero, zero, c[2] * c[3])
+                            f = f + vec3(zero, zero, fcb)
                     u_new, v_new = node_update(un, vn, f, vec3(nc[4], nc[5], nc[6]), h)
                     s_new = vec6(u_new[0], u_new[1], u_new[2], v_new[0], v_new[1], v_new[2])
                     sup = ni[1]

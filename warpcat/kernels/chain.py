@@ -48,7 +48,8 @@ from types import SimpleNamespace
 import warp as wp
 
 from warpcat.kernels.pantograph import pantograph_funcs
-from warpcat.kernels.physics import (bar_force, bar_force_xyz, bending_moment_component, dropper_slack, node_update,
+from warpcat.kernels.physics import (bar_force, bar_force_xyz, bending_moment_component, contact_on_nodes,
+                                     dropper_slack, node_update,
                                      runaway, runaway_squared, support_spring_force)
 
 BIG_NODE = 2 ** 31 - 1
@@ -129,9 +130,8 @@ def make_chain_kernels(precision: str, width: int):
     ):
         """Force on node n from the stored bar forces and moments, in the variant-loop order, and its
         update from the buffer at field fu into the one at fud; returns the lowest bad node so far.
-        lv: the variant's line (the row of the line arrays, Batch.model["line_of"])."""
+        lv: the variant's line (the row of the line arrays, Batch.schedule.line_of)."""
         zero = scalar(0.0)
-        one = scalar(1.0)
         p = node_pos[n]
         un = get3(S, v, fu, p)
         vn = get3(S, v, fu + 3, p)
@@ -157,10 +157,11 @@ def make_chain_kernels(precision: str, width: int):
         if s >= 0:
             f = f + vec3(zero, zero, support_spring_force(spring_k[lv, s], spring_c[lv, s], un[2], vn[2]))
         for pp in range(n_panto):
+            fca, fcb = contact_on_nodes(c_xi[v, pp], c_f[v, pp])
             if c_na[v, pp] == n:
-                f = f + vec3(zero, zero, (one - c_xi[v, pp]) * c_f[v, pp])
+                f = f + vec3(zero, zero, fca)
             if c_nb[v, pp] == n:
-                f = f + vec3(zero, zero, c_xi[v, pp] * c_f[v, pp])
+                f = f + vec3(zero, zero, fcb)
         u_new, v_new = node_update(un, vn, f, inv_mass[lv, n], dt)
         set3(S, v, fud + 3, p, v_new)
         set3(S, v, fud, p, u_new)
@@ -182,7 +183,7 @@ def make_chain_kernels(precision: str, width: int):
         node_bend_ptr: wp.array(dtype=int), node_bend: wp.array(dtype=int), node_bend_col: wp.array(dtype=int),
         node_spring: wp.array(dtype=int), bar_src: wp.array(dtype=int), bend_pos: wp.array(dtype=int),
         xb_bar: wp.array(dtype=int), xb_pos_i: wp.array(dtype=int), xb_pos_j: wp.array(dtype=int),
-        # Model (per variant, as in Batch.model):
+        # Line arrays and variant parameters (Batch.line, Batch.variant):
         bar_dX: wp.array2d(dtype=vec3), bar_L: wp.array2d(dtype=scalar), bar_T0: wp.array2d(dtype=scalar),
         bar_k: wp.array2d(dtype=scalar), bar_ct: wp.array2d(dtype=scalar), bar_ca: wp.array2d(dtype=scalar),
         bend_abc: wp.array2d(dtype=vec3), spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),

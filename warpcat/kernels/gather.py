@@ -17,7 +17,7 @@ import functools
 import warp as wp
 
 from warpcat.kernels.pantograph import pantograph_funcs
-from warpcat.kernels.physics import (bar_force, bending_moment, dropper_slack, node_update, runaway,
+from warpcat.kernels.physics import (bar_force, bending_moment, contact_on_nodes, dropper_slack, node_update, runaway,
                                      support_spring_force)
 
 
@@ -119,7 +119,6 @@ def make_gather_kernels(precision: str):
             return
         step = step_ctr[v] - 1
         zero = scalar(0.0)
-        one = scalar(1.0)
         h = dt[v]
         un = u_in[v, n]
         vn = vel_in[v, n]
@@ -154,10 +153,11 @@ def make_gather_kernels(precision: str):
         if s >= 0:
             f = f + vec3(zero, zero, support_spring_force(spring_k[lv, s], spring_c[lv, s], un[2], vn[2]))
         for p in range(n_panto):
+            fca, fcb = contact_on_nodes(c_xi[v, p], c_f[v, p])
             if c_na[v, p] == n:
-                f = f + vec3(zero, zero, (one - c_xi[v, p]) * c_f[v, p])
+                f = f + vec3(zero, zero, fca)
             if c_nb[v, p] == n:
-                f = f + vec3(zero, zero, c_xi[v, p] * c_f[v, p])
+                f = f + vec3(zero, zero, fcb)
         u_new, v_new = node_update(un, vn, f, inv_mass[lv, n], h)
         vel_out[v, n] = v_new
         u_out[v, n] = u_new

@@ -300,6 +300,13 @@ def contact_force(kc: Any, head_z: Any, xi: Any, za: Any, zb: Any, uza: Any, uzb
 
 
 @wp.func
+def contact_on_nodes(xi: Any, fc: Any):
+    """The contact force fc [N] of a head at xi in [0, 1] along a contact-wire element, shared by the
+    element's two nodes as the penetration was interpolated: ((1 - xi) fc, xi fc) [N]."""
+    return (type(xi)(1.0) - xi) * fc, xi * fc
+
+
+@wp.func
 def pantograph_stages(y: Any, w: Any, n_stage: int, fc: Any, dt: Any, ks: Any, cs: Any, mus: Any, ms: Any,
                       vreg: Any, uplift: Any):
     """One pantograph's stage heights y [m] and speeds w [m/s] (vectors; stage 0 is the head)

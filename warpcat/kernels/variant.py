@@ -13,7 +13,7 @@ import functools
 import warp as wp
 
 from warpcat.kernels.pantograph import pantograph_funcs
-from warpcat.kernels.physics import (bar_force, bending_moment, dropper_slack, node_update, runaway,
+from warpcat.kernels.physics import (bar_force, bending_moment, contact_on_nodes, dropper_slack, node_update, runaway,
                                      support_spring_force)
 
 
@@ -107,8 +107,9 @@ def make_variant_kernel(precision: str):
                 if e >= 0:
                     fc = pan.advance(v, p, e, xi, u[v, na][2], u[v, nb][2], h, n_stage, lv, cw_z, kc, head_z0,
                                      p_mass, p_k, p_c, p_mu, p_vreg, p_uplift, py, pv)
-                    force[v, na] = force[v, na] + vec3(zero, zero, (one - xi) * fc)
-                    force[v, nb] = force[v, nb] + vec3(zero, zero, xi * fc)
+                    fca, fcb = contact_on_nodes(xi, fc)
+                    force[v, na] = force[v, na] + vec3(zero, zero, fca)
+                    force[v, nb] = force[v, nb] + vec3(zero, zero, fcb)
                 acc_f[v, p] = acc_f[v, p] + fc
                 if fc <= zero:
                     acc_loss[v, p] = acc_loss[v, p] + one

@@ -206,6 +206,17 @@ def _line_part(st: Statics, case: Case) -> tuple[LineArrays, Topology]:
     return line, topo
 
 
+def build_systems(cases) -> list[System]:
+    """The systems of ``cases``, which must share one topology (a batch); an InputError otherwise."""
+    systems = [build_system(c) for c in cases]
+    keys = {s.topology_key for s in systems}
+    if len(keys) > 1:
+        raise InputError("<api>", "cases", f"{len(keys)} topologies",
+                         "one topology per simulate() call (equal spans, droppers, element count); "
+                         "sweeps group variants by topology")
+    return systems
+
+
 def build_system(case: Case, statics: Statics | None = None) -> System:
     """Engine arrays of one variant (float64, SI). Raises InputError for a too large time step."""
     sc = case.scenario

@@ -77,7 +77,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from warpcat.errors import InputError
-from warpcat.model.system import System, build_system
+from warpcat.model.system import System, build_systems
 from warpcat.reference.assembly import assemble_catenary
 from warpcat.result import Result
 from warpcat.spec.case import Case
@@ -533,13 +533,8 @@ def simulate_newmark(cases: Sequence[Case], progress: Optional[Callable[[int, in
         raise InputError("<api>", "cases", cases, "at least one case")
     timings = {}
     t0 = time.perf_counter()
-    systems = [build_system(c) for c in cases]
+    systems = build_systems(cases)
     timings["statics_s"] = time.perf_counter() - t0
-    keys = {s.topology_key for s in systems}
-    if len(keys) > 1:
-        raise InputError("<api>", "cases", f"{len(keys)} topologies",
-                         "one topology per simulate() call (equal spans, droppers, element count); "
-                         "sweeps group variants by topology")
     s0 = systems[0]
     sample_dt = 1.0 / s0.case.scenario.sample_rate_hz
     if any(1.0 / s.case.scenario.sample_rate_hz != sample_dt for s in systems):
