@@ -173,6 +173,23 @@ def chain_topology(topo, chains, n_nodes: int, width: int) -> dict:
     )
 
 
+_LAYOUTS: dict = {}  # (id of the line's Topology, width) -> (the Topology, chain_topology's result)
+
+
+def line_layout(system, width: int) -> dict:
+    """:func:`chain_topology` of a system's line, computed once per line and width (the systems of
+    a line share its Topology object; a cache of the last 32 lines, checked against the object)."""
+    key = (id(system.topology), int(width))
+    hit = _LAYOUTS.get(key)
+    if hit is not None and hit[0] is system.topology:
+        return hit[1]
+    out = chain_topology(system.topology, system.statics.mesh.chains, system.statics.mesh.n_nodes, width)
+    if len(_LAYOUTS) >= 32:
+        _LAYOUTS.pop(next(iter(_LAYOUTS)))
+    _LAYOUTS[key] = (system.topology, out)
+    return out
+
+
 @dataclass
 class ChainTopology:
     """The chain layout's integer arrays (int32, :func:`chain_topology`): positions and regions."""
@@ -242,8 +259,7 @@ class ChainStepper(Stepper):
         if chains is None:
             return 'a mesh of wire chains (this system has none); use layout "variant"'
         try:
-            chain_topology(systems[0].topology, chains, mesh.n_nodes, cls.width(systems[0].case.scenario.precision,
-                                                                                 options))
+            line_layout(systems[0], cls.width(systems[0].case.scenario.precision, options))
         except ChainLayoutError as e:
             return f'a mesh of wire chains ({e}); use layout "variant"'
         return None
@@ -258,7 +274,7 @@ class ChainStepper(Stepper):
         self.lag = max(1, int(options.chain_lag or DEFAULT_LAG[batch.precision]))
         W = self.W = self.width(batch.precision, options)
         self.k = make_chain_kernels(batch.precision, W)
-        ct = self.layout = chain_topology(s0.topology, s0.statics.mesh.chains, batch.n_nodes, W)
+        ct = self.layout = line_layout(s0, W)
         dev = batch.device
         self.ctopo = ChainTopology(**{f.name: wp.array(ct[f.name], dtype=int, device=dev)
                                       for f in fields(ChainTopology)})
