@@ -67,3 +67,24 @@ def test_a_faster_variant_stops_at_its_own_end(layout):
         assert np.isnan(getattr(both, name)[0][..., n:]).all(), name
     assert not both.slack_droppers[0, n:].any()
     assert np.isfinite(both.contact_force_N[1]).all()  # the slow one runs to its end
+
+
+def test_pantographs_of_the_most_stages_a_case_may_have():
+    """The layouts with a runtime stage count hold MAX_STAGES stages in registers: a pantograph of
+    that many stages runs (the chain layout equal to the variant loop bit for bit, the stages
+    move), and a case file with one more is refused, naming the field."""
+    from warpcat.errors import InputError
+    from warpcat.kernels.physics import MAX_STAGES
+
+    n = MAX_STAGES
+    stages = {"pantograph.masses_kg": [5.0] * n, "pantograph.stiffness_N_per_m": [1.0e4] * n,
+              "pantograph.damping_N_s_per_m": [50.0] * n, "pantograph.friction_N": [1.0] * n}
+    case = small_benchmark(**{"scenario.precision": "float64", "scenario.element_length_m": 1.0, **stages})
+    a = warpcat.simulate(case, 300.0, layout="variant")
+    b = warpcat.simulate(case, 300.0, layout="chain")
+    assert a.stage_z_m.shape[2] == n and np.nanmax(np.abs(a.stage_z_m[0, 0, n - 1])) > 0
+    for name in ("contact_force_N", "stage_z_m", "uplift_m"):
+        assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
+    more = {k: v + [v[0]] for k, v in stages.items()}
+    with pytest.raises(InputError, match=f"pantograph.masses_kg.*at most {n} values"):
+        small_benchmark(**more)

@@ -26,14 +26,16 @@ from typing import Any
 
 import warp as wp
 
+from warpcat.spec.case_schema import MAX_PANTOGRAPH_STAGES
+
 #: a node whose displacement exceeds this [m] (or is not finite) stops its variant: the run has
 #: become unstable (a real catenary moves by centimetres)
 RUNAWAY_DISPLACEMENT_M = 10.0
 RUNAWAY_SQUARED_M2 = wp.constant(RUNAWAY_DISPLACEMENT_M * RUNAWAY_DISPLACEMENT_M)
 
 #: stages of a pantograph that the layouts with a runtime stage count hold (the block layout is
-#: compiled for its batch's count); real lumped pantograph models have 2 to 4
-MAX_STAGES = 8
+#: compiled for its batch's count): the case files' limit (real lumped pantograph models have 2 to 4)
+MAX_STAGES = MAX_PANTOGRAPH_STAGES
 
 
 # --------------------------------------------------------------------------- element-wise helpers

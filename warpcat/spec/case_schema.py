@@ -42,6 +42,8 @@ SAFETY = Check(lambda x: 1e-3 <= x <= 1.0, "must satisfy 0.001 <= time_step_safe
 # days; they are far above any real line (spans of 30-80 m, 1-4 pantographs, 1-10 kHz, orders 2-8).
 SPAN_LENGTH = Check(lambda x: 0 < x <= 1000.0, "must be > 0 and <= 1000 m")
 PANTOGRAPH_COUNT = Check(lambda n: 1 <= n <= 16, "must be >= 1 and <= 16")
+#: stages of a lumped pantograph model (real ones: 2 to 4); the engine holds at most this many
+MAX_PANTOGRAPH_STAGES = 8
 SAMPLE_RATE = Check(lambda x: 0 < x <= 1.0e6, "must be > 0 and <= 1e6 Hz")
 FILTER_ORDER = Check(lambda n: 1 <= n <= 20, "must be >= 1 and <= 20")
 ENCUMBRANCE = Check(lambda x: 0 < x <= 10.0, "must be > 0 and <= 10 m (real lines: 0.8-2 m)")
@@ -149,7 +151,7 @@ SCHEMA = Section(
         "pantograph": Section(
             {
                 "name": Key(Text(), default=""),
-                "masses_kg": Key(NumberList(POSITIVE, min_len=1), required=True),
+                "masses_kg": Key(NumberList(POSITIVE, min_len=1, max_len=MAX_PANTOGRAPH_STAGES), required=True),
                 "stiffness_N_per_m": Key(NumberList(NON_NEGATIVE, min_len=1), required=True),
                 "damping_N_s_per_m": Key(NumberList(NON_NEGATIVE, min_len=1), required=True),
                 "friction_N": Key(NumberList(NON_NEGATIVE, min_len=1)),

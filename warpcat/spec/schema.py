@@ -156,21 +156,26 @@ def _as_list(value: Any, path: str, src: str, what: str) -> list:
     return list(value)
 
 
-def _check_length(items: list, path: str, src: str, value: Any, min_len: int, length: Optional[int]) -> None:
+def _check_length(items: list, path: str, src: str, value: Any, min_len: int, length: Optional[int],
+                  max_len: Optional[int] = None) -> None:
     if length is not None and len(items) != length:
         raise InputError(src, path, value, f"must be a list of exactly {length} values (got {len(items)})")
     if len(items) < min_len:
         raise InputError(src, path, value, f"must be a list of at least {min_len} value(s) (got {len(items)})")
+    if max_len is not None and len(items) > max_len:
+        raise InputError(src, path, value, f"must be a list of at most {max_len} values (got {len(items)})")
 
 
 @dataclass(frozen=True)
 class _ListOf:
-    """A list of ``item`` values, each within ``check``, with at least ``min_len`` (or exactly
-    ``length``) of them; returned as a tuple. The subclasses name the item kind."""
+    """A list of ``item`` values, each within ``check``, with at least ``min_len`` and at most
+    ``max_len`` (or exactly ``length``) of them; returned as a tuple. The subclasses name the item
+    kind."""
 
     check: Check = ANY
     min_len: int = 0
     length: Optional[int] = None
+    max_len: Optional[int] = None
     item = Number     # the kind of one element (a class attribute, not a field)
     items = "numbers"  # what the elements are, for messages
 
@@ -179,7 +184,7 @@ class _ListOf:
 
     def parse(self, value: Any, path: str, src: str) -> tuple:
         values = _as_list(value, path, src, self.items)
-        _check_length(values, path, src, value, self.min_len, self.length)
+        _check_length(values, path, src, value, self.min_len, self.length, self.max_len)
         return tuple(self.item(self.check).parse(v, f"{path}[{i}]", src) for i, v in enumerate(values))
 
 
