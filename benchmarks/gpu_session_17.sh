@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Issue 17's whole GPU session in one call, within DEADLINE seconds (default 570): Warp unpacked
-# (../shared/device/README.md, call 2), the A/B of benchmarks/gpu_refactor_ab.sh (gpu_rate.py,
+# (../shared/device/README.md, call 2), the A/B of benchmarks/gpu_rate.py (the block layout,
 # BASE against this package, alternating; then tests/test_cuda.py), then as much of
 # benchmarks/gpu_layout_workloads.py as the time allows. Results under $OUT.
 set -u

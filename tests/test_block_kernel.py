@@ -9,6 +9,8 @@ then differ from the variant loop's within a few steps. The nodes add their forc
 same order in every layout and Warp's CPU code has no fused multiply-adds, so the records equal the
 variant loop's bit for bit, in float32 too.
 """
+import dataclasses
+
 import numpy as np
 import pytest
 import warp as wp
@@ -20,7 +22,6 @@ from warpcat.engine.block import BlockStepper, block_scheme
 from warpcat.engine.block_records import (block_shared_bytes, block_slots, element_records, element_scheme_fits)
 from warpcat.engine.options import BLOCK_FAST_MATH
 from warpcat.kernels.block_element import element_items
-from warpcat.model.arrays import replace
 from warpcat.model.system import build_system
 
 STATE = ("u", "vel", "py", "pv", "p_elem", "acc_f", "acc_loss", "slack_prev", "status", "fail_step", "fail_node")
@@ -178,8 +179,8 @@ def test_lines_the_element_scheme_cannot_hold_run_in_the_node_scheme():
     assert element_scheme_fits(n, t, slot) and block_scheme([s], LayoutOptions())[0] == "element"
     bent_k = t.bend_k.copy()
     bent_k[5] += 1
-    bent = replace(t, bend_k=bent_k)
-    tonly = replace(t, bar_tonly=np.ones_like(t.bar_tonly))
+    bent = dataclasses.replace(t, bend_k=bent_k)
+    tonly = dataclasses.replace(t, bar_tonly=np.ones_like(t.bar_tonly))
     for topo, sl in ((t, {**slot, "max_bars": 4}), (bent, slot), (tonly, slot)):
         assert not element_scheme_fits(n, topo, sl)
         with pytest.raises(ValueError):

@@ -1,5 +1,7 @@
 """The chain layout (warpcat.kernels.chain, warpcat.engine.chain) is the variant loop's computation,
 faster on a CPU."""
+import dataclasses
+
 import numpy as np
 import pytest
 import warp as wp
@@ -9,7 +11,6 @@ from tests.conftest import small_benchmark
 from warpcat.engine import Batch, LayoutOptions, init_warp
 from warpcat.engine.chain import ChainLayoutError, ChainStepper, chain_topology
 from warpcat.engine.variant import VariantStepper
-from warpcat.model.arrays import replace
 from warpcat.model.system import build_system
 
 STATE = ("u", "vel", "py", "pv", "p_elem", "acc_f", "acc_loss", "slack_prev", "status", "fail_step", "fail_node")
@@ -137,11 +138,11 @@ def test_topology_refused_without_chain_structure():
     system = _systems("float64", n=1)[0]
     topo, chains, n = system.topology, system.statics.mesh.chains, system.statics.mesh.n_nodes
     chain_topology(topo, chains, n, 8)
-    flipped = replace(topo, bar_i=topo.bar_j.copy(), bar_j=topo.bar_i.copy())  # bars j -> i
+    flipped = dataclasses.replace(topo, bar_i=topo.bar_j.copy(), bar_j=topo.bar_i.copy())  # bars j -> i
     with pytest.raises(ChainLayoutError, match="no bar"):
         chain_topology(flipped, chains, n, 8)
-    shuffled = replace(topo, bend_k=np.roll(topo.bend_k, 1))  # triplets off the chains
+    shuffled = dataclasses.replace(topo, bend_k=np.roll(topo.bend_k, 1))  # triplets off the chains
     with pytest.raises(ChainLayoutError, match="triplet"):
         chain_topology(shuffled, chains, n, 8)
     with pytest.raises(ChainLayoutError, match="spring"):
-        chain_topology(replace(topo, spring_node=np.repeat(topo.spring_node[:1], 2)), chains, n, 8)
+        chain_topology(dataclasses.replace(topo, spring_node=np.repeat(topo.spring_node[:1], 2)), chains, n, 8)

@@ -71,10 +71,13 @@ def test_a_faster_variant_stops_at_its_own_end(layout):
 
 def test_pantographs_of_the_most_stages_a_case_may_have():
     """The layouts with a runtime stage count hold MAX_STAGES stages in registers: a pantograph of
-    that many stages runs (the chain layout equal to the variant loop bit for bit, the stages
-    move), and a case file with one more is refused, naming the field."""
+    that many stages runs (its stages follow the independent NumPy step, the chain layout equals
+    the variant loop bit for bit), and a case file with one more is refused, naming the field."""
+    from warpcat.bench.numpy_step import NumpyStepper
+    from warpcat.engine import Batch, init_warp, make_stepper
     from warpcat.errors import InputError
     from warpcat.kernels.physics import MAX_STAGES
+    from warpcat.model.system import build_system
 
     n = MAX_STAGES
     stages = {"pantograph.masses_kg": [5.0] * n, "pantograph.stiffness_N_per_m": [1.0e4] * n,
@@ -85,6 +88,16 @@ def test_pantographs_of_the_most_stages_a_case_may_have():
     assert a.stage_z_m.shape[2] == n and np.nanmax(np.abs(a.stage_z_m[0, 0, n - 1])) > 0
     for name in ("contact_force_N", "stage_z_m", "uplift_m"):
         assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
+    init_warp()
+    system = build_system(case.with_overrides({"scenario.speed_kmh": 300.0}))
+    batch = Batch([system], "cpu")
+    make_stepper(batch, "variant").advance(0, 1500)
+    numpy_step = NumpyStepper(system)
+    for _ in range(1500):
+        numpy_step.step()
+    assert np.abs(numpy_step.py[0, n - 1]) > 1e-6  # the lowest stage has moved
+    assert np.allclose(batch.state.py.numpy()[0], numpy_step.py, rtol=0, atol=1e-12)
+    assert np.allclose(batch.state.pv.numpy()[0], numpy_step.pv, rtol=0, atol=1e-12)
     more = {k: v + [v[0]] for k, v in stages.items()}
     with pytest.raises(InputError, match=f"pantograph.masses_kg.*at most {n} values"):
         small_benchmark(**more)

@@ -112,11 +112,6 @@ def string_system(L=100.0, T=20000.0, rho=1.35, EA=1.44e7, EI=0.0, h=0.25, speed
         inv_mass=np.where(fixed, 0.0, 1.0 / mass[:, None]), mass=mass, f_static=np.zeros((n, 3)),
         cw_x=x, cw_z=np.zeros(n),
     )
-    variant = VariantParams(
-        alpha=0.0, beta=0.0, dt=0.0, speed=speed_kmh * KMH, spacing=0.0, kc=kc,
-        head_z0=FORCE_N / kc, line_x0=0.0, line_x1=L, p_mass=np.array([0.01]), p_k=np.zeros(1),
-        p_c=np.zeros(1), p_mu=np.zeros(1), p_vreg=1e-3, p_uplift=FORCE_N,
-    )
     c_ax = math.sqrt(EA / rho)
     dt = 0.5 * h / c_ax
     fs = case.scenario.sample_rate_hz
@@ -124,7 +119,11 @@ def string_system(L=100.0, T=20000.0, rho=1.35, EA=1.44e7, EI=0.0, h=0.25, speed
     dur = duration_s if duration_s is not None else L / (speed_kmh * KMH)
     n_samples = int(dur * fs)
     statics = SimpleNamespace(mesh=SimpleNamespace(n_nodes=n, support_x_m=x[rec]), X_m=X, mass_kg=mass)
-    variant.dt = 1 / fs / sps
+    variant = VariantParams(
+        alpha=0.0, beta=0.0, dt=1 / fs / sps, speed=speed_kmh * KMH, spacing=0.0, kc=kc,
+        head_z0=FORCE_N / kc, line_x0=0.0, line_x1=L, p_mass=np.array([0.01]), p_k=np.zeros(1),
+        p_c=np.zeros(1), p_mu=np.zeros(1), p_vreg=1e-3, p_uplift=FORCE_N,
+    )
     return System(case=case, statics=statics, topology=topo, line=line, variant=variant, dt_stable_s=dt,
                   dt_s=1 / fs / sps, steps_per_sample=sps, n_steps=n_samples * sps, topology_key=("string", n))
 

@@ -235,8 +235,8 @@ class ChainWork:
     xfb: Any   #: force of each extra bar on its first node [N], (V, extra) vec3
     c_na: Any  #: first contact-wire node under each head, -1 off the line, (V, P) int
     c_nb: Any  #: second node, (V, P) int
-    c_xi: Any  #: the head's place between them [-], (V, P)
-    c_f: Any   #: contact force [N], (V, P)
+    c_fa: Any  #: the contact force on the first node [N], (V, P)
+    c_fb: Any  #: the contact force on the second node [N], (V, P)
 
 
 class ChainStepper(Stepper):
@@ -282,7 +282,7 @@ class ChainStepper(Stepper):
         V, P = len(batch.systems), batch.n_panto
         rows = lambda shape, dtype=None: own_cache_lines(shape, dtype or batch.scalar, dev)  # no false sharing
         self.work = ChainWork(xfb=rows((V, max(1, len(ct["xb_bar"]))), batch.vec3), c_na=rows((V, P), int),
-                              c_nb=rows((V, P), int), c_xi=rows((V, P)), c_f=rows((V, P)))
+                              c_nb=rows((V, P), int), c_fa=rows((V, P)), c_fb=rows((V, P)))
 
     def _lanes(self, ct: dict) -> ChainLanes:
         """The lanes, with a padding row (of every field) before and after the variants' rows, holding

@@ -71,8 +71,8 @@ class GatherState:
     active: Any    #: 1 while the variant steps this launch, (V,) int
     c_na: Any      #: first contact-wire node under each head, -1 off the line, (V, P) int
     c_nb: Any      #: second node, (V, P) int
-    c_xi: Any      #: the head's place between them [-], (V, P)
-    c_f: Any       #: contact force [N], (V, P)
+    c_fa: Any      #: the contact force on the first node [N], (V, P)
+    c_fb: Any      #: the contact force on the second node [N], (V, P)
 
 
 class GatherStepper(Stepper):
@@ -97,7 +97,7 @@ class GatherStepper(Stepper):
         zeros = lambda shape, dtype=None: wp.zeros(shape, dtype=dtype or batch.scalar, device=dev)
         self.gstate = GatherState(u2=zeros((V, n), batch.vec3), vel2=zeros((V, n), batch.vec3),
                                   step_ctr=zeros(V, int), active=zeros(V, int), c_na=zeros((V, P), int),
-                                  c_nb=zeros((V, P), int), c_xi=zeros((V, P)), c_f=zeros((V, P)))
+                                  c_nb=zeros((V, P), int), c_fa=zeros((V, P)), c_fb=zeros((V, P)))
         # the launches of a step from one buffer into the other, bound once: there and back (the
         # kernels count the steps themselves)
         self._pairs = [self._bound(self.launch_table(back=False)), self._bound(self.launch_table(back=True))]

@@ -174,7 +174,7 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int
         # item i: force of bar i on its first node [N] (3), then triplet i's EI/w x curvature (y, z),
         # which times a node's curvature weight is the bending force on it [N] (2)
         E = wp.tile_zeros(shape=NI1, dtype=vec5, storage="shared")
-        contact = wp.tile_zeros(shape=NP, dtype=vec4, storage="shared")  # (node a, node b, xi, force)
+        contact = wp.tile_zeros(shape=NP, dtype=vec4, storage="shared")  # (node a, node b, force on a, on b)
         stop = wp.tile_zeros(shape=1, dtype=int, storage="shared")
         for q in range((N + nb_lanes - 1) // nb_lanes):
             n = q * nb_lanes + lane
@@ -187,7 +187,7 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int
         pe = vPi()  # contact element under each head
         ce = vPi()  # the element whose contact-wire data WX, naw, nbw hold
         WX = mP4()  # per pantograph: x_a, x_b, z_a, z_b of the element under the head [m]
-        CT = mP4()  # per pantograph, this step: contact nodes a, b, xi, force (see contact)
+        CT = mP4()  # per pantograph, this step: contact nodes a, b and the force on each (see contact)
         naw = vPi()  # its nodes
         nbw = vPi()
         accf = vP()
@@ -261,7 +261,8 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int
                             yy, ww = pantograph_stages(Y[p], Wv[p], NS, fc, h, ks, cs, mus, ms, vreg, upl)
                             Y[p] = yy
                             Wv[p] = ww
-                            c = vec4(scalar(naw[p]), scalar(nbw[p]), xi, fc)
+                            fca, fcb = contact_on_nodes(xi, fc)
+                            c = vec4(scalar(naw[p]), scalar(nbw[p]), fca, fcb)
                         elif xh < x0:
                             pe[p] = 0
                         accf[p] = accf[p] + fc
@@ -370,11 +371,10 @@ def make_element_kernel(n_nodes: int, n_bars: int, n_droppers: int, n_panto: int
                     f = f + vec3(zero, zero, support_spring_force(k_spr, c_spr, un[2], vn[2]))
                     for p in range(NP):
                         cn = wp.tile_extract(contact, p)
-                        fca, fcb = contact_on_nodes(cn[2], cn[3])
                         if int(cn[0]) == n:
-                            f = f + vec3(zero, zero, fca)
+                            f = f + vec3(zero, zero, cn[2])
                         if int(cn[1]) == n:
-                            f = f + vec3(zero, zero, fcb)
+                            f = f + vec3(zero, zero, cn[3])
                     # the inverse mass in the directions the node moves in (bit c of sf >> 12)
                     im = wc[3]
                     free = sf >> 12

@@ -108,7 +108,8 @@ def make_node_slot_kernel(n_nodes: int, n_panto: int, precision: str, block_dim:
         av = alpha[v]
         bv = beta[v]
         S = wp.tile_zeros(shape=(2, N), dtype=vec6, storage="shared")
-        contact = wp.tile_zeros(shape=NP, dtype=vec4, storage="shared")  # (node a, node b, xi, force)
+        # (node a, node b, force on a, force on b), shared once per step by lane 0
+        contact = wp.tile_zeros(shape=NP, dtype=vec4, storage="shared")
         stop = wp.tile_zeros(shape=1, dtype=int, storage="shared")
         for q in range(npt):
             n = q * nb_lanes + lane
@@ -132,7 +133,8 @@ def make_node_slot_kernel(n_nodes: int, n_panto: int, precision: str, block_dim:
                         fc = pan.advance(v, p, e, xi, wp.tile_extract(S, par, na)[2], wp.tile_extract(S, par, nb)[2],
                                          h, n_stage, lv, cw_z, kc, head_z0, p_mass, p_k, p_c, p_mu, p_vreg,
                                          p_uplift, py, pv)
-                        c = vec4(scalar(na), scalar(nb), xi, fc)
+                        fca, fcb = contact_on_nodes(xi, fc)
+                        c = vec4(scalar(na), scalar(nb), fca, fcb)
                     acc_f[v, p] = acc_f[v, p] + fc
                     if fc <= zero:
                         acc_loss[v, p] = acc_loss[v, p] + one
@@ -208,11 +210,10 @@ def make_node_slot_kernel(n_nodes: int, n_panto: int, precision: str, block_dim:
                                                                       vn[2]))
                     for p in range(NP):
                         c = wp.tile_extract(contact, p)
-                        fca, fcb = contact_on_nodes(c[2], c[3])
                         if int(c[0]) == n:
-                            f = f + vec3(zero, zero, fca)
+                            f = f + vec3(zero, zero, c[2])
                         if int(c[1]) == n:
-                            f = f + vec3(zero, zero, fcb)
+                            f = f + vec3(zero, zero, c[3])
                     u_new, v_new = node_update(un, vn, f, vec3(nc[4], nc[5], nc[6]), h)
                     s_new = vec6(u_new[0], u_new[1], u_new[2], v_new[0], v_new[1], v_new[2])
                     sup = ni[1]

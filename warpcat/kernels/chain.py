@@ -126,7 +126,7 @@ def make_chain_kernels(precision: str, width: int):
         bend_abc: wp.array2d(dtype=vec3), node_spring: wp.array(dtype=int), spring_k: wp.array2d(dtype=scalar),
         spring_c: wp.array2d(dtype=scalar), f_static: wp.array2d(dtype=vec3), mass: wp.array2d(dtype=scalar),
         inv_mass: wp.array2d(dtype=vec3), n_panto: int, c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int),
-        c_xi: wp.array2d(dtype=scalar), c_f: wp.array2d(dtype=scalar),
+        c_fa: wp.array2d(dtype=scalar), c_fb: wp.array2d(dtype=scalar),
     ):
         """Force on node n from the stored bar forces and moments, in the variant-loop order, and its
         update from the buffer at field fu into the one at fud; returns the lowest bad node so far.
@@ -157,11 +157,10 @@ def make_chain_kernels(precision: str, width: int):
         if s >= 0:
             f = f + vec3(zero, zero, support_spring_force(spring_k[lv, s], spring_c[lv, s], un[2], vn[2]))
         for pp in range(n_panto):
-            fca, fcb = contact_on_nodes(c_xi[v, pp], c_f[v, pp])
             if c_na[v, pp] == n:
-                f = f + vec3(zero, zero, fca)
+                f = f + vec3(zero, zero, c_fa[v, pp])
             if c_nb[v, pp] == n:
-                f = f + vec3(zero, zero, fcb)
+                f = f + vec3(zero, zero, c_fb[v, pp])
         u_new, v_new = node_update(un, vn, f, inv_mass[lv, n], dt)
         set3(S, v, fud + 3, p, v_new)
         set3(S, v, fud, p, u_new)
@@ -205,7 +204,7 @@ def make_chain_kernels(precision: str, width: int):
         # The lanes (state buffers, model, scratch) as blocks, blocks shifted by -1 and +1 position, positions:
         D: Dq, Dm1: Dq, Dp1: Dq, S: Ds,
         xfb: wp.array2d(dtype=vec3), c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int),
-        c_xi: wp.array2d(dtype=scalar), c_f: wp.array2d(dtype=scalar),
+        c_fa: wp.array2d(dtype=scalar), c_fb: wp.array2d(dtype=scalar),
         # Data out (records, per sample):
         rec_force: wp.array3d(dtype=scalar), rec_loss: wp.array3d(dtype=scalar),
         rec_head_z: wp.array3d(dtype=scalar), rec_stage: wp.array4d(dtype=scalar),
@@ -262,8 +261,9 @@ def make_chain_kernels(precision: str, width: int):
                                      lv, cw_z, kc, head_z0, p_mass, p_k, p_c, p_mu, p_vreg, p_uplift, py, pv)
                 c_na[v, p] = na
                 c_nb[v, p] = nb
-                c_xi[v, p] = xi
-                c_f[v, p] = fc
+                fca, fcb = contact_on_nodes(xi, fc)
+                c_fa[v, p] = fca
+                c_fb[v, p] = fcb
                 acc_f[v, p] = acc_f[v, p] + fc
                 if fc <= zero:
                     acc_loss[v, p] = acc_loss[v, p] + one
@@ -358,17 +358,17 @@ def make_chain_kernels(precision: str, width: int):
                 bad = special_node(v, lv, spec_node[k], fu, fud, h, al, bad, S, xfb, node_pos, node_bar_ptr, node_bar,
                                    node_bar_end, bar_src, node_bend_ptr, node_bend, node_bend_col, bend_pos, bend_abc,
                                    node_spring, spring_k, spring_c, f_static, mass, inv_mass, n_panto, c_na, c_nb,
-                                   c_xi, c_f)
+                                   c_fa, c_fb)
             for p in range(n_panto):
                 if c_na[v, p] >= 0:
                     bad = special_node(v, lv, c_na[v, p], fu, fud, h, al, bad, S, xfb, node_pos, node_bar_ptr, node_bar,
                                        node_bar_end, bar_src, node_bend_ptr, node_bend, node_bend_col, bend_pos,
                                        bend_abc, node_spring, spring_k, spring_c, f_static, mass, inv_mass, n_panto,
-                                       c_na, c_nb, c_xi, c_f)
+                                       c_na, c_nb, c_fa, c_fb)
                     bad = special_node(v, lv, c_nb[v, p], fu, fud, h, al, bad, S, xfb, node_pos, node_bar_ptr, node_bar,
                                        node_bar_end, bar_src, node_bend_ptr, node_bend, node_bend_col, bend_pos,
                                        bend_abc, node_spring, spring_k, spring_c, f_static, mass, inv_mass, n_panto,
-                                       c_na, c_nb, c_xi, c_f)
+                                       c_na, c_nb, c_fa, c_fb)
             # --- ghost positions (a node's other chains) take the node's new state
             for g in range(ghost_pos.shape[0]):
                 set3(S, v, fud, ghost_pos[g], get3(S, v, fud, ghost_home[g]))

@@ -1,7 +1,8 @@
 """The gather layout's kernels: one thread per (variant, node), one launch pair per time step (GPUs).
 
 - ``pantograph_step`` (one thread per variant): the contact force of each pantograph from u_n,
-  its stages advanced, the contact nodes and weights stored for the node kernel; counts the step.
+  its stages advanced, the contact nodes and their shares of the force stored for the node
+  kernel; counts the step.
 - ``node_step`` (one thread per variant and node): the node's force gathered from its bars,
   bending triplets, spring and contact through incidence lists in ascending element order (so the
   sum runs in the variant loop's order and the layouts agree bit for bit on the CPU), then the
@@ -44,7 +45,7 @@ def make_gather_kernels(precision: str):
         status: wp.array(dtype=int), fail_step: wp.array(dtype=int), fail_node: wp.array(dtype=int),
         # The gather layout's own state (GatherState):
         step_ctr: wp.array(dtype=int), active: wp.array(dtype=int), c_na: wp.array2d(dtype=int),
-        c_nb: wp.array2d(dtype=int), c_xi: wp.array2d(dtype=scalar), c_f: wp.array2d(dtype=scalar),
+        c_nb: wp.array2d(dtype=int), c_fa: wp.array2d(dtype=scalar), c_fb: wp.array2d(dtype=scalar),
         # Records:
         rec_force: wp.array3d(dtype=scalar), rec_loss: wp.array3d(dtype=scalar),
         rec_head_z: wp.array3d(dtype=scalar), rec_stage: wp.array4d(dtype=scalar),
@@ -68,8 +69,9 @@ def make_gather_kernels(precision: str):
                                  p_mass, p_k, p_c, p_mu, p_vreg, p_uplift, py, pv)
             c_na[v, p] = na
             c_nb[v, p] = nb
-            c_xi[v, p] = xi
-            c_f[v, p] = fc
+            fca, fcb = contact_on_nodes(xi, fc)  # once per step, for every node kernel thread
+            c_fa[v, p] = fca
+            c_fb[v, p] = fcb
             acc_f[v, p] = acc_f[v, p] + fc
             if fc <= zero:
                 acc_loss[v, p] = acc_loss[v, p] + one
@@ -104,8 +106,8 @@ def make_gather_kernels(precision: str):
         vel_out: wp.array2d(dtype=vec3), status: wp.array(dtype=int), fail_step: wp.array(dtype=int),
         fail_node: wp.array(dtype=int), slack_prev: wp.array2d(dtype=int),
         step_ctr: wp.array(dtype=int), active: wp.array(dtype=int),
-        c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int), c_xi: wp.array2d(dtype=scalar),
-        c_f: wp.array2d(dtype=scalar),
+        c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int), c_fa: wp.array2d(dtype=scalar),
+        c_fb: wp.array2d(dtype=scalar),
         # Records:
         rec_uplift: wp.array3d(dtype=scalar), rec_slack: wp.array2d(dtype=int),
         slack_time: wp.array2d(dtype=scalar), slack_events: wp.array2d(dtype=int),
@@ -153,11 +155,10 @@ def make_gather_kernels(precision: str):
         if s >= 0:
             f = f + vec3(zero, zero, support_spring_force(spring_k[lv, s], spring_c[lv, s], un[2], vn[2]))
         for p in range(n_panto):
-            fca, fcb = contact_on_nodes(c_xi[v, p], c_f[v, p])
             if c_na[v, p] == n:
-                f = f + vec3(zero, zero, fca)
+                f = f + vec3(zero, zero, c_fa[v, p])
             if c_nb[v, p] == n:
-                f = f + vec3(zero, zero, fcb)
+                f = f + vec3(zero, zero, c_fb[v, p])
         u_new, v_new = node_update(un, vn, f, inv_mass[lv, n], h)
         vel_out[v, n] = v_new
         u_out[v, n] = u_new

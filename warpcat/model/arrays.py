@@ -55,7 +55,7 @@ class Topology:
 
     @property
     def n_droppers(self) -> int:
-        return len(self.dropper_bar) if self.dropper_bar is not None else int((self.bar_dropper >= 0).sum())
+        return len(self.dropper_bar)
 
 
 @dataclass
@@ -100,7 +100,3 @@ class VariantParams:
     p_vreg: Any      #: friction regularisation speed [m/s], ()
     p_uplift: Any    #: uplift force (static + aerodynamic) [N], ()
 
-
-def replace(container, **changes):
-    """A copy of a container with some fields changed (``dataclasses.replace``)."""
-    return dataclasses.replace(container, **changes)

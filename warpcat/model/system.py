@@ -232,15 +232,6 @@ def build_system(case: Case, statics: Statics | None = None) -> System:
     # the head starts on the line's first contact-wire node, in static contact (penetration F/kc)
     head_z0 = float(X[cw[0], 2]) + uplift / kc
 
-    fr = pan.friction_N or (0.0,) * pan.stages
-    variant = VariantParams(
-        alpha=case.catenary.damping.rayleigh_alpha_per_s, beta=case.catenary.damping.rayleigh_beta_s, dt=0.0,
-        speed=sc.speed_kmh * KMH, spacing=sc.pantograph_spacing_m, kc=kc, head_z0=head_z0,
-        line_x0=line_x0, line_x1=line_x1,
-        p_mass=np.asarray(pan.masses_kg, float), p_k=np.asarray(pan.stiffness_N_per_m, float),
-        p_c=np.asarray(pan.damping_N_s_per_m, float), p_mu=np.asarray(fr, float),
-        p_vreg=pan.friction_velocity_m_per_s, p_uplift=uplift,
-    )
     dt_stable = stable_time_step(st, line, topo, case)
     sample_dt = 1.0 / sc.sample_rate_hz
     if sc.time_step_s > 0:
@@ -253,7 +244,15 @@ def build_system(case: Case, statics: Statics | None = None) -> System:
         dt_target = sc.time_step_safety * dt_stable
     steps_per_sample = int(np.ceil(sample_dt / dt_target - 1e-9))
     dt = sample_dt / steps_per_sample  # an integer number of steps per recorded sample
-    variant.dt = dt
+    fr = pan.friction_N or (0.0,) * pan.stages
+    variant = VariantParams(
+        alpha=case.catenary.damping.rayleigh_alpha_per_s, beta=case.catenary.damping.rayleigh_beta_s, dt=dt,
+        speed=sc.speed_kmh * KMH, spacing=sc.pantograph_spacing_m, kc=kc, head_z0=head_z0,
+        line_x0=line_x0, line_x1=line_x1,
+        p_mass=np.asarray(pan.masses_kg, float), p_k=np.asarray(pan.stiffness_N_per_m, float),
+        p_c=np.asarray(pan.damping_N_s_per_m, float), p_mu=np.asarray(fr, float),
+        p_vreg=pan.friction_velocity_m_per_s, p_uplift=uplift,
+    )
     # run until the last pantograph leaves the line
     duration = (line_x1 - line_x0 + (sc.pantographs - 1) * sc.pantograph_spacing_m) / (sc.speed_kmh * KMH)
     n_samples = int(np.floor(duration / sample_dt))
