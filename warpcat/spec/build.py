@@ -13,13 +13,14 @@ from __future__ import annotations
 from typing import Optional
 
 from warpcat.errors import InputError
-from warpcat.spec.case_schema import SCHEMA
+from warpcat.spec.case_schema import MAX_WEAR_FRACTION, SCHEMA
 from warpcat.spec.checks import check_size, check_speeds, check_wires
 from warpcat.spec.parts import (
     CatenarySpec,
     DampingSpec,
     DropperSpec,
     EvaluationSpec,
+    IrregularitySpec,
     LocatorSpec,
     PantographSpec,
     PresagSpec,
@@ -28,6 +29,7 @@ from warpcat.spec.parts import (
     WireSpec,
 )
 from warpcat.spec.schema import MISSING, read_section
+from warpcat.spec.tables import read_table
 
 __all__ = ["case_fields", "MIN_DROPPER_GAP_M"]
 
@@ -224,6 +226,71 @@ def _build_supports(c: dict, src: str) -> tuple[SupportSpec, Optional[LocatorSpe
     return supports, locator
 
 
+def _build_irregularity(r: Optional[dict], supports: SupportSpec, src: str) -> Optional[IrregularitySpec]:
+    """The line as built: at most one profile source and one wear source; the CSV tables read here."""
+    if r is None:
+        return None
+    base = "catenary.irregularity"
+    for group in (("profile_file", "profile_rms_m", "profile_psd_file"), ("wear_fraction", "wear_file")):
+        given = _given(r, *group)
+        if len(given) > 1:
+            raise InputError(src, f"{base}.{given[1]}", r[given[1]],
+                             f"give at most one of {', '.join(base + '.' + g for g in group)} (also set: {given[0]})")
+    band = _given(r, "profile_wavelength_min_m", "profile_wavelength_max_m")
+    rms = r["profile_rms_m"]
+    if rms is not None and len(band) != 2:
+        raise InputError(src, f"{base}.profile_wavelength_min_m", MISSING if not band else r[band[0]],
+                         "a random profile (profile_rms_m) needs its band: profile_wavelength_min_m and "
+                         "profile_wavelength_max_m [m] (e.g. the dropper spacing and the span length)")
+    if rms is None and band:
+        raise InputError(src, f"{base}.{band[0]}", r[band[0]], "only used with catenary.irregularity.profile_rms_m")
+    lo, hi = r["profile_wavelength_min_m"] or 0.0, r["profile_wavelength_max_m"] or 0.0
+    if rms is not None and not lo < hi:
+        raise InputError(src, f"{base}.profile_wavelength_max_m", hi,
+                         f"must exceed catenary.irregularity.profile_wavelength_min_m ({lo:g} m)")
+    if r["support_height_std_m"] > 0 and supports.steady_arm == "spring" and supports.steady_arm_stiffness_N_per_m <= 0:
+        raise InputError(src, f"{base}.support_height_std_m", r["support_height_std_m"],
+                         "needs a steady arm that holds the contact wire: "
+                         "catenary.supports.steady_arm_stiffness_N_per_m > 0 (a spring arm of zero stiffness has no "
+                         "registration height to be in error)")
+    profile = psd = wear = None
+    if r["profile_file"] is not None:
+        profile = read_table(r["profile_file"], ("x_m", "dz_m"), f"{base}.profile_file", src, increasing="x_m")
+        worst = max(abs(v) for v in profile["dz_m"])
+        if worst > 0.5:
+            raise InputError(src, f"{base}.profile_file", r["profile_file"],
+                             f"dz_m must stay within +-0.5 m of the design height (largest: {worst:g} m)")
+    if r["profile_psd_file"] is not None:
+        psd = read_table(r["profile_psd_file"], ("frequency_per_m", "psd_m3"), f"{base}.profile_psd_file", src,
+                         increasing="frequency_per_m")
+        if min(psd["frequency_per_m"]) <= 0 or min(psd["psd_m3"]) <= 0:
+            raise InputError(src, f"{base}.profile_psd_file", r["profile_psd_file"],
+                             "frequency_per_m and psd_m3 must be > 0 (the table is interpolated log-log)")
+    if r["wear_file"] is not None:
+        wear = read_table(r["wear_file"], ("x_m", "wear_fraction"), f"{base}.wear_file", src, increasing="x_m")
+        bad = [w for w in wear["wear_fraction"] if not 0 <= w <= MAX_WEAR_FRACTION]
+        if bad:
+            raise InputError(src, f"{base}.wear_file", r["wear_file"],
+                             f"wear_fraction must be >= 0 and <= {MAX_WEAR_FRACTION} (found {bad[0]:g})")
+    return IrregularitySpec(
+        seed=r["seed"],
+        dropper_length_std_m=r["dropper_length_std_m"],
+        support_height_std_m=r["support_height_std_m"],
+        stagger_std_m=r["stagger_std_m"],
+        profile_x_m=profile["x_m"] if profile else None,
+        profile_dz_m=profile["dz_m"] if profile else None,
+        profile_rms_m=rms or 0.0,
+        profile_wavelength_min_m=lo,
+        profile_wavelength_max_m=hi,
+        profile_harmonics=r["profile_harmonics"],
+        psd_frequency_per_m=psd["frequency_per_m"] if psd else None,
+        psd_m3=psd["psd_m3"] if psd else None,
+        wear_fraction=r["wear_fraction"] or 0.0,
+        wear_x_m=wear["x_m"] if wear else None,
+        wear_values=wear["wear_fraction"] if wear else None,
+    )
+
+
 def _build_catenary(c: dict, src: str) -> CatenarySpec:
     lengths = _span_lengths(c, src)
     droppers = _build_droppers(c["droppers"], min(lengths), src)
@@ -245,6 +312,7 @@ def _build_catenary(c: dict, src: str) -> CatenarySpec:
         damping=DampingSpec(**damping) if damping is not None else DampingSpec(),
         stagger_m=c["stagger_m"],
         wire_ends=c["wire_ends"],
+        irregularity=_build_irregularity(c["irregularity"], supports, src),
     )
 
 

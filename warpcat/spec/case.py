@@ -17,11 +17,12 @@ from typing import Any
 
 from warpcat.spec.build import case_fields
 from warpcat.spec.overrides import overridden
-from warpcat.spec.parts import (CatenarySpec, DampingSpec, DropperSpec, EvaluationSpec, LocatorSpec,  # re-exported
-                                 PantographSpec, PresagSpec, ScenarioSpec, SupportSpec, WireSpec)
+from warpcat.spec.parts import (CatenarySpec, DampingSpec, DropperSpec, EvaluationSpec,  # re-exported
+                                 IrregularitySpec, LocatorSpec, PantographSpec, PresagSpec, ScenarioSpec,
+                                 SupportSpec, WireSpec)
 
 __all__ = ["Case", "case_from_dict", "WireSpec", "DropperSpec", "SupportSpec", "LocatorSpec", "DampingSpec",
-           "PresagSpec", "CatenarySpec", "PantographSpec", "ScenarioSpec", "EvaluationSpec"]
+           "PresagSpec", "IrregularitySpec", "CatenarySpec", "PantographSpec", "ScenarioSpec", "EvaluationSpec"]
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import fields
 from typing import Any
 
-from warpcat.spec.parts import EvaluationSpec, LocatorSpec, PantographSpec, ScenarioSpec
+from warpcat.spec.parts import EvaluationSpec, IrregularitySpec, LocatorSpec, PantographSpec, ScenarioSpec
 from warpcat.spec.schema import (
     ANY,
     AT_LEAST_ONE,
@@ -32,7 +32,7 @@ from warpcat.spec.schema import (
     Text,
 )
 
-__all__ = ["SCHEMA", "FILTER_ORDER"]
+__all__ = ["SCHEMA", "FILTER_ORDER", "MAX_WEAR_FRACTION"]
 
 # An upper bound on the span count keeps a typo (spans = 1000000) from allocating huge tuples.
 SPAN_COUNT = Check(lambda n: 1 <= n <= 10000, "must satisfy 1 <= spans <= 10000")
@@ -62,6 +62,18 @@ ARM_MASS = Check(lambda x: 0 <= x <= 100.0, "must be >= 0 and <= 100 kg (real st
 # are beyond what the statics resolves.
 DROPPER_STIFFNESS = Check(lambda x: 1e3 <= x <= 1e9, "must be >= 1000 and <= 1e9 (real droppers: about 1e5-2e5)")
 STAGGER = Check(lambda x: 0 <= x <= 2.0, "must be >= 0 and <= 2 m (real lines: 0.2-0.4 m)")
+# Lines as built: installation tolerances of millimetres to centimetres; beyond these bounds an error
+# is a different line (a dropper 15 cm short), not a tolerance.
+SEED = Check(lambda n: 0 <= n < 2**63, "must be >= 0 and < 2**63")
+LENGTH_TOLERANCE = Check(lambda x: 0 <= x <= 0.05, "must be >= 0 and <= 0.05 m (real tolerances: 2-10 mm)")
+STAGGER_TOLERANCE = Check(lambda x: 0 <= x <= 0.1, "must be >= 0 and <= 0.1 m (real tolerances: 10-30 mm)")
+PROFILE_RMS = Check(lambda x: 0 <= x <= 0.05, "must be >= 0 and <= 0.05 m (measured lines: 2-10 mm)")
+WAVELENGTH = Check(lambda x: 0.5 <= x <= 10000.0, "must be >= 0.5 and <= 10000 m")
+HARMONICS = Check(lambda n: 1 <= n <= 4096, "must be >= 1 and <= 4096")
+#: largest lost fraction of the contact wire's cross-section (wear limits of real lines: 20-30 %)
+MAX_WEAR_FRACTION = 0.5
+WEAR = Check(lambda x: 0 <= x <= MAX_WEAR_FRACTION,
+             f"must be >= 0 and <= {MAX_WEAR_FRACTION} (the lost fraction of the cross-section; limits: 0.2-0.3)")
 
 
 def _default(cls: type, name: str) -> Any:
@@ -143,6 +155,24 @@ SCHEMA = Section(
                     {
                         "rayleigh_alpha_per_s": Key(Number(RAYLEIGH_ALPHA), default=0.0),
                         "rayleigh_beta_s": Key(Number(RAYLEIGH_BETA), default=0.0),
+                    }
+                ),
+                # the line as built (spec/parts.py IrregularitySpec); files are CSV, relative to the case file
+                "irregularity": Section(
+                    {
+                        "seed": Key(Integer(SEED), default=0),
+                        "dropper_length_std_m": Key(Number(LENGTH_TOLERANCE), default=0.0),
+                        "support_height_std_m": Key(Number(LENGTH_TOLERANCE), default=0.0),
+                        "stagger_std_m": Key(Number(STAGGER_TOLERANCE), default=0.0),
+                        "profile_file": Key(Text()),          # columns x_m, dz_m
+                        "profile_rms_m": Key(Number(PROFILE_RMS)),
+                        "profile_wavelength_min_m": Key(Number(WAVELENGTH)),
+                        "profile_wavelength_max_m": Key(Number(WAVELENGTH)),
+                        "profile_psd_file": Key(Text()),      # columns frequency_per_m, psd_m3
+                        "profile_harmonics": Key(Integer(HARMONICS), default=_default(IrregularitySpec,
+                                                                                      "profile_harmonics")),
+                        "wear_fraction": Key(Number(WEAR)),
+                        "wear_file": Key(Text()),             # columns x_m, wear_fraction
                     }
                 ),
             },

@@ -19,6 +19,7 @@ __all__ = ["overridden"]
 _ALTERNATIVES = {
     "catenary.droppers": (("EA_N", "stiffness_N_per_m"),),
     "catenary.presag": (("midspan_m", "at_droppers_m"),),
+    "catenary.irregularity": (("profile_file", "profile_rms_m", "profile_psd_file"), ("wear_fraction", "wear_file")),
 }
 
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Optional
 
-__all__ = ["WireSpec", "DropperSpec", "SupportSpec", "LocatorSpec", "DampingSpec", "PresagSpec", "CatenarySpec",
-           "PantographSpec", "ScenarioSpec", "EvaluationSpec"]
+__all__ = ["WireSpec", "DropperSpec", "SupportSpec", "LocatorSpec", "DampingSpec", "PresagSpec", "IrregularitySpec",
+           "CatenarySpec", "PantographSpec", "ScenarioSpec", "EvaluationSpec"]
 
 
 @dataclass(frozen=True)
@@ -115,6 +115,72 @@ class PresagSpec:
 
 
 @dataclass(frozen=True)
+class IrregularitySpec:
+    """The line as built, not as designed ([catenary.irregularity]); every field optional, zero = perfect.
+
+    Two kinds of imperfection (docs/engine.md, "Lines as built"):
+    - a contact-wire height profile is imposed through form-finding: the droppers are cut so that
+      the static contact wire passes through design + profile at every dropper;
+    - installation errors and wear come after form-finding: the line is then solved as built with
+      the droppers as cut (the contact wire no longer passes through its design heights).
+
+    seed: the realisation [-]; the same seed gives the same line bit for bit (independent random
+        streams per quantity, so that adding one imperfection leaves the others' draws unchanged)
+    dropper_length_std_m: standard deviation of each dropper's unstretched-length error [m]
+        (normal, truncated at +-3 sigma)
+    support_height_std_m: standard deviation of the contact wire's registration height at each
+        interior steady arm [m] (a spring arm's rest position, a hinged arm's pin), truncated at +-3 sigma
+    stagger_std_m: standard deviation of the contact wire's lateral position at each interior
+        steady arm [m], truncated at +-3 sigma
+    profile_x_m, profile_dz_m: a given height profile relative to the design height [m] along x [m]
+        (from ``profile_file``; linear interpolation, zero outside), shape (n,) each
+    profile_rms_m: rms [m] of a random profile: ``profile_harmonics`` harmonics of equal amplitude,
+        evenly spaced in spatial frequency over [1/profile_wavelength_max_m, 1/profile_wavelength_min_m],
+        with random phases
+    psd_frequency_per_m, psd_m3: a random profile from a one-sided power spectral density table
+        (from ``profile_psd_file``): spatial frequency [1/m] and PSD [m^2 per 1/m = m^3], interpolated
+        log-log; ``profile_harmonics`` harmonics over the table's band, amplitude sqrt(2 S df)
+    wear_fraction: uniform loss of contact-wire cross-section [-] (0: new wire)
+    wear_x_m, wear_values: a wear profile along the line: x [m] and the lost fraction [-] (from
+        ``wear_file``; linear interpolation, the end values beyond the ends)
+    """
+
+    seed: int = 0
+    dropper_length_std_m: float = 0.0
+    support_height_std_m: float = 0.0
+    stagger_std_m: float = 0.0
+    profile_x_m: Optional[tuple[float, ...]] = None
+    profile_dz_m: Optional[tuple[float, ...]] = None
+    profile_rms_m: float = 0.0
+    profile_wavelength_min_m: float = 0.0
+    profile_wavelength_max_m: float = 0.0
+    profile_harmonics: int = 32
+    psd_frequency_per_m: Optional[tuple[float, ...]] = None
+    psd_m3: Optional[tuple[float, ...]] = None
+    wear_fraction: float = 0.0
+    wear_x_m: Optional[tuple[float, ...]] = None
+    wear_values: Optional[tuple[float, ...]] = None
+
+    @property
+    def has_profile(self) -> bool:
+        """Whether form-finding has a height profile to impose."""
+        return self.profile_x_m is not None or self.profile_rms_m > 0 or self.psd_m3 is not None
+
+    @property
+    def has_wear(self) -> bool:
+        return self.wear_fraction > 0 or (self.wear_values is not None and max(self.wear_values) > 0)
+
+    @property
+    def has_installation_errors(self) -> bool:
+        return self.dropper_length_std_m > 0 or self.support_height_std_m > 0 or self.stagger_std_m > 0
+
+    @property
+    def is_perfect(self) -> bool:
+        """True when the line is its design (every tolerance, profile and wear zero)."""
+        return not (self.has_profile or self.has_wear or self.has_installation_errors)
+
+
+@dataclass(frozen=True)
 class CatenarySpec:
     """The overhead contact line.
 
@@ -124,6 +190,7 @@ class CatenarySpec:
     encumbrance_m: system height, messenger above contact wire at the supports [m]
     stagger_m: zig-zag amplitude of the wires at the supports, alternating sign [m]
     wire_ends: "compensated" (constant tension, ends free along the line) or "anchored"
+    irregularity: the line as built (None: as designed), see :class:`IrregularitySpec`
     """
 
     type: str
@@ -140,6 +207,7 @@ class CatenarySpec:
     damping: DampingSpec = field(default_factory=DampingSpec)
     stagger_m: float = 0.0
     wire_ends: str = "compensated"
+    irregularity: Optional[IrregularitySpec] = None
 
     @property
     def support_x_m(self) -> tuple[float, ...]:
