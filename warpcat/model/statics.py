@@ -9,7 +9,12 @@ Recipe (docs/engine.md):
    nonlinear bars, tension-only droppers, hinged locators, gravity, constant tension at
    compensated wire ends), with the exact tangent stiffness, in float64;
 4. the dropper lengths are corrected by the remaining contact-wire height error at the droppers
-   and 3 is repeated, until the contact wire passes through its design height at every dropper.
+   and 3 is repeated, until the contact wire passes through its design height at every dropper
+   (form-finding; the design height includes an imposed height profile of [catenary.irregularity]);
+5. a line as built (:mod:`warpcat.model.irregularity`: dropper-length, steady-arm height and
+   stagger errors, wear) is solved once more by Newton's method with the droppers as cut: the
+   steady arms, installed at the form-found position, are springs about their registration point
+   (a hinged arm's pin moves instead), the worn contact wire is lighter and softer.
 
 During statics the messenger supports are fixed at their design height and spring steady arms
 carry nothing (their springs act about the static position in the dynamics); the support
@@ -25,6 +30,7 @@ import scipy.sparse.linalg as spla
 
 from warpcat.errors import SimulationError
 from warpcat.model.classical import G, ClassicalStatics, classical_statics, messenger_tension_changes
+from warpcat.model.irregularity import Realisation, realise
 from warpcat.model.mesh import CONTACT, MESSENGER, STITCH, Mesh, build_mesh
 from warpcat.spec.case import Case
 
@@ -63,11 +69,15 @@ class Statics:
     dropper_lengths_m: static dropper length (clamp to clamp) [m], shape (spans, droppers per span)
     dropper_unstretched_m: unstretched dropper length [m], same shape
     dropper_forces_N: static dropper tension [N], same shape
-    contact_height_at_droppers_m, design_height_at_droppers_m: achieved and design height [m]
+    contact_height_at_droppers_m: achieved height [m]
+    design_height_at_droppers_m: form-finding's target height [m]: the design plus an imposed profile
     messenger_height_at_droppers_m: height of the dropper's upper clamp [m]
     messenger_support_reaction_N: vertical reaction at each messenger support [N], shape (spans+1,)
     classical: the closed-form result the statics started from
     residual_N: largest out-of-balance force at the free degrees of freedom [N]
+    realisation: the imperfections of a line as built, None for the design line
+    steady_arm_load_N: static vertical force of each interior spring steady arm on the contact wire
+        [N], shape (spans - 1,); zero for the design line (the arm is installed where the wire hangs)
     """
 
     mesh: Mesh
@@ -89,6 +99,8 @@ class Statics:
     classical: ClassicalStatics
     residual_N: float
     newton_iterations: int
+    realisation: Realisation | None = None
+    steady_arm_load_N: np.ndarray | None = None
 
     @property
     def static_heights_m(self) -> dict:
@@ -134,8 +146,33 @@ def bar_forces(X: np.ndarray, bars: Bars, tangent: bool = False):
     return f, T, K
 
 
-def _newton(X, bars, f_ext, fixed, tol_N=1e-4, max_iter=50):
-    """Solve f_ext + f_bars(X) = 0 at the free DOFs by Newton's method with a backtracking line search.
+@dataclass(frozen=True)
+class VerticalSprings:
+    """Linear vertical springs to fixed rest heights: nodes, shape (n,); k_N_per_m [N/m]; z_rest_m [m]."""
+
+    nodes: np.ndarray
+    k_N_per_m: np.ndarray
+    z_rest_m: np.ndarray
+
+    def force(self, X: np.ndarray) -> np.ndarray:
+        """Vertical force on each spring's node [N], shape (n,): k (z_rest - z)."""
+        return self.k_N_per_m * (self.z_rest_m - X[self.nodes, 2])
+
+
+def _all_forces(X, bars, springs: VerticalSprings | None, tangent: bool = False):
+    """Bar forces plus spring forces at positions X; with ``tangent`` the stiffness -df/dX as well."""
+    f, _, K = bar_forces(X, bars, tangent=tangent)
+    if springs is not None:
+        np.add.at(f[:, 2], springs.nodes, springs.force(X))
+        if tangent:
+            n = 3 * len(X)
+            K = K + sp.csr_matrix((springs.k_N_per_m, (3 * springs.nodes + 2, 3 * springs.nodes + 2)), shape=(n, n))
+    return f, K
+
+
+def _newton(X, bars, f_ext, fixed, tol_N=1e-4, max_iter=50, springs: VerticalSprings | None = None):
+    """Solve f_ext + f_bars(X) (+ springs) = 0 at the free DOFs by Newton's method with a backtracking
+    line search.
 
     The tolerance [N] is set by float64 rounding of absolute coordinates: at x = 600 m a position
     is resolved to 1e-13 m, which an axial stiffness EA/l ~ 6e7 N/m turns into ~1e-5 N.
@@ -143,7 +180,7 @@ def _newton(X, bars, f_ext, fixed, tol_N=1e-4, max_iter=50):
     free = ~fixed.reshape(-1)
     X = X.copy()
     for it in range(max_iter):
-        f, _, K = bar_forces(X, bars, tangent=True)
+        f, K = _all_forces(X, bars, springs, tangent=True)
         r = (f_ext + f).reshape(-1)[free]
         res = np.max(np.abs(r))
         if res < tol_N:
@@ -154,7 +191,7 @@ def _newton(X, bars, f_ext, fixed, tol_N=1e-4, max_iter=50):
         for _ in range(20):
             Xn = X.copy()
             Xn.reshape(-1)[free] += step * dx
-            rn = (f_ext + bar_forces(Xn, bars)[0]).reshape(-1)[free]
+            rn = (f_ext + _all_forces(Xn, bars, springs)[0]).reshape(-1)[free]
             if np.max(np.abs(rn)) < res or step < 1e-3:
                 break
             step *= 0.5
@@ -264,9 +301,13 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
     bars = Bars(*(np.concatenate(a) for a in (bi, bj, kind, k_ax, L0, t_only, wire)))
     f_static = f_ext + comp
 
-    # --- Newton, then dropper-length corrections
+    # --- Newton, then dropper-length corrections (form-finding)
     is_dropper = bars.kind == BAR_DROPPER
+    irr = cat.irregularity
+    real = realise(irr, mesh) if irr is not None and not irr.is_perfect else None
     design = cls.contact_design_z_m
+    if real is not None:
+        design = design + real.profile_dz_at_droppers_m
     iters = 0
     for correction in range(max_corrections + 1):
         X, res, it = _newton(X, bars, f_static, fixed)
@@ -278,11 +319,36 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
         bars.L0_m[is_dropper] += err
         if dr.EA_N is not None:
             bars.k_N_per_m[is_dropper] = dr.EA_N / bars.L0_m[is_dropper]
+    _check_form_found(err, mesh, X, bars, real is not None)
+
+    # --- the line as built: the droppers as cut, then errors and wear
+    springs = None
+    arm_load = np.zeros(len(interior))
+    if real is not None and real.changes_as_built:
+        lost = _apply_as_built(real, cat, mesh, bars, X, rho * l_el / 2)
+        np.subtract.at(mass, mesh.elem_i, lost)
+        np.subtract.at(mass, mesh.elem_j, lost)
+        np.add.at(f_ext[:, 2], mesh.elem_i, lost * G)
+        np.add.at(f_ext[:, 2], mesh.elem_j, lost * G)
+        f_static = f_ext + comp
+        if cat.supports.steady_arm == "spring" and cat.supports.steady_arm_stiffness_N_per_m > 0:
+            # installed at the form-found height, plus its registration error
+            springs = VerticalSprings(interior, np.full(len(interior), cat.supports.steady_arm_stiffness_N_per_m),
+                                      X[interior, 2] + real.support_dz_m)
+        X, res, it = _newton(X, bars, f_static, fixed, springs=springs)
+        iters += it
+        if springs is not None:
+            arm_load = springs.force(X)
 
     f_bar, T, _ = bar_forces(X, bars)
+    if springs is not None:
+        f_bar[interior, 2] += arm_load
     reaction = -(f_static + f_bar)
-    # dynamics: messenger supports become springs about the static position (preload = reaction)
+    # dynamics: messenger supports become springs about the static position (preload = reaction);
+    # the steady arms of a line as built keep their static load as a preload
     external = f_static.copy()
+    if springs is not None:
+        external[interior, 2] += arm_load
     fixed_dyn = fixed.copy()
     sup_m = mesh.support_messenger_node
     if cat.supports.messenger_support == "spring":
@@ -301,5 +367,49 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
         messenger_height_at_droppers_m=X[mesh.dropper_upper, 2].reshape(shape),
         messenger_support_reaction_N=reaction[sup_m, 2],
         classical=cls, residual_N=float(np.max(np.abs((f_static + f_bar)[~fixed]))),
-        newton_iterations=iters,
+        newton_iterations=iters, realisation=real, steady_arm_load_N=arm_load,
     )
+
+
+#: largest height error [m] at a dropper that form-finding may leave (it reaches 1e-5 on real lines)
+FORM_FINDING_TOLERANCE_M = 1e-4
+
+
+def _check_form_found(err: np.ndarray, mesh: Mesh, X: np.ndarray, bars: Bars, profiled: bool) -> None:
+    """SimulationError when form-finding could not bring the contact wire to its target heights:
+    a tension-only dropper cannot push, so a target above what the wire's tension and weight allow
+    between its neighbours leaves the dropper slack (a short-wavelength profile, a large pre-sag)."""
+    worst = int(np.argmax(np.abs(err)))
+    if abs(err[worst]) <= FORM_FINDING_TOLERANCE_M:
+        return
+    _, T, _ = bar_forces(X, bars)
+    slack = int(np.sum(T[bars.kind == BAR_DROPPER] <= 0.0))
+    hint = ("the imposed height profile ([catenary.irregularity]) asks for more curvature than the wire's "
+            "tension allows between droppers: use longer wavelengths or a smaller amplitude" if profiled else
+            "check the pre-sag and the dropper positions")
+    raise SimulationError(
+        f"form-finding cannot hang the contact wire through its target heights: dropper {mesh.dropper_index[worst] + 1}"
+        f" of span {mesh.dropper_span[worst] + 1} stays {err[worst] * 1e3:+.2f} mm off its target "
+        f"({slack} dropper(s) slack: a dropper cannot push); {hint}")
+
+
+def _apply_as_built(real: Realisation, cat, mesh: Mesh, bars: Bars, X: np.ndarray,
+                    element_half_mass_kg: np.ndarray) -> np.ndarray:
+    """Turn the form-found line into the line as built, in place: the droppers' unstretched lengths
+    get their errors, the worn contact-wire elements their lower EA, the steady arms' fixed degrees
+    of freedom (a spring arm's lateral position, a hinged arm's pin) their registration errors.
+
+    Returns the mass [kg] each wire element loses at each of its two nodes, shape (n_elements,).
+    """
+    is_dropper = bars.kind == BAR_DROPPER
+    bars.L0_m[is_dropper] += real.dropper_dL0_m
+    if cat.droppers.EA_N is not None:
+        bars.k_N_per_m[is_dropper] = cat.droppers.EA_N / bars.L0_m[is_dropper]
+    n_elem = len(mesh.elem_i)  # the wire elements are the first bars, in mesh order
+    bars.k_N_per_m[:n_elem] *= real.element_area_ratio
+    if cat.supports.steady_arm == "hinged":
+        X[mesh.locator_pin, 1] += real.support_dy_m
+        X[mesh.locator_pin, 2] += real.support_dz_m
+    else:
+        X[mesh.support_contact_node[1:-1], 1] += real.support_dy_m
+    return element_half_mass_kg * (1.0 - real.element_area_ratio)

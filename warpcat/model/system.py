@@ -18,6 +18,7 @@ import numpy as np
 
 from warpcat.errors import InputError
 from warpcat.model.arrays import LineArrays, Topology, VariantParams
+from warpcat.model.irregularity import worn_bending_ratio
 from warpcat.model.mesh import CONTACT, MESSENGER, STITCH
 from warpcat.model.statics import BAR_DROPPER, BAR_WIRE, Statics, solve_statics
 from warpcat.spec.case import Case
@@ -54,11 +55,13 @@ def _bending(statics: Statics, case: Case):
 
     Linearised curvature at node j of a chain: kappa = a u_i + b u_j + c u_k with
     a = 2/((h1+h2) h1), c = 2/((h1+h2) h2), b = -(a+c); energy EI/2 kappa^2 w, w = (h1+h2)/2.
+    A worn contact wire's EI follows the wear at the triplet's middle node (model/irregularity.py).
     """
     cat = case.catenary
     EI = {CONTACT: cat.contact_wire.EI_N_m2, MESSENGER: cat.messenger_wire.EI_N_m2,
           STITCH: cat.stitch_wire.EI_N_m2 if cat.stitch_wire else 0.0}
     X = statics.X_m
+    real = statics.realisation
     I, J, K, abc, EIw = [], [], [], [], []
     for c, kind in zip(statics.mesh.chains, statics.mesh.chain_kind):
         if EI[kind] <= 0 or len(c) < 3:
@@ -70,6 +73,8 @@ def _bending(statics: Statics, case: Case):
         I.append(c[:-2]); J.append(c[1:-1]); K.append(c[2:])
         abc.append(np.stack([a, -(a + cc), cc], axis=1))
         EIw.append(EI[kind] * (h1 + h2) / 2)
+        if kind == CONTACT and real is not None and np.any(real.node_wear):
+            EIw[-1] = EIw[-1] * worn_bending_ratio(real.node_wear[c[1:-1]])
     if not I:
         z = np.zeros(0, int)
         return z, z, z, np.zeros((0, 3)), np.zeros(0)
