@@ -37,6 +37,19 @@ def test_block_layout_agrees_with_cpu_on_cuda(small_case):
         cpu.slack_droppers.astype(int) - gpu.slack_droppers.astype(int)).max() <= 1
 
 
+@pytest.mark.skipif(not HAS_CUDA, reason="no CUDA device")
+def test_lines_as_built_agree_between_cpu_and_cuda(small_case):
+    """Seeded lines as built (every variant its own line): built on the host, so the same seed is the
+    same line on both devices; the records agree to float32 rounding, as the design line's do."""
+    imperfect = {"catenary.irregularity.dropper_length_std_m": 0.005, "catenary.irregularity.stagger_std_m": 0.01}
+    cases = [small_case.with_overrides(dict(imperfect, **{"catenary.irregularity.seed": s})) for s in (1, 2)]
+    cpu = warpcat.simulate(cases, 300.0, device="cpu")
+    gpu = warpcat.simulate(cases, 300.0, device="cuda:0")
+    on = np.isfinite(cpu.head_x_m[0, 0])
+    assert np.max(np.abs(cpu.contact_force_N[:, :, on] - gpu.contact_force_N[:, :, on])) < 1e-2
+    assert not np.allclose(gpu.contact_force_N[0, :, on], gpu.contact_force_N[1, :, on])
+
+
 @pytest.mark.parametrize("precision", ["float32", "float64"])
 def test_kernel_compiles_for_cuda(tmp_path, precision):
     """The engine kernel compiles to CUDA (sm_90) through NVRTC, also on a machine without a GPU."""

@@ -28,7 +28,17 @@ def cmd_statics(args) -> int:
               f" {st.contact_height_at_droppers_m[mid, k] * 1e3:14.3f}"
               f" {st.design_height_at_droppers_m[mid, k] * 1e3:14.3f}")
     err = np.abs(st.contact_height_at_droppers_m - st.design_height_at_droppers_m).max()
-    print(f"largest contact-wire height error at the droppers: {err * 1e3:.4f} mm")
+    real = st.realisation
+    if real is not None and real.changes_as_built:
+        irr = case.catenary.irregularity
+        slack = int(np.sum(st.dropper_forces_N <= 0.0))
+        rms = np.sqrt(np.mean(real.dropper_dL0_m ** 2))
+        arm = np.abs(st.steady_arm_load_N).max() if len(st.steady_arm_load_N) else 0.0
+        print(f"line as built (seed {irr.seed}): dropper-length errors rms {rms * 1e3:.2f} mm, "
+              f"steady-arm loads {arm:.1f} N at most, {slack} dropper(s) slack")
+        print(f"largest contact-wire height departure from the form-found target at the droppers: {err * 1e3:.4f} mm")
+    else:
+        print(f"largest contact-wire height error at the droppers: {err * 1e3:.4f} mm")
     if args.json:
         heights = {k: v for k, v in st.static_heights_m.items() if k != "stitch_wire"}
         doc = dict(
