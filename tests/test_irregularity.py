@@ -147,6 +147,23 @@ def test_stagger_errors_move_the_wire_at_the_arms_laterally(design):
     assert built.residual_N < 1e-3
 
 
+def test_hinged_arms_take_the_errors_at_their_pins():
+    """A hinged arm's pin moved by (dy, dz): the wire at the arm follows the lateral error (the arm
+    is nearly horizontal, along its pull-off); vertically the arm's inclination takes up most of
+    the height error (the droppers hold the wire), so the wire moves by less than dz."""
+    case = warpcat.load_case("wuguang").with_overrides(
+        {"catenary.spans": 4, "evaluation.analysis_spans": [2, 2], "scenario.element_length_m": 0.5})
+    st = solve_statics(case)
+    built = solve_statics(case.with_overrides({IRR + "seed": 2, IRR + "support_height_std_m": 0.005,
+                                               IRR + "stagger_std_m": 0.02}))
+    real, tips, pins = built.realisation, st.mesh.locator_tip, st.mesh.locator_pin
+    np.testing.assert_allclose(built.X_m[pins, 1] - st.X_m[pins, 1], real.support_dy_m, atol=1e-15)
+    np.testing.assert_allclose(built.X_m[pins, 2] - st.X_m[pins, 2], real.support_dz_m, atol=1e-15)
+    np.testing.assert_allclose(built.X_m[tips, 1] - st.X_m[tips, 1], real.support_dy_m, atol=1e-3)
+    assert np.all(np.abs(built.X_m[tips, 2] - st.X_m[tips, 2]) < np.abs(real.support_dz_m).max())
+    assert built.residual_N < 1e-3
+
+
 # ---------------------------------------------------------------------------------------------- profile
 
 
