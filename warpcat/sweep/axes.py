@@ -16,17 +16,20 @@ import numpy as np
 from warpcat.errors import InputError
 from warpcat.formula import CONSTANTS, FormulaError, compile_formula
 from warpcat.spec.case import Case
-from warpcat.spec.schema import (ANY, AT_LEAST_ONE, MISSING, NON_NEGATIVE, POSITIVE, Boolean, Choice, Integer, Number,
-                                 Text, check_keys)
+from warpcat.spec.schema import (ANY, AT_LEAST_ONE, MISSING, NON_NEGATIVE, POSITIVE, Boolean, Check, Choice, Integer,
+                                 Number, Text, check_keys)
 from warpcat.sweep.parameters import (base_value, check_indexed_base, check_value, dtype_of_kind, element_kind,
                                       schema_key)
-from warpcat.sweep.sweepspec import DISTRIBUTIONS, METHODS, Axis, Derived, Sampling
+from warpcat.sweep.sweepspec import DISTRIBUTIONS, MAX_REPLICATES, METHODS, SEED_PATH, Axis, Derived, Sampling
 
-__all__ = ["parse_axes", "parse_sampling", "parse_derived", "AXIS_KEYS", "SAMPLING_KEYS", "DERIVED_KEYS"]
+__all__ = ["parse_axes", "parse_sampling", "parse_derived", "check_replicate_seed", "AXIS_KEYS", "SAMPLING_KEYS",
+           "DERIVED_KEYS", "REPLICATES"]
 
 AXIS_KEYS = ("path", "values", "start", "stop", "step", "count", "spacing", "zip", "distribution", "low", "high",
              "mean", "std")
-SAMPLING_KEYS = ("method", "samples", "seed", "scramble")
+SAMPLING_KEYS = ("method", "samples", "seed", "scramble", "replicates")
+#: the range of ``sampling.replicates``
+REPLICATES = Check(lambda n: 1 <= n <= MAX_REPLICATES, f"must be >= 1 and <= {MAX_REPLICATES}")
 DERIVED_KEYS = ("path", "formula")
 
 
@@ -185,15 +188,26 @@ def parse_axes(axes_raw: list, base: Case, src: str, sampling_raw: dict) -> tupl
 
 
 def parse_sampling(s: dict, axes, src: str) -> Optional[Sampling]:
-    """The ``[sampling]`` table: the design of the distribution axes (None without one)."""
+    """The ``[sampling]`` table (None without one): the design of the distribution axes (method,
+    samples, seed, scramble) and the replicates (``replicates``, ``seed``).
+
+    With distribution axes, method, samples and seed are required; without them the table may only
+    give ``replicates`` and ``seed`` (every design point of the grid then runs ``replicates``
+    realisations of the line, see :func:`warpcat.sweep.design.replicate_seed`).
+    """
     if not s:
         return None
     check_keys(s, SAMPLING_KEYS, "sampling", src)
-    if not any(a.kind == "distribution" for a in axes):
-        raise InputError(src, "sampling", "[sampling]", "only used with axes that have a distribution; none has")
+    random = any(a.kind == "distribution" for a in axes)
+    replicates = _parse_replicates(s, src)
+    if not random:
+        _check_replicates_only(s, src, replicates)
+        seed = Integer(NON_NEGATIVE).parse(s["seed"], "sampling.seed", src)
+        return Sampling(method=None, samples=None, seed=seed, replicates=replicates)
     for key in ("method", "samples", "seed"):
         if key not in s:
-            raise InputError(src, f"sampling.{key}", MISSING, "required: method, samples and seed")
+            raise InputError(src, f"sampling.{key}", MISSING,
+                             "required with distribution axes: method, samples and seed")
     method = Choice(METHODS).parse(s["method"], "sampling.method", src)
     samples = Integer(AT_LEAST_ONE).parse(s["samples"], "sampling.samples", src)
     seed = Integer(NON_NEGATIVE).parse(s["seed"], "sampling.seed", src)
@@ -204,7 +218,30 @@ def parse_sampling(s: dict, axes, src: str) -> Optional[Sampling]:
         raise InputError(src, "sampling.samples", samples,
                          "a power of 2 for Sobol' sequences (their balance properties need it), e.g. "
                          f"{1 << (samples.bit_length() - 1)} or {1 << samples.bit_length()}")
-    return Sampling(method=method, samples=samples, seed=seed, scramble=scramble)
+    return Sampling(method=method, samples=samples, seed=seed, scramble=scramble, replicates=replicates)
+
+
+def _parse_replicates(s: dict, src: str) -> Optional[int]:
+    """``sampling.replicates``: an integer 1 .. MAX_REPLICATES, or None when the table does not give it."""
+    if "replicates" not in s:
+        return None
+    return Integer(REPLICATES).parse(s["replicates"], "sampling.replicates", src)
+
+
+def _check_replicates_only(s: dict, src: str, replicates: Optional[int]) -> None:
+    """A ``[sampling]`` table without distribution axes: only ``replicates`` and ``seed``, both given."""
+    if replicates is None:
+        raise InputError(src, "sampling", "[sampling]",
+                         "without axes that have a distribution (none has), [sampling] only gives replicates = N "
+                         "(realisations of the line per design point) and seed")
+    stray = [k for k in ("method", "samples", "scramble") if k in s]
+    if stray:
+        raise InputError(src, f"sampling.{stray[0]}", s[stray[0]],
+                         "only used with axes that have a distribution (none has); for replicates alone give "
+                         "replicates and seed")
+    if "seed" not in s:
+        raise InputError(src, "sampling.seed", MISSING,
+                         f"required with replicates: the seed from which every replicate's {SEED_PATH} is derived")
 
 
 def parse_derived(derived_raw: list, base: Case, axes, src: str) -> tuple[tuple[Derived, ...], dict]:
@@ -254,3 +291,20 @@ def parse_derived(derived_raw: list, base: Case, axes, src: str) -> tuple[tuple[
                                  ) from None
         out.append(Derived(path=path, formula=formula, index=i, dtype=dtype))
     return tuple(out), constants
+
+
+def check_replicate_seed(sampling: Optional[Sampling], fixed: dict, axes, derived, src: str) -> None:
+    """With replicates, :data:`SEED_PATH` is set per replicate: an InputError if ``[fixed]``, an axis or a
+    derived parameter sets it too."""
+    if sampling is None or sampling.replicates is None:
+        return
+    why = ("set per replicate by [sampling] replicates (derived from sampling.seed); remove it here, or remove "
+           "replicates to choose the line's seed yourself")
+    if SEED_PATH in fixed:
+        raise InputError(src, f"fixed.{SEED_PATH}", fixed[SEED_PATH], why)
+    for a in axes:
+        if a.path == SEED_PATH:
+            raise InputError(src, f"{a.field}.path", a.path, why)
+    for d in derived:
+        if d.path == SEED_PATH:
+            raise InputError(src, f"{d.field}.path", d.path, why)

@@ -8,6 +8,12 @@ samples are mapped through the inverse CDF of each axis' distribution). The vari
 cartesian product of the factors, the first factor varying slowest; then the derived parameters are
 evaluated, in file order, for every variant. The same spec always gives the same table.
 
+Replicates (``[sampling] replicates = N``): each point of that product is a design point
+(``design_point`` 0 .. P-1 in this order) and runs N variants (``replicate`` 0 .. N-1, varying
+fastest: variant = design_point * N + replicate), equal but for the line's seed
+``catenary.irregularity.seed``, which :func:`replicate_seed` derives from ``sampling.seed``, the
+design point and the replicate alone (not from the batches, the device or the order of the run).
+
 :func:`variants_table` takes a :class:`~warpcat.sweep.sweepspec.SweepSpec`;
 :func:`warpcat.sweep.expand` also takes a sweep file or a shipped sweep's name.
 """
@@ -21,9 +27,23 @@ import numpy as np
 import pandas as pd
 
 from warpcat.formula import FormulaError
-from warpcat.sweep.sweepspec import Axis, Sampling, SweepSpec, factor_label
+from warpcat.sweep.sweepspec import SEED_PATH, Axis, Sampling, SweepSpec, factor_label
 
-__all__ = ["variants_table", "unit_samples", "derived_values"]
+__all__ = ["variants_table", "unit_samples", "derived_values", "replicate_seed"]
+
+_SEED_MASK = (1 << 63) - 1
+
+
+def replicate_seed(sweep_seed: int, design_point: int, replicate: int) -> int:
+    """The line seed (``catenary.irregularity.seed``) of one replicate, 0 <= seed < 2**63.
+
+    Two 32-bit words of ``numpy.random.SeedSequence([sweep_seed, design_point, replicate])``, the first
+    one high, masked to 63 bits: a pure function of the three integers (each >= 0), so a replicate's
+    seed does not depend on how the sweep is cut into batches, resumed or distributed, and different
+    (design point, replicate) pairs get unrelated seeds (SeedSequence hashes its entropy).
+    """
+    hi, lo = np.random.SeedSequence([int(sweep_seed), int(design_point), int(replicate)]).generate_state(2, np.uint32)
+    return ((int(hi) << 32) | int(lo)) & _SEED_MASK
 
 
 def unit_samples(sampling: Sampling, d: int) -> np.ndarray:
@@ -110,12 +130,24 @@ def derived_values(spec: SweepSpec, row: dict) -> tuple[dict, Optional[str]]:
     return out, error
 
 
+def _with_replicates(spec: SweepSpec, points: list[dict]) -> list[dict]:
+    """The rows of the design points ``points``, each repeated ``spec.replicates`` times with its
+    ``design_point``, ``replicate`` and line seed (:data:`SEED_PATH`); the points as they are without replicates."""
+    if spec.replicates is None:
+        return points
+    seed = spec.sampling.seed
+    return [{**row, "design_point": p, "replicate": r, SEED_PATH: replicate_seed(seed, p, r)}
+            for p, row in enumerate(points) for r in range(spec.replicates)]
+
+
 def variants_table(spec: SweepSpec) -> pd.DataFrame:
     """The variants table: one row per variant, ``variant`` (0, 1, ...) and every varied parameter.
 
-    Columns are the axes' dotted paths in file order, then the derived parameters' (NaN where a
-    formula failed for that variant: the run reports it as an invalid variant). Float parameters are
-    float64, integer ones int64 (nullable Int64 where a formula failed).
+    Columns are ``variant``; with replicates ``design_point`` and ``replicate`` (int64); the axes'
+    dotted paths in file order, then the derived parameters' (NaN where a formula failed for that
+    variant: the run reports it as an invalid variant); with replicates :data:`SEED_PATH` (int64), the
+    replicate's line seed. Float parameters are float64, integer ones int64 (nullable Int64 where a
+    formula failed).
     """
     factors = _factors(spec)
     rows: list[dict] = []
@@ -128,8 +160,11 @@ def variants_table(spec: SweepSpec) -> pd.DataFrame:
         rows = [{}]
     for row in rows:
         row.update(derived_values(spec, row)[0])
+    rows = _with_replicates(spec, rows)
     cols = spec.parameters
     data = {"variant": np.arange(len(rows), dtype=np.int64)}
+    for c in spec.id_columns:
+        data[c] = np.asarray([r[c] for r in rows], dtype=np.int64)
     for c in cols:
         vals = [r[c] for r in rows]
         dtype = spec.dtype_of(c)

@@ -204,8 +204,9 @@ def evaluate_groups(spec: SweepSpec, groups: list, status: dict, message: dict, 
 def summary_table(spec: SweepSpec, rows: list, batch: int, dtypes: dict, n_panto: dict, status: dict,
                   message: dict, ev: Evaluated) -> pd.DataFrame:
     """The summary rows of a batch: one per variant of ``rows`` and pantograph, with the variant's
-    parameters, status (a variant without one: ``engine_error``), message, time step and statistics;
-    the parameter columns get the variants table's ``dtypes``."""
+    ids (with replicates: ``design_point``, ``replicate``), parameters, status (a variant without one:
+    ``engine_error``), message, time step and statistics; the parameter columns get the variants
+    table's ``dtypes``."""
     eval_cols = _eval_columns(spec)
     records = []
     for row in rows:
@@ -213,7 +214,7 @@ def summary_table(spec: SweepSpec, rows: list, batch: int, dtypes: dict, n_panto
         st = status.get(vid, "engine_error")
         for p in range(max(1, int(n_panto[vid]))):
             rec = {"variant": vid, "pantograph": p, "batch": batch}
-            for c in spec.parameters:
+            for c in [*spec.id_columns, *spec.parameters]:
                 rec[c] = plain_value(row[c])
             rec.update(status=st, status_code=STATUS_CODES[st], message=message.get(vid, ""),
                        dt_s=ev.dt_s.get(vid, np.nan), failure_time_s=ev.failure_time_s.get(vid, np.nan))
@@ -221,12 +222,12 @@ def summary_table(spec: SweepSpec, rows: list, batch: int, dtypes: dict, n_panto
             for c in eval_cols:
                 rec[c] = plain_value(s.get(c)) if st == "ok" else None
             records.append(rec)
-    columns = ["variant", "pantograph", "batch", *spec.parameters, "status", "status_code", "message", "dt_s",
-               "failure_time_s", *eval_cols]
+    columns = ["variant", "pantograph", "batch", *spec.id_columns, *spec.parameters, "status", "status_code", "message",
+               "dt_s", "failure_time_s", *eval_cols]
     summary = pd.DataFrame.from_records(records, columns=columns)
-    types = {"variant": "int64", "pantograph": "int64", "batch": "int64", "status": "object",
-             "status_code": "int64", "message": "object", "dt_s": "float64", "failure_time_s": "float64",
-             **eval_cols}
+    types = {"variant": "int64", "pantograph": "int64", "batch": "int64", **{c: "int64" for c in spec.id_columns},
+             "status": "object", "status_code": "int64", "message": "object", "dt_s": "float64",
+             "failure_time_s": "float64", **eval_cols}
     for c in spec.parameters:
         types[c] = dtypes.get(c, "object")
     for c, t in types.items():

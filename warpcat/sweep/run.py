@@ -198,7 +198,7 @@ def _run_locked(spec, out, device, resume, overwrite, client, ts, timeseries, pr
     design, batches, created, ts = _design(spec, out, device, old, meta, ts, timeseries)
     dtypes = {c: str(design[c].dtype) for c in spec.parameters}
     rows_by_batch: dict = {}
-    cols = ["variant"] + spec.parameters
+    cols = ["variant", *spec.id_columns, *spec.parameters]
     for rec in design[cols + ["batch"]].to_dict("records"):
         rows_by_batch.setdefault(int(rec.pop("batch")), []).append({k: plain_value(v) for k, v in rec.items()})
     done = {b["batch"] for b in batches

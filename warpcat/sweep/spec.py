@@ -34,6 +34,10 @@ variants are evaluated and what is written::
     method = "lhs"                         # "random" | "lhs" | "sobol" (scipy.stats.qmc)
     samples = 16
     seed = 1
+    replicates = 32                        # optional: 32 realisations of the line per design point
+                                           #   (1 .. 100000), each with its own catenary.irregularity.seed
+                                           #   derived from seed, the design point and the replicate;
+                                           #   without random axes [sampling] takes only replicates and seed
 
     [[derived]]                            # set from the variant's parameters by a formula
     path = "pantograph.static_force_N"     # (names: swept and earlier derived parameters, else the
@@ -55,6 +59,15 @@ variants are evaluated and what is written::
     [execution]
     max_batch_size = 4                     # default: 4 on the CPU, 1024 on a GPU
     max_batch_memory_mb = 2048.0           # device memory per batch (estimate); default cpu 2048, GPU 8192
+
+Replicates: every design point (a point of the grid of the axes) runs ``replicates`` variants that
+differ only in ``catenary.irregularity.seed`` (the line as built: installation tolerances, a random
+height profile, see ``[catenary.irregularity]`` of the case file); the design table and the summary
+then have the columns ``design_point`` (0 .. P-1), ``replicate`` (0 .. N-1) and
+``catenary.irregularity.seed``, and :func:`warpcat.analysis.aggregate_replicates` gives, per design
+point, the statistics' mean and 5-95 % quantiles and each criterion's pass probability. The seed is
+set by the replicates only: ``[fixed]``, an axis or a derived parameter that sets it is refused.
+Without ``replicates`` nothing of this exists and the case's own seed is used.
 
 Every problem raises :class:`warpcat.errors.InputError` naming the sweep file, the field (e.g.
 ``axes[1].path``), the value and what is allowed (the value kinds and messages of
@@ -78,7 +91,7 @@ from warpcat.errors import InputError
 from warpcat.spec.case import Case
 from warpcat.spec.load import is_shipped, load_case, parse_toml, shipped_cases
 from warpcat.spec.schema import MISSING, Text, check_keys
-from warpcat.sweep.axes import parse_axes, parse_derived, parse_sampling
+from warpcat.sweep.axes import check_replicate_seed, parse_axes, parse_derived, parse_sampling
 from warpcat.sweep.parameters import (check_indexed_base, check_value, element_kind, overrides_for, schema_key,
                                       split_index)
 from warpcat.sweep.settings import parse_evaluation, parse_execution, parse_output
@@ -189,6 +202,7 @@ def parse_sweep(text: str, source: str = "<string>", base_dir: Union[str, Path, 
             raise InputError(src, f"{a.field}.path", a.path, "its elements are swept by another axis")
     sampling = parse_sampling(sampling_raw, axes, src)
     derived, constants = parse_derived(_table(data, "derived", src, array=True), base, axes, src)
+    check_replicate_seed(sampling, fixed, axes, derived, src)
     evaluation = parse_evaluation(_table(data, "evaluation", src), base, axes, derived, src, base_dir)
     output = parse_output(_table(data, "output", src), base, src)
     execution = parse_execution(_table(data, "execution", src), src)

@@ -4,7 +4,8 @@ provenance metadata of its Parquet files.
 Layout of an output directory::
 
     DIR/manifest.json                       the sweep, its settings and the state of every batch
-    DIR/variants.parquet                    the expanded design (variant, parameters, batch)
+    DIR/variants.parquet                    the expanded design (variant, [design_point, replicate,]
+                                            parameters, batch)
     DIR/summary/part-00000.parquet          one row per variant and pantograph, one file per batch
     DIR/timeseries/batch=0/part-00000.parquet   optional: long format, float32 channels
 
@@ -404,6 +405,7 @@ def manifest(spec, device, scheduler, timeseries, batches, done, reports, create
         "warp_version": meta["warp_version"], "git_commit": meta["git_commit"], "device": device,
         "scheduler": scheduler, "timeseries": timeseries, "timeseries_rate_hz": spec.output.timeseries_rate_hz,
         "n_variants": sum(len(b["variants"]) for b in batches), "n_batches": len(batches),
+        "n_design_points": spec.n_design_points, "replicates": spec.replicates,
         "created": created, "updated": now(), "complete": complete, "status_counts": counts,
         "batches": [
             {"batch": b["batch"], "group": b["group"], "n_variants": len(b["variants"]),

@@ -13,7 +13,8 @@ from warpcat.formula import Formula
 from warpcat.spec.case import Case
 
 __all__ = ["SweepSpec", "Axis", "Derived", "Sampling", "EvaluationSettings", "OutputSettings", "ExecutionSettings",
-           "STATISTICS", "DISTRIBUTIONS", "METHODS", "factor_label", "factor_sizes"]
+           "STATISTICS", "DISTRIBUTIONS", "METHODS", "MAX_REPLICATES", "SEED_PATH", "REPLICATE_COLUMNS",
+           "factor_label", "factor_sizes"]
 
 #: Statistics of :func:`warpcat.evaluate` that ``evaluation.statistics`` may select (unit in the name).
 STATISTICS = ("mean_N", "std_N", "stat_max_N", "stat_min_N", "actual_max_N", "actual_min_N",
@@ -21,6 +22,13 @@ STATISTICS = ("mean_N", "std_N", "stat_max_N", "stat_min_N", "actual_max_N", "ac
 
 DISTRIBUTIONS = ("uniform", "loguniform", "normal")
 METHODS = ("random", "lhs", "sobol")
+
+#: ``[sampling] replicates``: at most this many realisations of the line per design point
+MAX_REPLICATES = 100_000
+#: the case parameter that every replicate sets (its derived seed, see :func:`warpcat.sweep.design.replicate_seed`)
+SEED_PATH = "catenary.irregularity.seed"
+#: the id columns of a sweep with replicates, after ``variant`` (design table and summary)
+REPLICATE_COLUMNS = ("design_point", "replicate")
 
 
 @dataclass(frozen=True)
@@ -67,12 +75,19 @@ class Derived:
 
 @dataclass(frozen=True)
 class Sampling:
-    """The design of the distribution axes: ``method`` ("random", "lhs", "sobol"), ``samples``, ``seed``."""
+    """The ``[sampling]`` table: the design of the distribution axes and the replicates.
 
-    method: str
-    samples: int
+    method: "random", "lhs" or "sobol"; samples: points of the random design (both None without
+        distribution axes)
+    seed: the seed of the random design and of the replicates' line seeds
+    replicates: realisations of the line per design point (None: no replicates, the case's own seed)
+    """
+
+    method: Optional[str]
+    samples: Optional[int]
     seed: int
     scramble: bool = True
+    replicates: Optional[int] = None
 
 
 @dataclass(frozen=True)
@@ -132,16 +147,35 @@ class SweepSpec:
     constants: dict = field(default_factory=dict)
 
     @property
+    def replicates(self) -> Optional[int]:
+        """``[sampling] replicates``: realisations of the line per design point, or None (no replicates)."""
+        return self.sampling.replicates if self.sampling is not None else None
+
+    @property
+    def id_columns(self) -> list[str]:
+        """The id columns after ``variant``: :data:`REPLICATE_COLUMNS` with replicates, else none."""
+        return list(REPLICATE_COLUMNS) if self.replicates is not None else []
+
+    @property
     def parameters(self) -> list[str]:
-        """Columns of the variants table after ``variant``: the axes' paths, then the derived ones."""
-        return [a.path for a in self.axes] + [d.path for d in self.derived]
+        """Columns of the variants table after the ids: the axes' paths, then the derived ones, then (with
+        replicates) :data:`SEED_PATH`, each replicate's line seed. Every one of them is set in the variant's case."""
+        seed = [SEED_PATH] if self.replicates is not None else []
+        return [a.path for a in self.axes] + [d.path for d in self.derived] + seed
+
+    @property
+    def n_design_points(self) -> int:
+        """Number of design points (product of the factor sizes of the axes)."""
+        return math.prod(size for _, size in factor_sizes(self.axes, self.sampling))
 
     @property
     def n_variants(self) -> int:
-        """Number of variants of the design (product of the factor sizes)."""
-        return math.prod(size for _, size in factor_sizes(self.axes, self.sampling))
+        """Number of variants: the design points times the replicates (1 without replicates)."""
+        return self.n_design_points * (self.replicates or 1)
 
     def dtype_of(self, path: str) -> str:
+        if path == SEED_PATH and self.replicates is not None:
+            return "int"
         for a in self.axes:
             if a.path == path:
                 return a.dtype
