@@ -1,7 +1,8 @@
 """warpcat: batched pantograph-catenary simulation on NVIDIA Warp.
 
 Public API: :func:`load_case`, :func:`statics`, :func:`simulate`, :func:`evaluate`,
-:func:`read_results` (a sweep directory); sweeps in :mod:`warpcat.sweep`.
+:func:`read_results` (a sweep directory), :func:`aggregate_replicates` (its replicates per design
+point); sweeps in :mod:`warpcat.sweep`.
 """
 from __future__ import annotations
 
@@ -35,7 +36,14 @@ def evaluate(result, window=None, lowpass_hz=None, filter_order=None, criteria=N
 
 def read_results(sweep_dir):
     """A sweep's results: the summary (one row per variant and pantograph) joined with the design
-    (``variants.parquet``: every varied parameter and the batch) on the variant id."""
+    (``variants.parquet``: every varied parameter and the batch) on the variant id.
+
+    Columns: ``variant``, ``pantograph``, ``batch``; with ``[sampling] replicates`` ``design_point``
+    (0 .. P-1, the point of the grid of the axes, in design order), ``replicate`` (0 .. N-1) and
+    ``catenary.irregularity.seed`` (the replicate's line seed); every varied parameter by dotted path;
+    ``status``, ``status_code``, ``message``, ``dt_s``, ``failure_time_s``; the statistics of
+    :func:`evaluate` and the ``crit_*`` criteria columns. Every replicate is a row of its own;
+    :func:`aggregate_replicates` summarises them per design point."""
     from warpcat.sweep import read_summary, read_variants
 
     summary = read_summary(sweep_dir)
@@ -44,4 +52,13 @@ def read_results(sweep_dir):
     return summary.merge(variants[extra], on="variant", how="left", validate="many_to_one")
 
 
-__all__ = ["read_results", "load_case", "shipped_cases", "Case", "statics", "simulate", "evaluate", "__version__"]
+def aggregate_replicates(summary, parameters=None, statistics=None, level=0.95):
+    """Per design point of a sweep with replicates: mean and 5-95 % quantiles of the statistics, pass
+    probabilities with Wilson intervals; see :func:`warpcat.analysis.aggregate_replicates`."""
+    from warpcat.analysis.replicates import aggregate_replicates as _aggregate
+
+    return _aggregate(summary, parameters=parameters, statistics=statistics, level=level)
+
+
+__all__ = ["read_results", "aggregate_replicates", "load_case", "shipped_cases", "Case", "statics", "simulate",
+           "evaluate", "__version__"]

@@ -12,6 +12,8 @@ import.
   (:func:`criteria_limits`, :func:`criteria_margins`, :func:`criteria_pass` on columns)
 * :func:`standardised_regression`: standardised regression coefficients with bootstrap intervals
 * :func:`evaluate`: all of it for a Result, one row per variant and pantograph
+* :func:`aggregate_replicates`: a sweep's replicates per design point (statistics' mean and 5-95 %
+  quantiles, criteria pass probabilities with :func:`wilson_interval`)
 """
 from .criteria import (
     CRITERIA,
@@ -25,6 +27,7 @@ from .criteria import (
 from .evaluate import evaluate
 from .filters import lowpass, lowpass_gain
 from .regression import standardised_regression
+from .replicates import aggregate_replicates, wilson_interval
 from .statistics import (
     contact_force_statistics,
     loss_of_contact_percent,
@@ -50,4 +53,6 @@ __all__ = [
     "criteria_pass",
     "standardised_regression",
     "evaluate",
+    "aggregate_replicates",
+    "wilson_interval",
 ]
