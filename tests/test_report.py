@@ -49,6 +49,17 @@ distribution = "uniform"
 low = 18000.0
 high = 26000.0
 """
+REPLICATES = BASE + """
+[[axes]]
+path = "scenario.speed_kmh"
+values = [250.0, 300.0]
+[[axes]]
+path = "catenary.irregularity.dropper_length_std_m"
+values = [0.0, 0.01]
+[sampling]
+replicates = 2
+seed = 5
+"""
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
@@ -73,6 +84,12 @@ def line_dir(tmp_path_factory):
 @pytest.fixture(scope="module")
 def random_dir(tmp_path_factory):
     return _sweep(tmp_path_factory, "random", RANDOM)
+
+
+@pytest.fixture(scope="module")
+def replicates_dir(tmp_path_factory):
+    """2 speeds x 2 dropper-length tolerances x 2 replicates: 8 variants."""
+    return _sweep(tmp_path_factory, "replicates", REPLICATES)
 
 
 def _check_page(out, paths):
@@ -123,6 +140,32 @@ def test_report_of_one_axis_and_of_a_random_design(line_dir, random_dir, tmp_pat
     assert [p.name for p in paths] == ["src.png", "pass_rates.png", "index.html"]
     page = _check_page(tmp_path / "random", paths)
     assert "standardised regression coefficients" in page
+
+
+def test_report_of_a_sweep_with_replicates(replicates_dir, tmp_path):
+    from warpcat.analysis import aggregate_replicates
+
+    sd = load_sweep_dir(replicates_dir)
+    assert sd.replicates == 2
+    assert sd.grid_axes == ["scenario.speed_kmh", "catenary.irregularity.dropper_length_std_m"]
+    assert sd.parameters == sd.grid_axes and sd.random_axes == []  # the line seed is no axis
+    out = tmp_path / "report"
+    paths = make_report(replicates_dir, out)
+    assert [p.name for p in paths] == ["heatmaps.png", "design_space.png", "pass_probability.png",
+                                       "replicates_fan.png", "pass_rates.png", "replicates.csv", "index.html"]
+    page = _check_page(out, [p for p in paths if p.suffix != ".csv"])
+    # replicates.csv: the aggregated table, one row per design point, as aggregate_replicates gives it
+    table = pd.read_csv(out / "replicates.csv")
+    expect = aggregate_replicates(read_summary(replicates_dir))
+    assert len(table) == 4 and table["replicates"].tolist() == [2] * 4 and table["failed"].tolist() == [0] * 4
+    pd.testing.assert_frame_equal(table, expect, check_dtype=False)
+    for col in ("p_all", "p_all_lo", "p_all_hi", "std_N_mean", "std_N_q05", "std_N_q95", "stat_max_N_q95"):
+        assert col in table.columns
+    section = page[page.index("<h2>Replicates</h2>"):page.index("<h2>Summary</h2>")]
+    assert section.count("<tr") == 1 + 4 and "<th>p_all</th>" in section and "replicates.csv" in section
+    assert "replicates (2 per design point)" in page
+    summary = page[page.index("<h2>Summary</h2>"):]
+    assert "<th>design_point</th>" in summary and "<th>replicate</th>" in summary
 
 
 def test_pass_rates_and_criteria_flags(grid_dir):

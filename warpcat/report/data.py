@@ -18,6 +18,9 @@ from warpcat.errors import InputError
 
 __all__ = ["SweepData", "load_sweep_dir", "criteria_flags", "pass_rates", "wave_speed_ratio", "plane"]
 
+#: columns of the design that are not parameters: ids, the batch and the replicates' line seed
+_NOT_PARAMETERS = ("variant", "batch", "design_point", "replicate", "catenary.irregularity.seed")
+
 
 # ------------------------------------------------------------------ the sweep directory
 
@@ -30,7 +33,8 @@ class SweepData:
     grid_axes: numeric grid axes that vary, zip groups by their first axis, in file order;
     zipped: first axis of a zip group -> the other axes of the group; random_axes: distribution
     axes; derived: derived parameters; slice_axes: non-numeric varying axes (they split the planes);
-    base_case: the sweep's base case with the fixed overrides, or None when it cannot be rebuilt.
+    base_case: the sweep's base case with the fixed overrides, or None when it cannot be rebuilt;
+    replicates: realisations of the line per design point (None: a sweep without replicates).
     """
 
     path: Path
@@ -61,7 +65,15 @@ class SweepData:
 
     @property
     def parameters(self) -> list:
-        return [c for c in self.variants.columns if c not in ("variant", "batch")]
+        """The varied parameters of the design (not the ids, the batch or the replicates' line seed)."""
+        return [c for c in self.variants.columns if c not in _NOT_PARAMETERS]
+
+    @property
+    def replicates(self) -> Optional[int]:
+        """Replicates per design point (``[sampling] replicates``), or None for a sweep without them."""
+        if "replicate" not in self.variants.columns or self.variants.empty:
+            return None
+        return int(self.variants["replicate"].max()) + 1
 
 
 def _not_a_sweep(d: Path, why: str) -> InputError:

@@ -1,6 +1,7 @@
 """The figures of a report, as matplotlib Figures (Agg canvas, no display), shared with the
 notebooks: :func:`heatmaps_figure`, :func:`design_space_figure`, :func:`statistics_figure`,
-:func:`src_figure`, :func:`pass_rates_figure`. The limit contours are the zero levels of the margins
+:func:`src_figure`, :func:`pass_rates_figure` and, for sweeps with replicates,
+:func:`pass_probability_figure` and :func:`replicate_fan_figure`. The limit contours are the zero levels of the margins
 of :func:`warpcat.analysis.criteria.criteria_margins`.
 """
 from __future__ import annotations
@@ -16,7 +17,8 @@ from warpcat.analysis.criteria import CRITERIA, criteria_limits, criteria_margin
 from warpcat.report.data import SweepData, _with_ratio, criteria_flags, plane, wave_speed_ratio
 
 __all__ = ["heatmaps_figure", "design_space_figure", "statistics_figure", "src_figure", "pass_rates_figure",
-           "PLANE_STATISTICS", "FEASIBLE_KEYS", "DPI"]
+           "pass_probability_figure", "replicate_fan_figure", "PLANE_STATISTICS", "FAN_STATISTICS", "FEASIBLE_KEYS",
+           "DPI"]
 
 DPI = 110
 
@@ -325,3 +327,67 @@ def pass_rates_figure(rates: pd.DataFrame, title: str = ""):
         ax.legend(fontsize=7, loc="lower right")
     return fig
 
+
+
+def pass_probability_figure(agg: pd.DataFrame, x: str, y: str, title: str = "", criterion: str = "all"):
+    """Heat map of the pass probability of one criterion over the plane (x, y) of a table of
+    :func:`warpcat.analysis.aggregate_replicates` (one pantograph, the other axes fixed): the cell
+    colour is ``p_<criterion>``, the text its value and Wilson 95 % interval (grids up to 10 x 10)."""
+    col = f"p_{criterion}"
+    fig = _figure(7.2, 5.0)
+    ax = fig.add_subplot()
+    xs, ys, P = plane(agg, x, y, col)
+    _, _, lo = plane(agg, x, y, f"{col}_lo")
+    _, _, hi = plane(agg, x, y, f"{col}_hi")
+    mesh = ax.pcolormesh(xs, ys, np.ma.masked_invalid(P), shading="nearest", cmap="RdYlGn", vmin=0.0, vmax=1.0)
+    fig.colorbar(mesh, ax=ax, label=f"pass probability ({criterion}) [-]")
+    if P.shape[0] <= 10 and P.shape[1] <= 10:
+        for i, j in itertools.product(range(P.shape[0]), range(P.shape[1])):
+            if np.isfinite(P[i, j]):
+                ax.text(xs[j], ys[i], f"{P[i, j]:.2f}\n[{lo[i, j]:.2f}, {hi[i, j]:.2f}]", ha="center", va="center",
+                        fontsize=7, bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.7))
+    ax.set_xlabel(_short(x))
+    ax.set_ylabel(_short(y))
+    ax.set_title((title + "\n" if title else "") + f"probability that the line as built meets {criterion} criteria "
+                 "(replicates; Wilson 95 % interval)", fontsize=9)
+    return fig
+
+
+#: the statistics of the fan charts of the replicates: (column, label)
+FAN_STATISTICS = (("std_N", "σ [N]"), ("stat_max_N", "Fm + 3σ [N]"))
+
+
+def replicate_fan_figure(agg: pd.DataFrame, x: str, group: Optional[str] = None, title: str = "",
+                         lim: Optional[dict] = None, statistics=FAN_STATISTICS):
+    """Fan charts of the replicates against ``x`` (e.g. the speed) from a table of
+    :func:`warpcat.analysis.aggregate_replicates` (one pantograph, the axes but ``x`` and ``group``
+    fixed): per statistic a panel with the mean over the replicates (line) and the band of their 5 %
+    to 95 % quantiles, one line and band per value of ``group`` (None: one), with the limit (σ: 0.3 Fm of
+    the mean Fm, dashed; Fm + 3σ: 350 N, red)."""
+    lim = criteria_limits() if lim is None else lim
+    stats = [(c, lab) for c, lab in statistics if f"{c}_mean" in agg.columns]
+    fig = _figure(6.0 * max(1, len(stats)), 4.4)
+    groups = [(None, agg)] if group is None else [(g, agg[agg[group] == g]) for g in sorted(agg[group].unique())]
+    for k, (col, label) in enumerate(stats):
+        ax = fig.add_subplot(1, max(1, len(stats)), k + 1)
+        for s, (g, rows) in enumerate(groups):
+            rows = rows.sort_values(x)
+            c = _COLOURS[s % len(_COLOURS)]
+            v = rows[x].to_numpy(float)
+            name = "" if group is None else f"{_short(group)} = {g:g}"
+            ax.fill_between(v, rows[f"{col}_q05"].to_numpy(float), rows[f"{col}_q95"].to_numpy(float), color=c,
+                            alpha=0.2, lw=0, label=(name + ": " if name else "") + "5-95 % of the replicates")
+            ax.plot(v, rows[f"{col}_mean"].to_numpy(float), "-o", ms=3.5, color=c,
+                    label=(name + ": " if name else "") + "mean")
+            if col == "std_N" and "mean_N_mean" in rows:
+                ax.plot(v, lim["std_fraction"] * rows["mean_N_mean"].to_numpy(float), "--", color=c, alpha=0.6, lw=1)
+        if col == "stat_max_N":
+            ax.axhline(lim["stat_max_N"], color="tab:red", ls=":", label=f"limit {lim['stat_max_N']:g} N")
+        if col == "std_N":
+            ax.plot([], [], "--", color="0.4", label=f"limit {lim['std_fraction']:g}·Fm (mean Fm)")
+        ax.set_xlabel(_short(x))
+        ax.set_ylabel(label)
+        ax.set_title(label, fontsize=10)
+        ax.legend(fontsize=6, loc="best", framealpha=0.85)
+    fig.suptitle(title or f"replicates against {_short(x)}: mean and 5-95 % band", fontsize=10)
+    return fig

@@ -1,6 +1,7 @@
 """The report page: :func:`make_report` chooses the figures of a sweep directory by what varies,
 writes them as PNG and writes ``index.html`` (the PNGs embedded, no external resources) with the
-design, the figures, the criteria pass rates and the summary table; each file atomically.
+design, the figures, the criteria pass rates, the replicates per design point (a sweep with
+replicates, also as ``replicates.csv``) and the summary table; each file atomically.
 """
 from __future__ import annotations
 
@@ -17,18 +18,22 @@ import pandas as pd
 
 from warpcat.analysis.criteria import criteria_limits
 from warpcat.analysis.regression import standardised_regression
+from warpcat.analysis.replicates import aggregate_replicates
 from warpcat.errors import InputError
 from warpcat.report.data import SweepData, _is_numeric, _n_unique, load_sweep_dir, pass_rates
 from warpcat.report.figures import (DPI, _short, _slice_title, design_space_figure, heatmaps_figure,
-                                    pass_rates_figure, src_figure, statistics_figure)
+                                    pass_probability_figure, pass_rates_figure, replicate_fan_figure, src_figure,
+                                    statistics_figure)
 
-__all__ = ["make_report", "MAX_SLICES", "MAX_TABLE_ROWS", "HTML_NAME"]
+__all__ = ["make_report", "MAX_SLICES", "MAX_TABLE_ROWS", "HTML_NAME", "REPLICATES_CSV"]
 
 #: at most this many planes (combinations of the other axes and pantographs) get their own figures
 MAX_SLICES = 6
 #: at most this many rows of the summary are shown in the HTML table
 MAX_TABLE_ROWS = 1000
 HTML_NAME = "index.html"
+#: the aggregated replicates of a sweep with replicates (:func:`warpcat.analysis.aggregate_replicates`)
+REPLICATES_CSV = "replicates.csv"
 
 
 def _png_bytes(fig) -> bytes:
@@ -91,14 +96,18 @@ def _design_rows(sd: SweepData) -> pd.DataFrame:
         else:
             rng = ", ".join(map(str, pd.unique(col.astype(str))[:6]))
         rows.append({"parameter": p, "kind": kind, "values": _n_unique(col), "range": rng})
+    seed = "catenary.irregularity.seed"
+    if sd.replicates is not None and seed in sd.variants.columns:
+        rows.append({"parameter": seed, "kind": f"replicates ({sd.replicates} per design point)",
+                     "values": _n_unique(sd.variants[seed]), "range": "derived from sampling.seed"})
     return pd.DataFrame(rows)
 
 
 def _summary_table(sd: SweepData) -> pd.DataFrame:
     stats = ["mean_N", "std_N", "stat_max_N", "stat_min_N", "actual_max_N", "actual_min_N", "max_uplift_mm",
              "vertical_range_mm", "loss_of_contact_percent"]
-    cols = ["variant", "pantograph", *sd.parameters, "status", *[s for s in stats if s in sd.summary],
-            *[c for c in ("crit_all_pass",) if c in sd.summary]]
+    cols = ["variant", "pantograph", "design_point", "replicate", *sd.parameters, "status",
+            *[s for s in stats if s in sd.summary], *[c for c in ("crit_all_pass",) if c in sd.summary]]
     if "message" in sd.summary and sd.summary["message"].fillna("").astype(str).str.len().gt(0).any():
         cols.append("message")
     return sd.summary[[c for c in dict.fromkeys(cols) if c in sd.summary.columns]]
@@ -117,7 +126,8 @@ figure{margin:1em 0}img{max-width:100%;border:1px solid #eee}figcaption{font-siz
 """
 
 
-def _html(sd: SweepData, figures: list, rates: pd.DataFrame, table: pd.DataFrame) -> str:
+def _html(sd: SweepData, figures: list, rates: pd.DataFrame, table: pd.DataFrame,
+          replicates: Optional[pd.DataFrame] = None) -> str:
     e = html.escape
     m = sd.manifest
     counts = ", ".join(f"{v} {k}" for k, v in (m.get("status_counts") or {}).items())
@@ -144,6 +154,15 @@ def _html(sd: SweepData, figures: list, rates: pd.DataFrame, table: pd.DataFrame
               "for speeds above 230 km/h).</p>",
               rates.to_html(index=False, border=0, float_format=lambda v: f"{v:.1f}", na_rep="–",
                             classes="rates")]
+    if replicates is not None:
+        parts += ["<h2>Replicates</h2>",
+                  f"<p>{sd.replicates} realisations of the line (catenary.irregularity.seed) per design point: the "
+                  "number of replicates, of those that succeeded (ok) and failed, the probability that all criteria "
+                  "are met among the ok ones (p_all) with its Wilson 95 % interval, and the mean and 5 % / 95 % "
+                  f"quantiles of the statistics; every statistic and criterion is in {REPLICATES_CSV}.</p>",
+                  '<div class="scroll">' + replicates.head(MAX_TABLE_ROWS).to_html(
+                      index=False, border=0, na_rep="–", classes="replicates",
+                      float_format=lambda v: f"{v:.4g}") + "</div>"]
     shown = table.head(MAX_TABLE_ROWS)
     parts.append("<h2>Summary</h2>")
     if len(table) > len(shown):
@@ -203,10 +222,69 @@ def _figures(sd: SweepData, lim: dict) -> list:
             out.append(("src.png", _png_bytes(src_figure(res)),
                         "standardised regression coefficients (OLS of the z-scored statistic on the z-scored "
                         "varied parameters) with 95 % percentile bootstrap intervals (500 resamples) and R²."))
+    if sd.replicates is not None and not ok.empty:
+        out += _replicate_figures(sd, aggregate_replicates(sd.summary), numeric_grid, lim)
     rates = pass_rates(sd.summary, lim)
     out.append(("pass_rates.png", _png_bytes(pass_rates_figure(rates, f"{sd.name}: criteria pass rates")),
                 "the share of the evaluated rows that meet each criterion."))
     return out
+
+
+def _fan_axes(numeric_grid: list) -> tuple[Optional[str], Optional[str]]:
+    """(x, group) of the fan charts: the speed if it is a grid axis, else the first one; the group the
+    next grid axis (None if there is none)."""
+    if not numeric_grid:
+        return None, None
+    x = "scenario.speed_kmh" if "scenario.speed_kmh" in numeric_grid else numeric_grid[0]
+    others = [a for a in numeric_grid if a != x]
+    return x, (others[0] if others else None)
+
+
+def _agg_slices(sd: SweepData, agg: pd.DataFrame, keep: Sequence[str]) -> list[dict]:
+    """Combinations of the varying axes other than ``keep`` and of the pantograph in the aggregated table."""
+    others = [a for a in sd.grid_axes + sd.slice_axes if a not in keep and a in agg.columns]
+    values = [list(pd.unique(agg[a])) for a in others] + [sorted(agg["pantograph"].unique())]
+    return [dict(zip(others + ["pantograph"], combo)) for combo in itertools.product(*values)]
+
+
+def _replicate_figures(sd: SweepData, agg: pd.DataFrame, numeric_grid: list, lim: dict) -> list:
+    """[(file name, png bytes, caption)] of a sweep with replicates: the pass probability of all criteria
+    over the first two grid axes (``pass_probability*.png``) and the fan charts of σ and Fm + 3σ against
+    the speed (``replicates_fan*.png``), one plane or chart per combination of the other axes and pantograph."""
+    out = []
+    n = sd.replicates
+    if len(numeric_grid) >= 2 and "p_all" in agg.columns:
+        x, y = numeric_grid[0], numeric_grid[1]
+        slices = _agg_slices(sd, agg, (x, y))
+        for k, key in enumerate(slices[:MAX_SLICES]):
+            title = _slice_title(sd, key)
+            tag = f"_{k + 1:02d}" if len(slices) > 1 else ""
+            out.append((f"pass_probability{tag}.png",
+                        _png_bytes(pass_probability_figure(_select(agg, key), x, y, title)),
+                        f"probability that all criteria are met over {x} × {y}" + (f" ({title})" if title else "")
+                        + f": the share of the {n} replicates per design point, with its Wilson 95 % interval."))
+    x, group = _fan_axes(numeric_grid)
+    if x is not None:
+        slices = _agg_slices(sd, agg, tuple(a for a in (x, group) if a))
+        if len(slices) > MAX_SLICES:
+            sd.notes.append(f"{len(slices)} fan charts of the replicates: the figures show the first {MAX_SLICES}.")
+        for k, key in enumerate(slices[:MAX_SLICES]):
+            title = _slice_title(sd, key)
+            tag = f"_{k + 1:02d}" if len(slices) > 1 else ""
+            out.append((f"replicates_fan{tag}.png",
+                        _png_bytes(replicate_fan_figure(_select(agg, key), x, group, title, lim=lim)),
+                        f"σ and Fm + 3σ against {x}" + (f", one band per {group}" if group else "")
+                        + (f" ({title})" if title else "") + f": mean of the {n} replicates (line) and their "
+                        "5-95 % band, with the limits."))
+    return out
+
+
+def _replicates_table(sd: SweepData, agg: pd.DataFrame) -> pd.DataFrame:
+    """The columns of the aggregated replicates shown on the page (all of them are in replicates.csv)."""
+    cols = ["design_point", "pantograph", *sd.parameters, "replicates", "ok", "failed", "p_all", "p_all_lo", "p_all_hi"]
+    for s in ("std_N", "stat_max_N", "max_uplift_mm"):
+        cols += [f"{s}_mean", f"{s}_q05", f"{s}_q95"]
+    return agg[[c for c in dict.fromkeys(cols) if c in agg.columns]]
 
 
 def make_report(sweep_dir, out_dir, criteria: Optional[dict] = None) -> list[Path]:
@@ -220,7 +298,8 @@ def make_report(sweep_dir, out_dir, criteria: Optional[dict] = None) -> list[Pat
 
     Returns
     -------
-    the written paths: the PNG files in the order of the page, then ``index.html``
+    the written paths: the PNG files in the order of the page, then (a sweep with replicates)
+    ``replicates.csv``, the table of :func:`warpcat.analysis.aggregate_replicates`, then ``index.html``
 
     Raises
     ------
@@ -240,12 +319,16 @@ def make_report(sweep_dir, out_dir, criteria: Optional[dict] = None) -> list[Pat
     lim = criteria_limits(criteria)
     figures = _figures(sd, lim)
     rates = pass_rates(sd.summary, lim)
-    page = _html(sd, figures, rates, _summary_table(sd))
+    agg = aggregate_replicates(sd.summary) if sd.replicates is not None else None
+    page = _html(sd, figures, rates, _summary_table(sd), None if agg is None else _replicates_table(sd, agg))
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     for name, png, _caption in figures:
         atomic_write_bytes(out / name, png)
         paths.append(out / name)
+    if agg is not None:
+        atomic_write_text(out / REPLICATES_CSV, agg.to_csv(index=False))
+        paths.append(out / REPLICATES_CSV)
     atomic_write_text(out / HTML_NAME, page)
     paths.append(out / HTML_NAME)
     return paths
