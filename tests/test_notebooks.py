@@ -23,6 +23,7 @@ FIGURES = {
     "03_validation": {"en50318.png", "wuguang.png", "wuguang_uplift.png"},
     "04_sensitivity": {"src.png", "partial_dependence.png"},
     "05_double_pantograph": {"front_rear.png", "rear_minus_front.png", "heatmaps_rear.png"},
+    "06_tolerances": {"pass_probability.png", "probability_vs_speed.png", "fan.png"},
 }
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -44,7 +45,7 @@ def test_notebooks_are_stored_without_outputs(path):
     first = code[0]
     assert "parameters" in first["metadata"].get("tags", []), path.name
     src = "".join(first["source"])
-    if path.stem in ("02_speed_tension", "04_sensitivity", "05_double_pantograph"):
+    if path.stem in ("02_speed_tension", "04_sensitivity", "05_double_pantograph", "06_tolerances"):
         assert "WARPCAT_SWEEP_DIR" in src
 
 
@@ -120,7 +121,8 @@ def test_validation_notebook_reads_validate_json(notebook_env, tmp_path, monkeyp
 
 
 def test_report_of_the_notebook_sweeps(notebook_cache, tmp_path, monkeypatch):
-    """warpcat report on the sweeps of notebooks 02, 04 and 05 (a grid, a random design, two pantographs)."""
+    """warpcat report on the sweeps of notebooks 02, 04, 05 and 06 (a grid, a random design, two pantographs,
+    replicates)."""
     monkeypatch.setenv("WARPCAT_NOTEBOOK_CACHE", str(notebook_cache))
     monkeypatch.syspath_prepend(str(NB_DIR))
     import _data
@@ -128,12 +130,13 @@ def test_report_of_the_notebook_sweeps(notebook_cache, tmp_path, monkeypatch):
 
     expected = {"speed_tension": {"heatmaps.png", "design_space.png", "pass_rates.png"},
                 "pantograph_lhs": {"src.png", "pass_rates.png"},
-                "double_pantograph": {"heatmaps_01.png", "heatmaps_02.png", "design_space_02.png", "pass_rates.png"}}
+                "double_pantograph": {"heatmaps_01.png", "heatmaps_02.png", "design_space_02.png", "pass_rates.png"},
+                "tolerances": {"pass_probability.png", "replicates_fan.png", "pass_rates.png", "replicates.csv"}}
     for name, files in expected.items():
         sweep = _data.sweep_dir(name)
         paths = make_report(sweep, tmp_path / name)
         assert files <= {p.name for p in paths}, (name, [p.name for p in paths])
         page = (tmp_path / name / "index.html").read_text(encoding="utf-8")
-        assert page.count("data:image/png;base64,") == len(paths) - 1
+        assert page.count("data:image/png;base64,") == len([p for p in paths if p.suffix == ".png"])
         assert "criteria pass rates" in page.lower() and "<table" in page
         assert os.path.getsize(tmp_path / name / "index.html") > 20000

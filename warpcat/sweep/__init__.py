@@ -10,7 +10,10 @@ The modules: the file format and its parser in :mod:`warpcat.sweep.spec` (with
 :mod:`warpcat.sweep.design`, the batches in :mod:`warpcat.sweep.plan`, the execution in
 :mod:`warpcat.sweep.run` (one batch: :mod:`~warpcat.sweep.batch` and :mod:`~warpcat.sweep.evaluate`;
 Dask: :mod:`~warpcat.sweep.cluster`; progress: :mod:`~warpcat.sweep.progress`) and the dataset in
-:mod:`warpcat.sweep.store`. Derived parameters are formulas of :mod:`warpcat.formula`.
+:mod:`warpcat.sweep.store`. Derived parameters are formulas of :mod:`warpcat.formula`. Replicates
+(``[sampling] replicates = N``: N realisations of the line per design point, each with the
+``catenary.irregularity.seed`` of :func:`warpcat.sweep.design.replicate_seed`) are aggregated by
+:func:`warpcat.analysis.aggregate_replicates`.
 """
 from __future__ import annotations
 
