@@ -20,6 +20,7 @@ from tests.conftest import TINY_SWEEP
 
 SPEEDS = '[[axes]]\npath = "scenario.speed_kmh"\nvalues = [250.0, 300.0]\n'
 REPLICATES = SPEEDS + "[sampling]\nreplicates = 3\nseed = 11\n"
+TOLERANCE = "catenary.irregularity.dropper_length_std_m = 0.005\n"  # a line of [fixed] (TINY_SWEEP ends there)
 
 
 def spec_of(body: str, src="rep.toml"):
@@ -170,12 +171,13 @@ _SAME = ["variant", "pantograph", "design_point", "replicate", "scenario.speed_k
 
 @pytest.fixture(scope="module")
 def replicate_runs(tmp_path_factory):
-    """The same 2 design points x 3 replicates, in batches of 1 and of 4 variants."""
+    """The same 2 design points x 3 replicates of a line with a 5 mm dropper-length tolerance (each
+    replicate its own line once the engine builds lines as built), in batches of 1 and of 4 variants."""
     d = tmp_path_factory.mktemp("replicates")
     out = {}
     for size in (1, 4):
         f = d / f"size{size}.toml"
-        f.write_text(TINY_SWEEP + REPLICATES + f"[execution]\nmax_batch_size = {size}\n")
+        f.write_text(TINY_SWEEP + TOLERANCE + REPLICATES + f"[execution]\nmax_batch_size = {size}\n")
         out[size] = (f, d / f"out{size}", run_sweep(f, d / f"out{size}", progress=False))
     return out
 
@@ -186,6 +188,8 @@ def test_the_dataset_has_the_replicate_columns(replicate_runs):
     assert summary["design_point"].tolist() == [0, 0, 0, 1, 1, 1]
     assert summary["replicate"].tolist() == [0, 1, 2, 0, 1, 2]
     assert summary["design_point"].dtype == np.int64 and summary[SEED_PATH].dtype == np.int64
+    spec = load_sweep(replicate_runs[4][0])
+    assert spec.base_case.catenary.irregularity.dropper_length_std_m == 0.005
     design = read_variants(out)
     assert list(design.columns) == ["variant", "design_point", "replicate", "scenario.speed_kmh", SEED_PATH, "batch"]
     assert summary[SEED_PATH].tolist() == design[SEED_PATH].tolist() == [
