@@ -211,6 +211,24 @@ def test_a_replicate_does_not_depend_on_its_batch(replicate_runs):
     pd.testing.assert_frame_equal(s1[_SAME], s4[_SAME])
 
 
+def test_replicates_of_a_design_point_are_different_lines(replicate_runs):
+    summary = replicate_runs[4][2]
+    for _, point in summary.groupby("design_point"):
+        assert point["std_N"].nunique() == len(point)  # a 5 mm tolerance: every seed its own line
+
+
+def test_replicates_of_another_time_step_run_at_their_own(tmp_path):
+    """One batch, two design points whose automatic time steps differ: each runs at its own step (a
+    batch shares one step, so a replicate would otherwise take its companions' smallest)."""
+    f = tmp_path / "dt.toml"
+    f.write_text(TINY_SWEEP + TOLERANCE + '[[axes]]\npath = "scenario.time_step_safety"\nvalues = [0.8, 0.4]\n'
+                 "[sampling]\nreplicates = 2\nseed = 3\n[execution]\nmax_batch_size = 4\n")
+    summary = run_sweep(f, tmp_path / "out", progress=False)
+    assert summary["batch"].nunique() == 1 and (summary["status"] == "ok").all()
+    dt = summary.groupby("design_point")["dt_s"].unique()
+    assert len(dt[0]) == len(dt[1]) == 1 and dt[0][0] > dt[1][0]
+
+
 def test_a_replicate_does_not_depend_on_its_place_in_the_batch(replicate_runs, tmp_path):
     """All six variants in one engine batch, in reverse order: the same rows as the sweep's batches."""
     spec_file, out, summary = replicate_runs[4]

@@ -6,7 +6,8 @@ in one go; variants whose ``topology_key`` differs from the plan's prediction ru
 batches) and :func:`finish_batch` (every variant that ran evaluated, :mod:`warpcat.sweep.evaluate`,
 and the batch's part files written: the summary part last, its presence marks the batch complete).
 A variant that fails gets a status and a message and the batch goes on. The time step is one per
-engine batch (the smallest of its variants'); the summary's ``dt_s`` column gives it.
+engine batch (the smallest of its variants'; with replicates, variants of another step run as an
+engine batch of their own); the summary's ``dt_s`` column gives it.
 """
 from __future__ import annotations
 
@@ -30,10 +31,14 @@ __all__ = ["run_batch", "prepare_batch", "simulate_batch", "finish_batch", "Prep
            "MAX_STEPS"]
 
 
-def _engine_key(system) -> tuple:
-    """Variants with equal keys can share one engine batch."""
+def _engine_key(system, own_time_step: bool = False) -> tuple:
+    """Variants with equal keys can share one engine batch. ``own_time_step``: only variants of one
+    time step share a batch (a sweep with replicates: a replicate's line as built may move its stable
+    step across a step-count boundary, and a batch runs at its variants' smallest step, so its
+    result would depend on its batch companions)."""
     sc = system.case.scenario
-    return tuple(system.topology_key) + (sc.precision, sc.sample_rate_hz)
+    key = tuple(system.topology_key) + (sc.precision, sc.sample_rate_hz)
+    return key + (system.steps_per_sample,) if own_time_step else key
 
 
 def _worker_name() -> str:
@@ -144,7 +149,7 @@ def simulate_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = 
     tick(float(len(status)))  # the variants that failed before the engine
     groups: dict = {}
     for vid, s in systems.items():
-        groups.setdefault(_engine_key(s), []).append(vid)
+        groups.setdefault(_engine_key(s, own_time_step=spec.replicates is not None), []).append(vid)
     timings = {"statics_s": prep.statics_s if prepared is not None else time.perf_counter() - t_start,
                "dynamics_s": 0.0, "evaluation_s": 0.0}
     done = []
