@@ -10,7 +10,6 @@ A tolerance of 0 is one line: it runs once and stands for all its replicates. Re
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 import time
@@ -19,16 +18,7 @@ from pathlib import Path
 import pandas as pd
 
 import warpcat
-
-
-def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion k/n."""
-    if n == 0:
-        return math.nan, math.nan
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return centre - half, centre + half
+from warpcat.analysis import wilson_interval
 
 
 def main() -> int:
@@ -81,7 +71,7 @@ def summarise(frame: pd.DataFrame, replicates: int) -> pd.DataFrame:
                    uplift_q95_mm=g["max_uplift_mm"].quantile(0.95))
         for column in [c for c in g.columns if c.startswith("crit_") and c.endswith("_pass")]:
             ok = g[column].astype(bool)
-            lo, hi = wilson(int(ok.sum()), n)
+            lo, hi = (float(b) for b in wilson_interval(int(ok.sum()), n))
             name = column[len("crit_"):-len("_pass")]
             row.update({f"p_{name}": ok.mean(), f"p_{name}_lo": lo, f"p_{name}_hi": hi})
         out.append(row)
