@@ -126,6 +126,10 @@ def sensitivity(case, rel_change: float = 0.2, device: str = "cpu", progress=Non
     """
     import warpcat
 
+    from warpcat.spec.checks import check_reference_speeds
+
+    if not speeds_kmh and case.speeds_kmh:  # every reference speed is run: refuse one too fast before starting
+        check_reference_speeds(case.catenary, case.speeds_kmh, case.source)
     params = tagged_parameters(case.source)
     varied = [p for p in params if p.varied and (only is None or p.path in only)]
     speeds = list(speeds_kmh or case.speeds_kmh or [case.scenario.speed_kmh])

@@ -113,17 +113,23 @@ def validate_benchmark(case, device="cpu", progress=None, solver="explicit") -> 
     return rows
 
 
-def validate(name: str, device="cpu", progress=None, solver="explicit") -> list[Row]:
-    """Run the comparisons of one shipped case (module docstring); :class:`InputError` (field ``name``)
-    for a case without comparisons."""
+def validate(name, device="cpu", progress=None, solver="explicit") -> list[Row]:
+    """Run the comparisons of one shipped case (module docstring): ``name`` is its name or path, or a
+    :class:`~warpcat.spec.case.Case` (e.g. one changed by ``with_overrides``: its results are compared
+    with the reference values of the unchanged case). :class:`InputError` (field ``name``) for a case
+    without comparisons; for a reference speed (``case.speeds_kmh``) at or above the wave speed, before
+    any run."""
     import warpcat
+    from warpcat.errors import InputError
+    from warpcat.spec.checks import check_reference_speeds
 
-    case = warpcat.load_case(name)
+    case = name if isinstance(name, warpcat.Case) else warpcat.load_case(name)
     fn = {"en50318-2002": validate_en50318, "wuguang": validate_wuguang, "benchmark-55m": validate_benchmark}
     if case.name not in fn:
-        from warpcat.errors import InputError
-
-        raise InputError("<api>", "name", name, "one of en50318-2002, wuguang, benchmark-55m")
+        raise InputError("<api>", "name", name if isinstance(name, str) else case.name,
+                         "one of en50318-2002, wuguang, benchmark-55m")
+    speeds = case.speeds_kmh[:1] if case.name == "wuguang" else case.speeds_kmh
+    check_reference_speeds(case.catenary, speeds, case.source)
     return fn[case.name](case, device, progress, solver)
 
 

@@ -1,11 +1,14 @@
-"""What several subcommands share: their common arguments, the progress line on stderr and the
-translation of a library function's argument errors into the names of the command-line flags."""
+"""What several subcommands share: their common arguments, the case with its command-line what-ifs
+(``--set PATH=VALUE``, ``--spans N``), the progress line on stderr and the translation of a library
+function's argument errors into the names of the command-line flags."""
 from __future__ import annotations
 
 import re
 import sys
 import time
+import tomllib
 from contextlib import contextmanager
+from typing import Any, Optional
 
 from warpcat.engine import SOLVERS
 from warpcat.errors import InputError
@@ -14,9 +17,108 @@ from warpcat.errors import InputError
 COMMAND_LINE = "<command line>"
 
 
-def add_case(p) -> None:
-    """The positional ``case`` of the commands that simulate or solve one case."""
-    p.add_argument("case", help="shipped case name or TOML file")
+def add_case(p, help: str = "shipped case name or TOML file") -> None:
+    """The positional ``case`` of the commands that simulate or solve one case, and its what-ifs
+    ``--set PATH=VALUE`` (repeatable) and ``--spans N`` (read by :func:`case_from_args`)."""
+    p.add_argument("case", help=help)
+    p.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", dest="set",
+                   help="set a case value by its dotted path, VALUE a TOML value (repeatable; the same checks as "
+                        "the file): --set catenary.contact_wire.tension_N=22000 "
+                        "--set 'catenary.droppers.positions_m=[4.5, 10.0]' (docs/case_reference.md)")
+    p.add_argument("--spans", type=int, metavar="N",
+                   help="number of spans, short for --set catenary.spans=N; an analysis window that does not fit "
+                        "moves to the central spans (with a note)")
+
+
+#: a ``--set`` VALUE that is not TOML but a bare word, taken as a string (``--set catenary.type=simple``)
+_BARE_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-/]*")
+_VALUE_HELP = ("a TOML value: a number (22000, 2.2e4), true or false, a list ([4.5, 10.0]) or a string "
+               "(\"simple\", or a bare word such as simple)")
+
+
+def parse_value(path: str, text: str) -> Any:
+    """The value of ``--set PATH=TEXT``: TEXT read as a TOML value, or a bare word as a string;
+    an :class:`InputError` naming ``--set PATH`` otherwise."""
+    field = f"--set {path}"
+    if not text.strip():
+        raise InputError(COMMAND_LINE, field, text, f"empty value: give {_VALUE_HELP}")
+    try:
+        doc = tomllib.loads(f"value = {text}")
+    except tomllib.TOMLDecodeError as error:
+        if _BARE_WORD.fullmatch(text.strip()):
+            return text.strip()
+        raise InputError(COMMAND_LINE, field, text, f"not {_VALUE_HELP} ({error})") from None
+    if set(doc) != {"value"}:
+        raise InputError(COMMAND_LINE, field, text, f"one value: {_VALUE_HELP}")
+    return doc["value"]
+
+
+def parse_sets(items: list[str]) -> dict[str, Any]:
+    """``["a.b=1", "c=[1, 2]"]`` as ``{"a.b": 1, "c": [1, 2]}``; an :class:`InputError` (field ``--set``)
+    for an item without ``=`` or a path, or a path given twice. The paths are checked by the case."""
+    out: dict[str, Any] = {}
+    for item in items:
+        path, sep, text = item.partition("=")
+        path = path.strip()
+        if not sep or not path:
+            raise InputError(COMMAND_LINE, "--set", item,
+                             "PATH=VALUE with PATH a dotted key path, e.g. --set catenary.contact_wire.tension_N=22000")
+        if path in out:
+            raise InputError(COMMAND_LINE, f"--set {path}", text, "given twice: set each path once")
+        out[path] = parse_value(path, text)
+    return out
+
+
+def _central_window(first: int, last: int, spans: int) -> tuple[int, int]:
+    """The analysis window [first, last] (1-based, inclusive) moved to the central spans of a line of
+    ``spans`` spans: its width kept where the line leaves a span at each end, else narrowed to do so."""
+    width = min(last - first + 1, max(1, spans - 2))
+    start = (spans - width) // 2 + 1
+    return start, start + width - 1
+
+
+def case_from_args(args, **flag_overrides: Any):
+    """The case of a command: ``args.case`` loaded, with ``--spans``, ``--set`` and the command's own
+    flags (``flag_overrides``: dotted path -> value, None for a flag not given) applied at once and
+    checked like the file. An error caused by them says which were given. ``--spans N`` moves an
+    analysis window that does not fit in N spans (unless ``--set`` gives one) and says so on stderr."""
+    return case_and_overrides(args, **flag_overrides)[0]
+
+
+def case_and_overrides(args, **flag_overrides: Any):
+    """:func:`case_from_args` and the overrides it applied (dotted path -> value)."""
+    import warpcat
+
+    case = warpcat.load_case(args.case)
+    over = parse_sets(getattr(args, "set", None) or [])
+    flags = {k: v for k, v in flag_overrides.items() if v is not None}
+    for path in flags:
+        if path in over:
+            raise InputError(COMMAND_LINE, f"--set {path}", over[path], "also set by a flag of the command: give one")
+    over.update(flags)
+    spans: Optional[int] = getattr(args, "spans", None)
+    if spans is not None:
+        if spans < 1:
+            raise InputError(COMMAND_LINE, "--spans", spans, "an integer >= 1 (the number of spans)")
+        if "catenary.spans" in over:
+            raise InputError(COMMAND_LINE, "--spans", spans, "not together with --set catenary.spans: give one")
+        over["catenary.spans"] = spans
+        first, last = over.get("evaluation.analysis_spans", case.evaluation.analysis_spans)
+        if "evaluation.analysis_spans" not in over and last > spans:
+            window = list(_central_window(first, last, spans))
+            over["evaluation.analysis_spans"] = window
+            print(f"note: --spans {spans}: evaluation.analysis_spans = [{first}, {last}] does not fit in {spans} "
+                  f"spans; analysing the central spans {window} (choose with --set 'evaluation.analysis_spans="
+                  "[FIRST, LAST]')", file=sys.stderr)
+    if not over:
+        return case, over
+    try:
+        return case.with_overrides(over), over
+    except InputError as e:
+        given = " ".join([f"--spans {spans}"] * (spans is not None) + [f"--set {s}" for s in args.set or []])
+        if not given:
+            raise
+        raise InputError(f"{e.file} with {given}", e.field, e.value, e.allowed) from None
 
 
 def add_device(p) -> None:

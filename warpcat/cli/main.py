@@ -13,6 +13,8 @@ import warpcat.cli.cases as cases
 import warpcat.cli.plot as plot
 import warpcat.cli.report as report
 import warpcat.cli.run as run
+import warpcat.cli.schema as schema
+import warpcat.cli.show as show
 import warpcat.cli.statics as statics
 import warpcat.cli.sweep as sweep
 import warpcat.cli.validate as validate
@@ -21,7 +23,7 @@ from warpcat.cli.common import flags_for
 from warpcat.errors import InputError, WarpcatError
 
 #: the subcommands' modules, in the order of ``warpcat --help``
-COMMANDS = (statics, run, verify, validate, cases, bench, plot, sweep, report)
+COMMANDS = (statics, run, show, schema, verify, validate, cases, bench, plot, sweep, report)
 #: the arguments of the library's functions that the commands take as flags of the same name
 ENGINE_FLAGS = ("device", "layout", "solver")
 

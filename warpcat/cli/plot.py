@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import sys
 
-from warpcat.cli.common import add_simulation, add_solver, flags_for, progress_printer
+from warpcat.cli.common import add_simulation, add_solver, case_from_args, flags_for, progress_printer
 
 
 def cmd_plot(args) -> int:
-    import warpcat
     from warpcat.plotting import plot_case
 
-    case = warpcat.load_case(args.case)
-    if args.element_length is not None:
-        case = case.with_overrides({"scenario.element_length_m": args.element_length})
+    case = case_from_args(args, **{"scenario.element_length_m": args.element_length})
     speed = args.speed if args.speed is not None else case.scenario.speed_kmh
     with flags_for(support="--support"):  # plot_case checks the support before the run
         paths = plot_case(case, speed, args.out, device=args.device, solver=args.solver, support=args.support,

@@ -6,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-from warpcat.cli.common import add_simulation, add_solver, progress_printer
+from warpcat.cli.common import add_simulation, add_solver, case_from_args, progress_printer
 from warpcat.engine import LAYOUTS
 from warpcat.io.atomic import write_parquet
 
@@ -14,16 +14,9 @@ from warpcat.io.atomic import write_parquet
 def cmd_run(args) -> int:
     import warpcat
 
-    case = warpcat.load_case(args.case)
-    over = {}
-    if args.element_length:
-        over["scenario.element_length_m"] = args.element_length
-    if args.precision:
-        over["scenario.precision"] = args.precision
-    if args.pantographs:
-        over["scenario.pantographs"] = args.pantographs
-    if over:
-        case = case.with_overrides(over)
+    case = case_from_args(args, **{"scenario.element_length_m": args.element_length or None,
+                                   "scenario.precision": args.precision or None,
+                                   "scenario.pantographs": args.pantographs or None})
     speed = args.speed if args.speed is not None else case.scenario.speed_kmh
     t0 = time.perf_counter()
     res = warpcat.simulate(case, speed, device=args.device, solver=args.solver, layout=args.layout,

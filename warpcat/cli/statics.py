@@ -7,16 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
-from warpcat.cli.common import add_case
+from warpcat.cli.common import add_case, case_from_args
 from warpcat.io.atomic import atomic_write_text
 
 
 def cmd_statics(args) -> int:
     import warpcat
 
-    case = warpcat.load_case(args.case)
-    if args.element_length:
-        case = case.with_overrides({"scenario.element_length_m": args.element_length})
+    case = case_from_args(args, **{"scenario.element_length_m": args.element_length or None})
     st = warpcat.statics(case)
     mid = case.catenary.spans // 2
     print(f"{case.name}: static equilibrium, {st.mesh.n_nodes} nodes, residual {st.residual_N:.2e} N, "

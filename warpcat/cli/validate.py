@@ -3,9 +3,11 @@ shipped case, or (``--sensitivity``) the effects of its uncertain parameters."""
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
-from warpcat.cli.common import COMMAND_LINE, add_device, add_solver, flags_for, progress_printer
+from warpcat.cli.common import (COMMAND_LINE, add_case, add_device, add_solver, case_and_overrides, case_from_args,
+                                flags_for, progress_printer)
 from warpcat.errors import InputError
 from warpcat.io.atomic import atomic_write_text
 
@@ -15,8 +17,12 @@ def cmd_validate(args) -> int:
 
     if args.sensitivity:
         return _validate_sensitivity(args)
+    case, over = case_and_overrides(args)
+    if over:
+        print(f"note: {case.name} changed by --set/--spans: its results are compared with the reference values of "
+              "the unchanged case", file=sys.stderr)
     with flags_for(name="CASE"):
-        rows = validate(args.case, device=args.device, solver=args.solver, progress=progress_printer(args.case))
+        rows = validate(case, device=args.device, solver=args.solver, progress=progress_printer(args.case))
     print(format_rows(rows))
     if args.json:
         atomic_write_text(Path(args.json), json.dumps(rows_as_json(rows), indent=1))
@@ -25,12 +31,11 @@ def cmd_validate(args) -> int:
 
 
 def _validate_sensitivity(args) -> int:
-    import warpcat
     from warpcat.sensitivity import format_sensitivity, sensitivity, sensitivity_as_json
 
     if not 0 < args.rel_change < 1:
         raise InputError(COMMAND_LINE, "--rel-change", args.rel_change, "a fraction between 0 and 1, e.g. 0.2")
-    case = warpcat.load_case(args.case)
+    case = case_from_args(args)
     base, effects, params = sensitivity(case, rel_change=args.rel_change, device=args.device,
                                         progress=progress_printer(f"{case.name} sensitivity"))
     print(format_sensitivity(base, effects, params, args.rel_change))
@@ -43,7 +48,7 @@ def _validate_sensitivity(args) -> int:
 def add_parser(sub) -> None:
     """Register the ``validate`` subcommand on the argparse subparsers ``sub``."""
     va = sub.add_parser("validate", help="the seed paper's comparisons: EN 50318 ranges, CATMOS, measurements")
-    va.add_argument("case", help="en50318-2002, wuguang or benchmark-55m")
+    add_case(va, help="en50318-2002, wuguang or benchmark-55m (a shipped case or a file of one of these names)")
     add_device(va)
     va.add_argument("--json", help="write every compared statistic to this JSON file")
     add_solver(va)

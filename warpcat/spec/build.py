@@ -395,6 +395,7 @@ def case_fields(data: dict, src: str) -> dict:
         reference=values["reference"] if values["reference"] is not None else {},
     )
     check_wires(catenary, src)
-    check_speeds(catenary, scenario, speeds, src)
+    speed_given = values["scenario"] is not None and values["scenario"]["speed_kmh"] is not None
+    check_speeds(catenary, scenario, speeds, src, speed_given)
     check_size(catenary, scenario, src)
     return out

@@ -84,144 +84,287 @@ def _default(cls: type, name: str) -> Any:
     raise KeyError(name)
 
 
-def _wire_keys(stitch: bool = False) -> dict:
-    keys = {
-        "mass_per_length_kg_per_m": Key(Number(POSITIVE), required=True),
-        "tension_N": Key(Number(POSITIVE), required=True),
-        "EA_N": Key(Number(WIRE_EA), required=True),
-        "EI_N_m2": Key(Number(WIRE_EI), default=0.0),
-    }
-    if stitch:
-        keys["length_m"] = Key(Number(POSITIVE), required=True)
-    return keys
+_WIRE_DOC = {
+    "contact_wire": "The contact wire, on which the pantographs run.",
+    "messenger_wire": "The messenger (catenary) wire, which carries the contact wire through the droppers.",
+    "stitch_wire": ("The stitch wire of a stitched catenary: one at every support, centred on it, hung from the "
+                    "messenger; the droppers within its reach hang from it. Required with catenary.type = "
+                    "'stitched', not allowed otherwise."),
+}
 
+
+def _wire(name: str, required: bool = False) -> Section:
+    """The section of one wire (``contact_wire``, ``messenger_wire``, ``stitch_wire``)."""
+    keys = {
+        "mass_per_length_kg_per_m": Key(Number(POSITIVE), required=True, doc="mass per unit length of the wire"),
+        "tension_N": Key(Number(POSITIVE), required=True, doc="horizontal tension of the wire in the static state"),
+        "EA_N": Key(Number(WIRE_EA), required=True,
+                    doc="axial stiffness: Young's modulus times cross-section (static strain tension_N / EA_N < 0.1)"),
+        "EI_N_m2": Key(Number(WIRE_EI), default=0.0, doc="bending stiffness (0: a string without bending)"),
+    }
+    if name == "stitch_wire":
+        keys["length_m"] = Key(Number(POSITIVE), required=True,
+                               doc="length of one stitch wire, centred on its support; shorter than the shortest span "
+                                   "and reaching at least one dropper on each side")
+    return Section(keys, required=required, doc=_WIRE_DOC[name])
+
+
+_ONE_STIFFNESS = "exactly one of EA_N and stiffness_N_per_m"
+_CLAMPS = "clamp_mass_kg sets both clamp masses; not allowed with clamp_mass_messenger_kg or clamp_mass_contact_kg"
+_NO_PRESAG = "no pre-sag, unless at_droppers_m is given"
 
 SCHEMA = Section(
     {
         "case": Section(
             {
-                "name": Key(Text(), required=True),
-                "description": Key(Text(), default=""),
-                "speeds_kmh": Key(NumberList(POSITIVE, min_len=1), required=True),
+                "name": Key(Text(), required=True, doc="the case's name (shown in outputs and result metadata)"),
+                "description": Key(Text(), default="", doc="one line on what the case is"),
+                "speeds_kmh": Key(NumberList(POSITIVE, min_len=1), required=True,
+                                  doc="the case's reference speeds: the speeds `warpcat validate` and `warpcat "
+                                      "validate --sensitivity` run, and at which `warpcat show` gives v/c; the "
+                                      "first is the default of scenario.speed_kmh"),
             },
             required=True,
+            doc="What the case is, and its reference speeds.",
         ),
         "catenary": Section(
             {
-                "type": Key(Choice(("simple", "stitched")), required=True),
-                "spans": Key(Integer(SPAN_COUNT), required=True),
-                "span_length_m": Key(NumberOrList(SPAN_LENGTH), required=True),
-                "encumbrance_m": Key(Number(ENCUMBRANCE), required=True),
-                "stagger_m": Key(Number(STAGGER), default=0.0),
-                "wire_ends": Key(Choice(("compensated", "anchored")), default="compensated"),
+                "type": Key(Choice(("simple", "stitched")), required=True,
+                            doc="'simple' (messenger, droppers, contact wire) or 'stitched' (with "
+                                "[catenary.stitch_wire] at every support)"),
+                "spans": Key(Integer(SPAN_COUNT), required=True,
+                             doc="number of spans (the line is at most 20 km long); `--spans N` sets it on the "
+                                 "command line"),
+                "span_length_m": Key(NumberOrList(SPAN_LENGTH), required=True,
+                                     doc="length of every span: one number for equal spans, or a list of one "
+                                         "length per span (catenary.spans values), first span first"),
+                "encumbrance_m": Key(Number(ENCUMBRANCE), required=True,
+                                     doc="system height: the messenger wire above the contact wire at the supports"),
+                "stagger_m": Key(Number(STAGGER), default=0.0,
+                                 doc="zig-zag amplitude of the wires at the supports, alternating in sign "
+                                     "(> 0 with a hinged steady arm)"),
+                "wire_ends": Key(Choice(("compensated", "anchored")), default="compensated",
+                                 doc="'compensated' (constant tension, the ends free along the line) or 'anchored' "
+                                     "(the ends fixed)"),
                 "presag": Section(
                     {
-                        "midspan_m": Key(Number(PRESAG)),
-                        "at_droppers_m": Key(NumberList(PRESAG, min_len=1)),
-                    }
+                        "midspan_m": Key(Number(PRESAG), doc="pre-sag at mid-span: a parabola through zero at the "
+                                                             "first and the last dropper", default_doc=_NO_PRESAG),
+                        "at_droppers_m": Key(NumberList(PRESAG, min_len=1),
+                                             doc="pre-sag at every dropper, one value per entry of "
+                                                 "catenary.droppers.positions_m (positive downwards)",
+                                             default_doc="from midspan_m"),
+                    },
+                    doc="Design height of the contact wire below the support level at the droppers (pre-sag). Give "
+                        "midspan_m or at_droppers_m, not both (with `--set`, setting one removes the other); "
+                        "without the section the contact wire is level. The largest pre-sag is at most 1/100 of "
+                        "the shortest span.",
                 ),
-                "contact_wire": Section(_wire_keys(), required=True),
-                "messenger_wire": Section(_wire_keys(), required=True),
-                "stitch_wire": Section(_wire_keys(stitch=True)),
+                "contact_wire": _wire("contact_wire", required=True),
+                "messenger_wire": _wire("messenger_wire", required=True),
+                "stitch_wire": _wire("stitch_wire"),
                 "droppers": Section(
                     {
-                        "positions_m": Key(NumberList(ANY, min_len=1), required=True),
-                        "EA_N": Key(Number(DROPPER_STIFFNESS)),
-                        "stiffness_N_per_m": Key(Number(DROPPER_STIFFNESS)),
-                        "mass_per_length_kg_per_m": Key(Number(NON_NEGATIVE), default=0.0),
-                        "clamp_mass_messenger_kg": Key(Number(NON_NEGATIVE)),
-                        "clamp_mass_contact_kg": Key(Number(NON_NEGATIVE)),
-                        "clamp_mass_kg": Key(Number(NON_NEGATIVE)),
+                        "positions_m": Key(NumberList(ANY, min_len=1), required=True,
+                                           doc="dropper positions from the span's left support, strictly "
+                                               "increasing, the same in every span, inside the shortest span and "
+                                               "at least 0.1 m from the supports and from each other"),
+                        "EA_N": Key(Number(DROPPER_STIFFNESS),
+                                    doc="axial stiffness EA of the dropper wire: each dropper's stiffness is EA / L0, "
+                                        "L0 its unstretched length", default_doc=_ONE_STIFFNESS),
+                        "stiffness_N_per_m": Key(Number(DROPPER_STIFFNESS),
+                                                 doc="one axial stiffness for every dropper, whatever its length",
+                                                 default_doc=_ONE_STIFFNESS),
+                        "mass_per_length_kg_per_m": Key(Number(NON_NEGATIVE), default=0.0,
+                                                        doc="dropper wire mass per length, lumped half on each end"),
+                        "clamp_mass_messenger_kg": Key(Number(NON_NEGATIVE),
+                                                       doc="mass of the clamp on the messenger (or stitch) wire",
+                                                       default_doc="clamp_mass_kg, else 0"),
+                        "clamp_mass_contact_kg": Key(Number(NON_NEGATIVE), doc="mass of the clamp on the contact wire",
+                                                     default_doc="clamp_mass_kg, else 0"),
+                        "clamp_mass_kg": Key(Number(NON_NEGATIVE), doc="mass of each of the two clamps (sets both)",
+                                             default_doc="the two specific clamp masses"),
                     },
                     required=True,
+                    doc="Droppers between the messenger (or stitch) wire and the contact wire; tension only (no force "
+                        f"when slack). Stiffness: {_ONE_STIFFNESS} (EA_N = 2e5 N and stiffness_N_per_m = 2e5 N/m are "
+                        f"the same only for a 1 m dropper). Clamp masses: {_CLAMPS}.",
                 ),
                 "supports": Section(
                     {
-                        "messenger_support": Key(Choice(("fixed", "spring"))),
-                        "messenger_support_stiffness_N_per_m": Key(Number(POSITIVE)),
-                        "steady_arm": Key(Choice(("spring", "hinged"))),
-                        "steady_arm_stiffness_N_per_m": Key(Number(NON_NEGATIVE)),
-                        "steady_arm_mass_kg": Key(Number(ARM_MASS)),
-                    }
+                        "messenger_support": Key(Choice(("fixed", "spring")),
+                                                 doc="the messenger wire at a support: 'fixed', or 'spring' (a "
+                                                     "vertical spring about its static position)",
+                                                 default_doc="'spring' if messenger_support_stiffness_N_per_m is "
+                                                             "given, else 'fixed'"),
+                        "messenger_support_stiffness_N_per_m": Key(
+                            Number(POSITIVE), doc="vertical stiffness of a spring messenger support",
+                            default_doc="none: required with messenger_support = 'spring', not allowed with 'fixed'"),
+                        "steady_arm": Key(Choice(("spring", "hinged")),
+                                          doc="the contact wire at a support: 'spring' (a vertical spring and a lumped "
+                                              "mass, no static load) or 'hinged' (a locator bar pinned on the mast "
+                                              "side: [catenary.locator])",
+                                          default_doc="'hinged' if [catenary.locator] is given, else 'spring'"),
+                        "steady_arm_stiffness_N_per_m": Key(
+                            Number(NON_NEGATIVE), doc="vertical stiffness of a spring steady arm",
+                            default_doc="0 (spring arm only; not allowed with 'hinged')"),
+                        "steady_arm_mass_kg": Key(Number(ARM_MASS), doc="mass of a spring steady arm, lumped at the "
+                                                                        "contact wire",
+                                                  default_doc="0 (spring arm only; not allowed with 'hinged')"),
+                    },
+                    doc="Supports at every mast. Without this section: a fixed messenger support and a spring steady "
+                        "arm of zero stiffness and mass (or a hinged arm when [catenary.locator] is given). In the "
+                        "statics the messenger is held at its design height and a spring steady arm carries "
+                        "nothing; their springs act about the static position in the dynamics.",
                 ),
                 "locator": Section(
                     {
-                        "mass_per_length_kg_per_m": Key(Number(NON_NEGATIVE), required=True),
-                        "length_m": Key(Number(ARM_LENGTH), required=True),
-                        "EA_N": Key(Number(POSITIVE), default=_default(LocatorSpec, "EA_N")),
-                    }
+                        "mass_per_length_kg_per_m": Key(Number(NON_NEGATIVE), required=True, doc="arm mass per length"),
+                        "length_m": Key(Number(ARM_LENGTH), required=True, doc="arm length from its pin to the "
+                                                                               "contact wire"),
+                        "EA_N": Key(Number(POSITIVE), default=_default(LocatorSpec, "EA_N"),
+                                    doc="axial stiffness of the arm"),
+                    },
+                    doc="The hinged steady arm (locator): a bar from a pin on the mast side to the contact wire. "
+                        "Required with catenary.supports.steady_arm = 'hinged' (and selects it when steady_arm "
+                        "is not given); not allowed with 'spring'; needs catenary.stagger_m > 0.",
                 ),
                 "damping": Section(
                     {
-                        "rayleigh_alpha_per_s": Key(Number(RAYLEIGH_ALPHA), default=0.0),
-                        "rayleigh_beta_s": Key(Number(RAYLEIGH_BETA), default=0.0),
-                    }
+                        "rayleigh_alpha_per_s": Key(Number(RAYLEIGH_ALPHA), default=0.0,
+                                                    doc="mass-proportional coefficient alpha of C = alpha M + beta K"),
+                        "rayleigh_beta_s": Key(Number(RAYLEIGH_BETA), default=0.0,
+                                               doc="stiffness-proportional coefficient beta (on the wires' transverse "
+                                                   "stiffness and bending, the droppers and the support springs)"),
+                    },
+                    doc="Rayleigh damping C = alpha M + beta K of the catenary; without the section the line is "
+                        "undamped (alpha = beta = 0). A large beta shrinks the stable time step.",
                 ),
-                # the line as built (spec/parts.py IrregularitySpec); files are CSV, relative to the case file
                 "irregularity": Section(
                     {
-                        "seed": Key(Integer(SEED), default=0),
-                        "dropper_length_std_m": Key(Number(LENGTH_TOLERANCE), default=0.0),
-                        "support_height_std_m": Key(Number(LENGTH_TOLERANCE), default=0.0),
-                        "stagger_std_m": Key(Number(STAGGER_TOLERANCE), default=0.0),
-                        "profile_file": Key(Text()),          # columns x_m, dz_m
-                        "profile_rms_m": Key(Number(PROFILE_RMS)),
-                        "profile_wavelength_min_m": Key(Number(WAVELENGTH)),
-                        "profile_wavelength_max_m": Key(Number(WAVELENGTH)),
-                        "profile_psd_file": Key(Text()),      # columns frequency_per_m, psd_m3
-                        "profile_harmonics": Key(Integer(HARMONICS), default=_default(IrregularitySpec,
-                                                                                      "profile_harmonics")),
-                        "wear_fraction": Key(Number(WEAR)),
-                        "wear_file": Key(Text()),             # columns x_m, wear_fraction
-                    }
+                        "seed": Key(Integer(SEED), default=0,
+                                    doc="the realisation: the same seed gives the same line bit for bit"),
+                        "dropper_length_std_m": Key(Number(LENGTH_TOLERANCE), default=0.0,
+                                                    doc="standard deviation of each dropper's length error "
+                                                        "(normal, truncated at +-3 sigma)"),
+                        "support_height_std_m": Key(Number(LENGTH_TOLERANCE), default=0.0,
+                                                    doc="standard deviation of the contact wire's height at each "
+                                                        "interior steady arm (needs a steady arm that holds the wire)"),
+                        "stagger_std_m": Key(Number(STAGGER_TOLERANCE), default=0.0,
+                                             doc="standard deviation of the contact wire's lateral position at "
+                                                 "each interior steady arm"),
+                        "profile_file": Key(Text(), doc="CSV file (columns x_m, dz_m; relative to the case file) of "
+                                                        "a height profile relative to the design height",
+                                            default_doc="no profile (one profile source at most)"),
+                        "profile_rms_m": Key(Number(PROFILE_RMS),
+                                             doc="rms of a random height profile over the band "
+                                                 "profile_wavelength_min_m to profile_wavelength_max_m",
+                                             default_doc="no profile"),
+                        "profile_wavelength_min_m": Key(Number(WAVELENGTH),
+                                                        doc="shortest wavelength of the random profile (needs "
+                                                            "profile_rms_m)", default_doc="required with "
+                                                                                          "profile_rms_m"),
+                        "profile_wavelength_max_m": Key(Number(WAVELENGTH),
+                                                        doc="longest wavelength of the random profile, above the "
+                                                            "shortest", default_doc="required with profile_rms_m"),
+                        "profile_psd_file": Key(Text(), doc="CSV file (columns frequency_per_m, psd_m3) of a one-sided "
+                                                            "power spectral density of the height profile",
+                                                default_doc="no profile"),
+                        "profile_harmonics": Key(Integer(HARMONICS),
+                                                 default=_default(IrregularitySpec, "profile_harmonics"),
+                                                 doc="number of harmonics of a random profile (profile_rms_m or "
+                                                     "profile_psd_file)"),
+                        "wear_fraction": Key(Number(WEAR), doc="uniform lost fraction of the contact wire's "
+                                                               "cross-section", default_doc="0 (one wear source at "
+                                                                                           "most)"),
+                        "wear_file": Key(Text(), doc="CSV file (columns x_m, wear_fraction) of a wear profile along "
+                                                     "the line", default_doc="no wear profile"),
+                    },
+                    doc="The line as built, not as designed; every key optional, zero = the design line. A height "
+                        "profile (at most one of profile_file, profile_rms_m, profile_psd_file) is imposed through "
+                        "form-finding; installation errors and wear (at most one of wear_fraction, wear_file) come "
+                        "after it, with the droppers as cut (docs/engine.md, \"Lines as built\"). CSV files are "
+                        "read relative to the case file.",
                 ),
             },
             required=True,
+            doc="The overhead contact line: its geometry, wires, droppers, supports and damping.",
         ),
         "pantograph": Section(
             {
-                "name": Key(Text(), default=""),
-                "masses_kg": Key(NumberList(POSITIVE, min_len=1, max_len=MAX_PANTOGRAPH_STAGES), required=True),
-                "stiffness_N_per_m": Key(NumberList(NON_NEGATIVE, min_len=1), required=True),
-                "damping_N_s_per_m": Key(NumberList(NON_NEGATIVE, min_len=1), required=True),
-                "friction_N": Key(NumberList(NON_NEGATIVE, min_len=1)),
-                "static_force_N": Key(Number(POSITIVE), required=True),
-                "aero_a_N_per_kmh2": Key(Number(ANY), default=0.0),
-                "aero_b_N_per_kmh": Key(Number(ANY), default=0.0),
-                "aero_c_N": Key(Number(ANY), default=0.0),
+                "name": Key(Text(), default="", doc="the pantograph's name"),
+                "masses_kg": Key(NumberList(POSITIVE, min_len=1, max_len=MAX_PANTOGRAPH_STAGES), required=True,
+                                 doc="stage masses, from the head (top) down (1 to 8 stages)"),
+                "stiffness_N_per_m": Key(NumberList(NON_NEGATIVE, min_len=1), required=True,
+                                         doc="spring of each stage to the stage below it (the last one to the roof), "
+                                             "one per stage"),
+                "damping_N_s_per_m": Key(NumberList(NON_NEGATIVE, min_len=1), required=True,
+                                         doc="damper in parallel with each spring, one per stage"),
+                "friction_N": Key(NumberList(NON_NEGATIVE, min_len=1),
+                                  doc="Coulomb friction force in parallel with each spring, one per stage",
+                                  default_doc="0 at every stage"),
+                "static_force_N": Key(Number(POSITIVE), required=True, doc="static uplift force on the lowest stage"),
+                "aero_a_N_per_kmh2": Key(Number(ANY), default=0.0,
+                                         doc="aerodynamic uplift a v^2 + b v + c (v in km/h): coefficient a"),
+                "aero_b_N_per_kmh": Key(Number(ANY), default=0.0, doc="aerodynamic uplift: coefficient b"),
+                "aero_c_N": Key(Number(ANY), default=0.0, doc="aerodynamic uplift: constant c"),
                 "friction_velocity_m_per_s": Key(
-                    Number(POSITIVE), default=_default(PantographSpec, "friction_velocity_m_per_s")
+                    Number(POSITIVE), default=_default(PantographSpec, "friction_velocity_m_per_s"),
+                    doc="regularisation velocity of the Coulomb friction"
                 ),
             },
             required=True,
+            doc="A lumped-mass pantograph, stages listed from the head down; every per-stage list holds one value "
+                "per entry of masses_kg. The uplift on the lowest stage is static_force_N + a v^2 + b v + c.",
         ),
         "scenario": Section(
             {
-                "speed_kmh": Key(Number(POSITIVE)),  # default: the first of case.speeds_kmh
-                "pantographs": Key(Integer(PANTOGRAPH_COUNT), default=_default(ScenarioSpec, "pantographs")),
+                "speed_kmh": Key(Number(POSITIVE), doc="the train speed of a run (`run`, `plot`, `show`); "
+                                                       "`--speed` overrides it",
+                                 default_doc="the first of case.speeds_kmh"),
+                "pantographs": Key(Integer(PANTOGRAPH_COUNT), default=_default(ScenarioSpec, "pantographs"),
+                                   doc="number of pantographs on the train"),
                 "pantograph_spacing_m": Key(
-                    Number(NON_NEGATIVE), default=_default(ScenarioSpec, "pantograph_spacing_m")
+                    Number(NON_NEGATIVE), default=_default(ScenarioSpec, "pantograph_spacing_m"),
+                    doc="distance between consecutive pantographs (> 0 with more than one)"
                 ),
                 "contact_stiffness_N_per_m": Key(
-                    Number(POSITIVE), default=_default(ScenarioSpec, "contact_stiffness_N_per_m")
+                    Number(POSITIVE), default=_default(ScenarioSpec, "contact_stiffness_N_per_m"),
+                    doc="penalty stiffness of the contact between the head and the contact wire"
                 ),
-                "element_length_m": Key(Number(ELEMENT_LENGTH), default=_default(ScenarioSpec, "element_length_m")),
-                "sample_rate_hz": Key(Number(SAMPLE_RATE), default=_default(ScenarioSpec, "sample_rate_hz")),
-                "time_step_s": Key(Number(NON_NEGATIVE), default=_default(ScenarioSpec, "time_step_s")),
-                "time_step_safety": Key(Number(SAFETY), default=_default(ScenarioSpec, "time_step_safety")),
-                "precision": Key(Choice(("float32", "float64")), default=_default(ScenarioSpec, "precision")),
-            }
+                "element_length_m": Key(Number(ELEMENT_LENGTH), default=_default(ScenarioSpec, "element_length_m"),
+                                        doc="target length of the wire elements (at most 200000 per wire)"),
+                "sample_rate_hz": Key(Number(SAMPLE_RATE), default=_default(ScenarioSpec, "sample_rate_hz"),
+                                      doc="rate of the recorded channels"),
+                "time_step_s": Key(Number(NON_NEGATIVE), default=_default(ScenarioSpec, "time_step_s"),
+                                   doc="integration time step; 0 selects the automatic stable step (a given step "
+                                       "must not exceed the stable limit)"),
+                "time_step_safety": Key(Number(SAFETY), default=_default(ScenarioSpec, "time_step_safety"),
+                                        doc="fraction of the stable step used by the automatic step"),
+                "precision": Key(Choice(("float32", "float64")), default=_default(ScenarioSpec, "precision"),
+                                 doc="floating-point precision of the engine's state"),
+            },
+            doc="How one simulation runs. speed_kmh is the speed of a run, which must stay below the contact "
+                "wire's wave speed 3.6 sqrt(T / rho); without it a run goes at the first of case.speeds_kmh. "
+                "Without the section every key takes its default.",
         ),
         "evaluation": Section(
             {
-                "analysis_spans": Key(IntegerList(AT_LEAST_ONE, length=2), required=True),
-                "lowpass_hz": Key(Number(POSITIVE), required=True),
-                "filter_order": Key(Integer(FILTER_ORDER), default=_default(EvaluationSpec, "filter_order")),
+                "analysis_spans": Key(IntegerList(AT_LEAST_ONE, length=2), required=True,
+                                      doc="[first, last] analysed span, numbered from 1, inclusive, within "
+                                          "catenary.spans"),
+                "lowpass_hz": Key(Number(POSITIVE), required=True,
+                                  doc="cut-off of the zero-phase low-pass filter of the contact force (below half "
+                                      "scenario.sample_rate_hz)"),
+                "filter_order": Key(Integer(FILTER_ORDER), default=_default(EvaluationSpec, "filter_order"),
+                                    doc="order of the Butterworth filter (applied forwards and backwards)"),
             },
             required=True,
+            doc="How the contact force is evaluated (EN 50317/50318 statistics).",
         ),
-        "reference": Section(free=True),
+        "reference": Section(free=True, doc="Free-form reference results of the case (ranges, other codes, "
+                                            "measurements), read by `warpcat validate`; not checked."),
     },
     required=True,
 )
-"""The case-file schema: section -> key -> :class:`Key` (kind, required, default) or nested :class:`Section`."""
+"""The case-file schema: section -> key -> :class:`Key` (kind, required, default, doc) or nested :class:`Section`."""

@@ -1,4 +1,4 @@
-"""Physical plausibility checks of a case, across keys: speeds below the wave speed, wire strain,
+"""Physical plausibility checks of a case, across keys: the run's speed below the wave speed, wire strain,
 pre-sag and messenger sag, and the size of the line and its mesh.
 
 They run after the per-key checks of the schema, on the built parts (:mod:`warpcat.spec.build`
@@ -11,8 +11,8 @@ import math
 from warpcat.errors import InputError
 from warpcat.spec.parts import CatenarySpec, ScenarioSpec, WireSpec
 
-__all__ = ["wave_speed_kmh", "check_speeds", "check_wires", "check_size", "MAX_STRAIN", "MAX_PRESAG_PER_SPAN",
-           "MAX_ELEMENTS_PER_WIRE", "MAX_LINE_LENGTH_M"]
+__all__ = ["wave_speed_kmh", "check_speeds", "check_reference_speeds", "check_wires", "check_size", "MAX_STRAIN",
+           "MAX_PRESAG_PER_SPAN", "MAX_ELEMENTS_PER_WIRE", "MAX_LINE_LENGTH_M"]
 
 #: Largest pre-sag as a fraction of the shortest span (real lines: up to 1/1000; beyond about 1/100
 #: the droppers near mid-span would have to push).
@@ -31,19 +31,38 @@ def wave_speed_kmh(wire: WireSpec) -> float:
     return 3.6 * math.sqrt(wire.tension_N / wire.mass_per_length_kg_per_m)
 
 
-def check_speeds(catenary: CatenarySpec, scenario: ScenarioSpec, speeds_kmh: tuple[float, ...], src: str) -> None:
-    """Every speed (``case.speeds_kmh`` and ``scenario.speed_kmh``) must stay below the contact wire's wave
-    speed."""
+def _speed_rule(catenary: CatenarySpec) -> tuple[float, str]:
+    """The contact wire's wave speed [km/h] and the text of the rule a speed must satisfy."""
     c_kmh = wave_speed_kmh(catenary.contact_wire)
-    allowed = (
+    return c_kmh, (
         f"must be below the contact wire wave speed 3.6*sqrt(T/rho) = {c_kmh:.1f} km/h "
         "(catenary.contact_wire.tension_N / mass_per_length_kg_per_m)"
     )
+
+
+def check_speeds(catenary: CatenarySpec, scenario: ScenarioSpec, speeds_kmh: tuple[float, ...], src: str,
+                 speed_given: bool = True) -> None:
+    """The speed of a run, ``scenario.speed_kmh``, must stay below the contact wire's wave speed.
+
+    Only the run's own speed is checked: the reference speeds ``case.speeds_kmh`` are checked where they
+    are run (:func:`check_reference_speeds`), so that a run at one speed is never refused because of
+    another speed of the list. ``speed_given``: False when scenario.speed_kmh is not in the file and took
+    its default, the first of ``speeds_kmh`` (the message then names that entry)."""
+    c_kmh, allowed = _speed_rule(catenary)
+    if scenario.speed_kmh >= c_kmh:
+        if speed_given:
+            raise InputError(src, "scenario.speed_kmh", scenario.speed_kmh, allowed)
+        raise InputError(src, "case.speeds_kmh[0]", speeds_kmh[0],
+                         f"{allowed}; it is the speed of a run because scenario.speed_kmh is not given")
+
+
+def check_reference_speeds(catenary: CatenarySpec, speeds_kmh: tuple[float, ...], src: str) -> None:
+    """Every reference speed ``case.speeds_kmh`` below the contact wire's wave speed: for the commands that
+    run all of them (``warpcat validate``, ``--sensitivity``), before they start."""
+    c_kmh, allowed = _speed_rule(catenary)
     for i, v in enumerate(speeds_kmh):
         if v >= c_kmh:
             raise InputError(src, f"case.speeds_kmh[{i}]", v, allowed)
-    if scenario.speed_kmh >= c_kmh:
-        raise InputError(src, "scenario.speed_kmh", scenario.speed_kmh, allowed)
 
 
 G = 9.81  # [m/s^2]

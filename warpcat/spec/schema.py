@@ -223,11 +223,18 @@ Kind = Union[Number, Integer, Boolean, Text, Choice, NumberList, IntegerList, Nu
 
 @dataclass(frozen=True)
 class Key:
-    """One key of a section: its kind, whether it is required, and its default (None: resolved later)."""
+    """One key of a section: its kind, whether it is required, and its default (None: resolved later).
+
+    ``doc`` is the one-line meaning shown in the case-file reference (:mod:`warpcat.spec.reference`);
+    ``default_doc`` says in words what an absent key means when its default is not a plain value
+    (it depends on other keys, or the key is one of exclusive alternatives).
+    """
 
     kind: Kind
     required: bool = False
     default: Any = None
+    doc: str = ""
+    default_doc: str = ""
 
     def describe(self) -> str:
         return self.kind.describe()
@@ -235,11 +242,16 @@ class Key:
 
 @dataclass(frozen=True)
 class Section:
-    """A TOML table: its keys (``Key`` or nested ``Section``); ``free`` tables are not checked inside."""
+    """A TOML table: its keys (``Key`` or nested ``Section``); ``free`` tables are not checked inside.
+
+    ``doc`` is the section's description in the case-file reference: what it holds and the rules
+    that involve several of its keys (exclusive alternatives, defaults that depend on other keys).
+    """
 
     entries: dict = field(default_factory=dict)
     required: bool = False
     free: bool = False
+    doc: str = ""
 
     def describe(self) -> str:
         return "a table"

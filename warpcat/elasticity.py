@@ -1,0 +1,129 @@
+"""Static elasticity of a line: the contact wire's uplift per unit upward force [mm/N].
+
+A small vertical force on the contact wire at mid-span of a middle span and at a middle support,
+with the line held as in the dynamics (``Statics.fixed_dynamic``: spring messenger supports and
+spring steady arms act as vertical springs about the static position, a hinged arm turns about its
+pin, compensated wire ends keep their tension). Two ways, from the statics of
+:mod:`warpcat.model.statics`:
+
+- ``"linear"`` (default): the tangent stiffness at the static state (``bar_forces(..., tangent=True)``
+  plus the support springs), solved once for the force; the elasticity of a small force;
+- ``"nonlinear"``: Newton's method on the full nonlinear model with the force added (tension-only
+  droppers may go slack); the uplift of that force divided by it.
+
+The model's bars carry no bending stiffness (the wires' EI acts in the dynamics only), which the
+elasticity of a real line hardly feels (EI / (T L^2) ~ 1e-4). The classical estimate of a simple
+catenary at mid-span is L / (4 (T_contact + T_messenger)) (wires as strings, rigid droppers).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from warpcat.model.statics import Statics, VerticalSprings, _all_forces, _newton
+from warpcat.spec.case import Case
+
+__all__ = ["Elasticity", "static_elasticity", "load_nodes", "classical_midspan_elasticity_mm_per_N"]
+
+METHODS = ("linear", "nonlinear")
+
+
+@dataclass(frozen=True)
+class Elasticity:
+    """Uplift per force [mm/N] at mid-span of span ``span`` (1-based) and at support ``support``
+    (numbered from 0; None where the line has no interior support), the points' x [m], the force [N]
+    and the method ("linear" or "nonlinear")."""
+
+    midspan_mm_per_N: float
+    support_mm_per_N: Optional[float]
+    span: int
+    support: Optional[int]
+    midspan_x_m: float
+    support_x_m: Optional[float]
+    force_N: float
+    method: str
+
+
+def load_nodes(case: Case, st: Statics) -> tuple[int, Optional[int], int, Optional[int]]:
+    """The contact-wire nodes where the force is applied: (mid-span node, support node or None, span
+    index 0-based, support index or None). The middle span is ``spans // 2`` (0-based, as in ``warpcat
+    statics``), the support its left one when that is an interior support."""
+    cat = case.catenary
+    mesh = st.mesh
+    mid = cat.spans // 2
+    cw = mesh.contact_nodes
+    x_mid = cat.support_x_m[mid] + 0.5 * cat.span_lengths_m[mid]
+    node_mid = int(cw[np.argmin(np.abs(st.X_m[cw, 0] - x_mid))])
+    if 0 < mid < cat.spans:
+        return node_mid, int(mesh.support_contact_node[mid]), mid, mid
+    return node_mid, None, mid, None
+
+
+def _springs(case: Case, st: Statics) -> Optional[VerticalSprings]:
+    """The vertical support springs of the dynamics, about the static position."""
+    sup = case.catenary.supports
+    mesh = st.mesh
+    nodes, k = [], []
+    if sup.messenger_support == "spring":
+        nodes.append(mesh.support_messenger_node)
+        k.append(np.full(len(mesh.support_messenger_node), sup.messenger_support_stiffness_N_per_m))
+    if sup.steady_arm == "spring" and sup.steady_arm_stiffness_N_per_m > 0:
+        inner = mesh.support_contact_node[1:-1]
+        nodes.append(inner)
+        k.append(np.full(len(inner), sup.steady_arm_stiffness_N_per_m))
+    if not nodes:
+        return None
+    n = np.concatenate(nodes).astype(int)
+    return VerticalSprings(n, np.concatenate(k), st.X_m[n, 2].copy())
+
+
+def _uplift_m(st: Statics, springs: Optional[VerticalSprings], node: int, force_N: float, method: str) -> float:
+    """Vertical displacement [m] of ``node`` under ``force_N`` upwards at it."""
+    fixed = st.fixed_dynamic
+    if method == "linear":
+        _, K = _all_forces(st.X_m, st.bars, springs, tangent=True)
+        free = ~fixed.reshape(-1)
+        load = np.zeros(st.X_m.size)
+        load[3 * node + 2] = force_N
+        du = np.zeros(st.X_m.size)
+        du[free] = spla.spsolve(K[free][:, free].tocsc(), load[free])
+        return float(du[3 * node + 2])
+    f_ext = st.external_N.copy()
+    f_ext[node, 2] += force_N
+    X, _, _ = _newton(st.X_m, st.bars, f_ext, fixed, springs=springs)
+    return float(X[node, 2] - st.X_m[node, 2])
+
+
+def static_elasticity(case: Case, statics: Optional[Statics] = None, force_N: float = 100.0,
+                      method: str = "linear") -> Elasticity:
+    """The static elasticity [mm/N] of ``case``'s line at mid-span of the middle span and at its left
+    support (module docstring); ``statics``: the case's static state (solved here if None);
+    ``force_N``: the upward force [N] (> 0; for "linear" any force gives the same result)."""
+    from warpcat.errors import InputError
+    from warpcat.model.statics import solve_statics
+
+    if method not in METHODS:
+        raise InputError("<api>", "method", method, f"one of {', '.join(METHODS)}")
+    if not force_N > 0:
+        raise InputError("<api>", "force_N", force_N, "a force > 0 N")
+    st = statics if statics is not None else solve_statics(case)
+    springs = _springs(case, st)
+    node_mid, node_sup, span, support = load_nodes(case, st)
+    e_mid = 1e3 * _uplift_m(st, springs, node_mid, force_N, method) / force_N
+    e_sup = None if node_sup is None else 1e3 * _uplift_m(st, springs, node_sup, force_N, method) / force_N
+    return Elasticity(
+        midspan_mm_per_N=e_mid, support_mm_per_N=e_sup, span=span + 1, support=support,
+        midspan_x_m=float(st.X_m[node_mid, 0]), support_x_m=None if node_sup is None else float(st.X_m[node_sup, 0]),
+        force_N=float(force_N), method=method,
+    )
+
+
+def classical_midspan_elasticity_mm_per_N(case: Case) -> float:
+    """The textbook estimate L / (4 (T_c + T_m)) [mm/N] at mid-span of the middle span: both wires
+    as strings of their tension, held rigidly together by the droppers."""
+    cat = case.catenary
+    length = cat.span_lengths_m[cat.spans // 2]
+    return 1e3 * length / (4.0 * (cat.contact_wire.tension_N + cat.messenger_wire.tension_N))
