@@ -407,10 +407,41 @@ def test_speed_above_wave_speed(tmp_path):
     assert "438.2" in str(error)
 
 
-def test_reference_speed_above_wave_speed(tmp_path):
-    error = bad_case(tmp_path, edited("en50318-2002", ("speeds_kmh = [250.0, 300.0]", "speeds_kmh = [250.0, 440.0]")))
-    assert_names(error, "case.speeds_kmh[1]", "440.0")
-    assert "wave speed" in str(error)
+def test_reference_speed_above_wave_speed_is_refused_where_it_is_run(tmp_path, monkeypatch):
+    """A reference speed (case.speeds_kmh) above the wave speed does not stop a run at another speed; the
+    commands that run every reference speed (validate, --sensitivity) refuse it before they start."""
+    import warpcat.validate
+    from warpcat.sensitivity import sensitivity
+
+    path = tmp_path / "fast.toml"
+    path.write_text(edited("en50318-2002", ("speeds_kmh = [250.0, 300.0]", "speeds_kmh = [250.0, 440.0]")))
+    case = load_case(str(path))  # runs at scenario.speed_kmh = 250 km/h
+    assert case.scenario.speed_kmh == 250.0 and case.speeds_kmh == (250.0, 440.0)
+    monkeypatch.setattr(warpcat.validate, "_simulate", lambda *a, **k: pytest.fail("simulated"))
+    for run_all in (lambda: warpcat.validate.validate(case), lambda: sensitivity(case)):
+        with pytest.raises(InputError) as info:
+            run_all()
+        assert_names(info.value, "case.speeds_kmh[1]", "440.0")
+        assert "wave speed" in str(info.value) and str(path) in str(info.value)
+
+
+def test_a_run_is_never_refused_because_of_another_listed_speed():
+    # contact wire 9400 N, 1.35 kg/m: wave speed 3.6 sqrt(9400 / 1.35) = 300.4 km/h, between 275 and 320
+    case = load_case("benchmark-55m").with_overrides({"catenary.contact_wire.tension_N": 9400.0,
+                                                      "scenario.speed_kmh": 275.0})
+    assert case.speeds_kmh == (275.0, 320.0) and case.scenario.speed_kmh == 275.0
+    with pytest.raises(InputError) as info:
+        case.with_overrides({"scenario.speed_kmh": 320.0})
+    assert_names(info.value, "scenario.speed_kmh", "320.0")
+    assert "300.4" in str(info.value)
+
+
+def test_default_run_speed_above_wave_speed_names_the_list_entry(tmp_path):
+    text = edited("en50318-2002", ("speeds_kmh = [250.0, 300.0]", "speeds_kmh = [440.0, 250.0]"),
+                  ("speed_kmh = 250.0", "# speed_kmh = 250.0"))
+    error = bad_case(tmp_path, text)
+    assert_names(error, "case.speeds_kmh[0]", "440.0")
+    assert "scenario.speed_kmh is not given" in str(error)
 
 
 @pytest.mark.parametrize("spans", ["[6, 5]", "[5, 11]", "[0, 2]", "[5]"])
