@@ -1,6 +1,9 @@
-"""Command line: ``warpcat cases | statics | run | plot | sweep | validate | verify | bench | report``.
+"""Command line: ``warpcat cases | schema | show | statics | run | plot | sweep | validate | verify | bench |
+report``.
 
 * ``cases``: list the shipped cases (:mod:`warpcat.cli.cases`);
+* ``schema [SECTION]``: the case-file reference, generated from the schema (:mod:`warpcat.cli.schema`);
+* ``show CASE``: the resolved case, wave speeds, v/c, static elasticity, stable step (:mod:`warpcat.cli.show`);
 * ``statics CASE``: static equilibrium and dropper lengths (:mod:`warpcat.cli.statics`);
 * ``run CASE --out DIR``: simulate and write the channels and statistics to Parquet (:mod:`warpcat.cli.run`);
 * ``plot CASE --out DIR``: simulate and plot contact force, uplift and head trajectory (:mod:`warpcat.cli.plot`);
@@ -12,9 +15,10 @@
 
 Each subcommand's module has ``add_parser(sub)`` and ``cmd_<name>(args)``; :mod:`warpcat.cli.main`
 assembles the parser and runs one (:func:`main`, the console script ``warpcat`` and ``python -m
-warpcat``). Bad input exits with code 2 and one message naming the file, the field, the value and
-what is allowed; a failed run or check (or a file that could not be written) exits with 1, an
-interrupted one with 130. No library module imports this package.
+warpcat``). ``run``, ``plot``, ``statics``, ``validate`` and ``show`` take the what-ifs ``--set
+PATH=VALUE`` and ``--spans N`` (:func:`warpcat.cli.common.case_from_args`). Bad input exits with code 2
+and one message naming the file, the field, the value and what is allowed; a failed run or check (or
+a file that could not be written) exits with 1, an interrupted one with 130. No library module imports this package.
 """
 from __future__ import annotations
 
