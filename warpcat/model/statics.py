@@ -388,7 +388,8 @@ def _check_form_found(err: np.ndarray, mesh: Mesh, X: np.ndarray, bars: Bars, pr
             "tension allows between droppers: use longer wavelengths or a smaller amplitude" if profiled else
             "check the pre-sag and the dropper positions")
     raise SimulationError(
-        f"form-finding cannot hang the contact wire through its target heights: dropper {mesh.dropper_index[worst] + 1}"
+        f"static equilibrium: form-finding cannot hang the contact wire through its target heights: dropper "
+        f"{mesh.dropper_index[worst] + 1}"
         f" of span {mesh.dropper_span[worst] + 1} stays {err[worst] * 1e3:+.2f} mm off its target "
         f"({slack} dropper(s) slack: a dropper cannot push); {hint}")
 
