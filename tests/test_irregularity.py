@@ -23,7 +23,7 @@ from tests.conftest import small_benchmark
 from warpcat.errors import InputError, SimulationError
 from warpcat.model.irregularity import TRUNCATION_SIGMAS, _harmonics, truncated_normal, worn_bending_ratio
 from warpcat.model.mesh import CONTACT
-from warpcat.model.statics import BAR_DROPPER, VerticalSprings, _all_forces, solve_statics
+from warpcat.model.statics import BAR_DROPPER, VerticalSprings, all_forces, solve_statics
 from warpcat.model.system import build_system
 from warpcat.spec.case import case_from_dict
 from warpcat.spec.parts import IrregularitySpec
@@ -47,7 +47,7 @@ def design():
 def _linear_heights(st, load_N: np.ndarray, springs: VerticalSprings | None) -> np.ndarray:
     """Contact-wire height change at the droppers [m] of the linear response K du = load at the free DOFs,
     K the tangent stiffness of the form-found state ``st`` (bars, plus the steady-arm springs)."""
-    _, K = _all_forces(st.X_m, st.bars, springs, tangent=True)
+    _, K = all_forces(st.X_m, st.bars, springs, tangent=True)
     free = ~st.fixed_static.reshape(-1)
     du = np.zeros(K.shape[0])
     du[free] = spla.spsolve(K[free][:, free].tocsc(), load_N.reshape(-1)[free])

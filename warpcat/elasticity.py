@@ -23,7 +23,7 @@ from typing import Optional
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from warpcat.model.statics import Statics, VerticalSprings, _all_forces, _newton
+from warpcat.model.statics import Statics, VerticalSprings, all_forces, newton_equilibrium
 from warpcat.spec.case import Case
 
 __all__ = ["Elasticity", "static_elasticity", "load_nodes", "classical_midspan_elasticity_mm_per_N"]
@@ -84,7 +84,7 @@ def _uplift_m(st: Statics, springs: Optional[VerticalSprings], node: int, force_
     """Vertical displacement [m] of ``node`` under ``force_N`` upwards at it."""
     fixed = st.fixed_dynamic
     if method == "linear":
-        _, K = _all_forces(st.X_m, st.bars, springs, tangent=True)
+        _, K = all_forces(st.X_m, st.bars, springs, tangent=True)
         free = ~fixed.reshape(-1)
         load = np.zeros(st.X_m.size)
         load[3 * node + 2] = force_N
@@ -93,7 +93,7 @@ def _uplift_m(st: Statics, springs: Optional[VerticalSprings], node: int, force_
         return float(du[3 * node + 2])
     f_ext = st.external_N.copy()
     f_ext[node, 2] += force_N
-    X, _, _ = _newton(st.X_m, st.bars, f_ext, fixed, springs=springs)
+    X, _, _ = newton_equilibrium(st.X_m, st.bars, f_ext, fixed, springs=springs)
     return float(X[node, 2] - st.X_m[node, 2])
 
 

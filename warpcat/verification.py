@@ -22,7 +22,7 @@ import numpy as np
 
 from warpcat.engine import Batch, init_warp, make_stepper, run_to_end
 from warpcat.model.arrays import LineArrays, Topology, VariantParams
-from warpcat.model.statics import BAR_WIRE, Bars, _newton
+from warpcat.model.statics import BAR_WIRE, Bars, newton_equilibrium
 from warpcat.model.system import KMH, System
 from warpcat.result import Result
 
@@ -248,7 +248,7 @@ def check_sag(L=50.0, H=20000.0, rho=1.35, EA=1.44e7, h=0.25, tol=1e-3) -> list[
     fixed[[0, -1]] = True
     X0 = np.stack([x, 0 * x, 0 * x], 1)
     X0[:, 2] = -4 * 0.9 * sag_exact * x * (L - x) / L ** 2  # a wrong start: Newton must find the shape
-    Xs, _, _ = _newton(X0, bars, f, fixed)
+    Xs, _, _ = newton_equilibrium(X0, bars, f, fixed)
     sim = -Xs[n // 2, 2]
     return [Check("wire under its weight", "mid-span sag [mm]", sag_exact * 1e3, sim * 1e3, tol)]
 

@@ -159,7 +159,7 @@ class VerticalSprings:
         return self.k_N_per_m * (self.z_rest_m - X[self.nodes, 2])
 
 
-def _all_forces(X, bars, springs: VerticalSprings | None, tangent: bool = False):
+def all_forces(X, bars, springs: VerticalSprings | None, tangent: bool = False):
     """Bar forces plus spring forces at positions X; with ``tangent`` the stiffness -df/dX as well."""
     f, _, K = bar_forces(X, bars, tangent=tangent)
     if springs is not None:
@@ -170,7 +170,7 @@ def _all_forces(X, bars, springs: VerticalSprings | None, tangent: bool = False)
     return f, K
 
 
-def _newton(X, bars, f_ext, fixed, tol_N=1e-4, max_iter=50, springs: VerticalSprings | None = None):
+def newton_equilibrium(X, bars, f_ext, fixed, tol_N=1e-4, max_iter=50, springs: VerticalSprings | None = None):
     """Solve f_ext + f_bars(X) (+ springs) = 0 at the free DOFs by Newton's method with a backtracking
     line search.
 
@@ -180,7 +180,7 @@ def _newton(X, bars, f_ext, fixed, tol_N=1e-4, max_iter=50, springs: VerticalSpr
     free = ~fixed.reshape(-1)
     X = X.copy()
     for it in range(max_iter):
-        f, K = _all_forces(X, bars, springs, tangent=True)
+        f, K = all_forces(X, bars, springs, tangent=True)
         r = (f_ext + f).reshape(-1)[free]
         res = np.max(np.abs(r))
         if res < tol_N:
@@ -191,7 +191,7 @@ def _newton(X, bars, f_ext, fixed, tol_N=1e-4, max_iter=50, springs: VerticalSpr
         for _ in range(20):
             Xn = X.copy()
             Xn.reshape(-1)[free] += step * dx
-            rn = (f_ext + _all_forces(Xn, bars, springs)[0]).reshape(-1)[free]
+            rn = (f_ext + all_forces(Xn, bars, springs)[0]).reshape(-1)[free]
             if np.max(np.abs(rn)) < res or step < 1e-3:
                 break
             step *= 0.5
@@ -310,7 +310,7 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
         design = design + real.profile_dz_at_droppers_m
     iters = 0
     for correction in range(max_corrections + 1):
-        X, res, it = _newton(X, bars, f_static, fixed)
+        X, res, it = newton_equilibrium(X, bars, f_static, fixed)
         iters += it
         err = X[mesh.dropper_lower, 2] - design
         if np.max(np.abs(err)) < height_tol_m or correction == max_corrections:
@@ -335,7 +335,7 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
             # installed at the form-found height, plus its registration error
             springs = VerticalSprings(interior, np.full(len(interior), cat.supports.steady_arm_stiffness_N_per_m),
                                       X[interior, 2] + real.support_dz_m)
-        X, res, it = _newton(X, bars, f_static, fixed, springs=springs)
+        X, res, it = newton_equilibrium(X, bars, f_static, fixed, springs=springs)
         iters += it
         if springs is not None:
             arm_load = springs.force(X)
