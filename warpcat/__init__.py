@@ -2,7 +2,8 @@
 
 Public API: :func:`load_case`, :func:`statics`, :func:`simulate`, :func:`evaluate`,
 :func:`read_results` (a sweep directory), :func:`aggregate_replicates` (its replicates per design
-point); sweeps in :mod:`warpcat.sweep`.
+point), :func:`sobol_indices` (Sobol' indices of a Saltelli sweep); sweeps in :mod:`warpcat.sweep`,
+optimisation in :mod:`warpcat.optimize`.
 """
 from __future__ import annotations
 
@@ -52,6 +53,15 @@ def read_results(sweep_dir):
     return summary.merge(variants[extra], on="variant", how="left", validate="many_to_one")
 
 
+def sobol_indices(results, spec_or_sweep_dir, statistics=None, num_resamples=1000, conf_level=0.95, seed=0):
+    """First-order and total Sobol' indices (with bootstrap intervals) of every statistic of a Saltelli
+    sweep (``[sampling] method = "saltelli"``); see :func:`warpcat.analysis.sobol.sobol_indices`."""
+    from warpcat.analysis.sobol import sobol_indices as _sobol
+
+    return _sobol(results, spec_or_sweep_dir, statistics=statistics, num_resamples=num_resamples,
+                  conf_level=conf_level, seed=seed)
+
+
 def aggregate_replicates(summary, parameters=None, statistics=None, level=0.95):
     """Per design point of a sweep with replicates: mean and 5-95 % quantiles of the statistics, pass
     probabilities with Wilson intervals; see :func:`warpcat.analysis.aggregate_replicates`."""
@@ -60,5 +70,5 @@ def aggregate_replicates(summary, parameters=None, statistics=None, level=0.95):
     return _aggregate(summary, parameters=parameters, statistics=statistics, level=level)
 
 
-__all__ = ["read_results", "aggregate_replicates", "load_case", "shipped_cases", "Case", "statics", "simulate",
+__all__ = ["read_results", "aggregate_replicates", "sobol_indices", "load_case", "shipped_cases", "Case", "statics", "simulate",
            "evaluate", "__version__"]

@@ -12,6 +12,8 @@ import.
   (:func:`criteria_limits`, :func:`criteria_margins`, :func:`criteria_pass` on columns)
 * :func:`standardised_regression`: standardised regression coefficients with bootstrap intervals
 * :func:`evaluate`: all of it for a Result, one row per variant and pantograph
+* :func:`sobol_indices`: first-order and total Sobol' indices of a Saltelli sweep (SALib), with
+  bootstrap intervals
 * :func:`aggregate_replicates`: a sweep's replicates per design point (statistics' mean and 5-95 %
   quantiles, criteria pass probabilities with :func:`wilson_interval`)
 """
@@ -28,6 +30,7 @@ from .evaluate import evaluate
 from .filters import lowpass, lowpass_gain
 from .regression import standardised_regression
 from .replicates import aggregate_replicates, wilson_interval
+from .sobol import sobol_indices
 from .statistics import (
     contact_force_statistics,
     loss_of_contact_percent,
@@ -52,6 +55,7 @@ __all__ = [
     "criteria_margins",
     "criteria_pass",
     "standardised_regression",
+    "sobol_indices",
     "evaluate",
     "aggregate_replicates",
     "wilson_interval",

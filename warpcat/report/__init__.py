@@ -17,6 +17,9 @@ file atomically (a temporary file in the same directory, then :func:`os.replace`
 * random axes (``[sampling]``): ``src.png``, the standardised regression coefficients of sigma and
   Fm+3 sigma on every varied parameter with bootstrap confidence intervals
   (:func:`standardised_regression`);
+* a Saltelli sweep (``[sampling] method = "saltelli"``): ``sobol*.png``, the first-order and total
+  Sobol' indices of every statistic with their bootstrap intervals (:func:`warpcat.analysis.sobol_indices`),
+  one figure per pantograph and grid point, and the table as ``sobol.csv``;
 * replicates (``[sampling] replicates``, aggregated by :func:`warpcat.analysis.aggregate_replicates`):
   ``pass_probability*.png``, the probability that all criteria are met over the first two grid axes
   (with its Wilson 95 % interval), and ``replicates_fan*.png``, fan charts of sigma and Fm+3 sigma
@@ -28,7 +31,8 @@ file atomically (a temporary file in the same directory, then :func:`os.replace`
 
 The figures come from functions that return matplotlib Figures (Agg canvas, no display), so the
 notebooks in ``notebooks/`` use the same pictures: :func:`heatmaps_figure`,
-:func:`design_space_figure`, :func:`statistics_figure`, :func:`src_figure`, :func:`pass_rates_figure`,
+:func:`design_space_figure`, :func:`statistics_figure`, :func:`src_figure`, :func:`sobol_figure`,
+:func:`pass_rates_figure`,
 :func:`pass_probability_figure`, :func:`replicate_fan_figure`.
 Bad input (a missing directory, one that is not a sweep directory, no completed batch) raises
 :class:`warpcat.errors.InputError` (exit code 2 on the command line).
@@ -46,13 +50,13 @@ from warpcat.analysis.regression import standardised_regression
 from warpcat.report.data import SweepData, criteria_flags, load_sweep_dir, pass_rates, plane, wave_speed_ratio
 from warpcat.report.figures import (DPI, FAN_STATISTICS, FEASIBLE_KEYS, PLANE_STATISTICS, design_space_figure,
                                     heatmaps_figure, pass_probability_figure, pass_rates_figure, replicate_fan_figure,
-                                    src_figure, statistics_figure)
-from warpcat.report.html import HTML_NAME, MAX_SLICES, MAX_TABLE_ROWS, REPLICATES_CSV, make_report
+                                    sobol_figure, src_figure, statistics_figure)
+from warpcat.report.html import HTML_NAME, MAX_SLICES, MAX_TABLE_ROWS, REPLICATES_CSV, SOBOL_CSV, make_report
 
 __all__ = [
     "SweepData", "load_sweep_dir", "limits", "criteria_flags", "pass_rates", "wave_speed_ratio",
     "plane", "standardised_regression", "heatmaps_figure", "design_space_figure", "statistics_figure",
-    "src_figure", "pass_rates_figure", "pass_probability_figure", "replicate_fan_figure", "make_report",
+    "src_figure", "sobol_figure", "pass_rates_figure", "pass_probability_figure", "replicate_fan_figure", "make_report",
     "PLANE_STATISTICS", "FAN_STATISTICS", "FEASIBLE_KEYS", "MAX_SLICES", "MAX_TABLE_ROWS", "HTML_NAME",
-    "REPLICATES_CSV", "DPI",
+    "REPLICATES_CSV", "SOBOL_CSV", "DPI",
 ]

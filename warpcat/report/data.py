@@ -50,6 +50,7 @@ class SweepData:
     slice_axes: list
     base_case: object = None
     notes: list = field(default_factory=list)
+    sobol: Optional[pd.DataFrame] = None  # the Sobol' indices of a Saltelli sweep (set by the report)
 
     @property
     def ok(self) -> pd.DataFrame:

@@ -1,6 +1,6 @@
 """The figures of a report, as matplotlib Figures (Agg canvas, no display), shared with the
 notebooks: :func:`heatmaps_figure`, :func:`design_space_figure`, :func:`statistics_figure`,
-:func:`src_figure`, :func:`pass_rates_figure` and, for sweeps with replicates,
+:func:`src_figure`, :func:`sobol_figure`, :func:`pass_rates_figure` and, for sweeps with replicates,
 :func:`pass_probability_figure` and :func:`replicate_fan_figure`. The limit contours are the zero levels of the margins
 of :func:`warpcat.analysis.criteria.criteria_margins`.
 """
@@ -16,7 +16,7 @@ import pandas as pd
 from warpcat.analysis.criteria import CRITERIA, criteria_limits, criteria_margins
 from warpcat.report.data import SweepData, _with_ratio, criteria_flags, plane, wave_speed_ratio
 
-__all__ = ["heatmaps_figure", "design_space_figure", "statistics_figure", "src_figure", "pass_rates_figure",
+__all__ = ["heatmaps_figure", "design_space_figure", "statistics_figure", "src_figure", "sobol_figure", "pass_rates_figure",
            "pass_probability_figure", "replicate_fan_figure", "PLANE_STATISTICS", "FAN_STATISTICS", "FEASIBLE_KEYS",
            "DPI"]
 
@@ -295,6 +295,41 @@ def src_figure(results: dict, title: str = ""):
         ax.set_title(name, fontsize=10)
         ax.legend(fontsize=7, loc="lower right")
     fig.suptitle(title or "standardised regression coefficients (OLS on z-scores)", fontsize=10)
+    return fig
+
+
+def sobol_figure(indices: pd.DataFrame, title: str = "", labels: Optional[dict] = None):
+    """Bars of the first-order (S1) and total (ST) Sobol' indices with their bootstrap intervals, one
+    panel per statistic.
+
+    indices: rows of :func:`warpcat.analysis.sobol_indices` of one slice (one pantograph and grid
+    point): columns ``parameter``, ``statistic``, ``S1``, ``S1_conf``, ``ST``, ``ST_conf``;
+    labels: statistic -> panel title (default: the column name). The error bars are the intervals'
+    half-widths (``attrs["conf_level"]``, default 95 %).
+    """
+    stats = list(dict.fromkeys(indices["statistic"]))
+    params = list(dict.fromkeys(indices["parameter"]))
+    ncol = min(3, max(len(stats), 1))
+    nrow = max(1, math.ceil(len(stats) / ncol))
+    fig = _figure(4.6 * ncol, 0.8 + nrow * (0.7 + 0.42 * max(len(params), 2)))
+    level = indices.attrs.get("conf_level", 0.95)
+    h = 0.38
+    for k, stat in enumerate(stats):
+        ax = fig.add_subplot(nrow, ncol, k + 1)
+        df = indices[indices["statistic"] == stat].set_index("parameter").reindex(params)
+        y = np.arange(len(params))
+        for s, (col, lab) in enumerate((("S1", "first order S1"), ("ST", "total ST"))):
+            ax.barh(y + (s - 0.5) * h, df[col].fillna(0.0), height=h * 0.9, color=_COLOURS[s],
+                    xerr=df[f"{col}_conf"].fillna(0.0), capsize=2, label=lab)
+        ax.set_yticks(y, [_short(p) for p in params], fontsize=8)
+        ax.invert_yaxis()
+        ax.axvline(0.0, color="0.3", lw=0.8)
+        ax.set_xlim(-0.2, 1.2)  # the indices lie in [0, 1]; estimates (and intervals) beyond are noise of a small N
+        ax.set_xlabel(f"Sobol' index [-] ({100 * level:.0f} % bootstrap CI)", fontsize=8)
+        ax.set_title((labels or {}).get(stat, stat), fontsize=9)
+        if k == 0:
+            ax.legend(fontsize=7, loc="lower right")
+    fig.suptitle(title or "Sobol' indices (Saltelli's scheme, SALib)", fontsize=10)
     return fig
 
 

@@ -1,7 +1,8 @@
 """The report page: :func:`make_report` chooses the figures of a sweep directory by what varies,
 writes them as PNG and writes ``index.html`` (the PNGs embedded, no external resources) with the
 design, the figures, the criteria pass rates, the replicates per design point (a sweep with
-replicates, also as ``replicates.csv``) and the summary table; each file atomically.
+replicates, also as ``replicates.csv``), the Sobol' indices (a Saltelli sweep, also as ``sobol.csv``)
+and the summary table; each file atomically.
 """
 from __future__ import annotations
 
@@ -19,13 +20,14 @@ import pandas as pd
 from warpcat.analysis.criteria import criteria_limits
 from warpcat.analysis.regression import standardised_regression
 from warpcat.analysis.replicates import aggregate_replicates
+from warpcat.analysis.sobol import sobol_indices
 from warpcat.errors import InputError
 from warpcat.report.data import SweepData, _is_numeric, _n_unique, load_sweep_dir, pass_rates
 from warpcat.report.figures import (DPI, _short, _slice_title, design_space_figure, heatmaps_figure,
-                                    pass_probability_figure, pass_rates_figure, replicate_fan_figure, src_figure,
-                                    statistics_figure)
+                                    pass_probability_figure, pass_rates_figure, replicate_fan_figure, sobol_figure,
+                                    src_figure, statistics_figure)
 
-__all__ = ["make_report", "MAX_SLICES", "MAX_TABLE_ROWS", "HTML_NAME", "REPLICATES_CSV"]
+__all__ = ["make_report", "MAX_SLICES", "MAX_TABLE_ROWS", "HTML_NAME", "REPLICATES_CSV", "SOBOL_CSV"]
 
 #: at most this many planes (combinations of the other axes and pantographs) get their own figures
 MAX_SLICES = 6
@@ -34,6 +36,8 @@ MAX_TABLE_ROWS = 1000
 HTML_NAME = "index.html"
 #: the aggregated replicates of a sweep with replicates (:func:`warpcat.analysis.aggregate_replicates`)
 REPLICATES_CSV = "replicates.csv"
+#: the Sobol' indices of a Saltelli sweep (:func:`warpcat.analysis.sobol_indices`)
+SOBOL_CSV = "sobol.csv"
 
 
 def _png_bytes(fig) -> bytes:
@@ -222,11 +226,61 @@ def _figures(sd: SweepData, lim: dict) -> list:
             out.append(("src.png", _png_bytes(src_figure(res)),
                         "standardised regression coefficients (OLS of the z-scored statistic on the z-scored "
                         "varied parameters) with 95 % percentile bootstrap intervals (500 resamples) and R²."))
+    if sd.sobol is not None:
+        out += _sobol_figures(sd)
     if sd.replicates is not None and not ok.empty:
         out += _replicate_figures(sd, aggregate_replicates(sd.summary), numeric_grid, lim)
     rates = pass_rates(sd.summary, lim)
     out.append(("pass_rates.png", _png_bytes(pass_rates_figure(rates, f"{sd.name}: criteria pass rates")),
                 "the share of the evaluated rows that meet each criterion."))
+    return out
+
+
+def _is_saltelli(sd: SweepData) -> bool:
+    sampling = sd.spec.get("sampling", {})
+    return isinstance(sampling, dict) and sampling.get("method") == "saltelli"
+
+
+def _sobol_table(sd: SweepData) -> Optional[pd.DataFrame]:
+    """The Sobol' indices of a Saltelli sweep (None for other sweeps, or with a note when they cannot be
+    estimated, e.g. too few complete base points)."""
+    if not _is_saltelli(sd):
+        return None
+    try:
+        table = sobol_indices(sd.summary, sd.path)
+    except ValueError as e:
+        sd.notes.append(f"Sobol' indices: not computed ({e}).")
+        return None
+    dropped = int(table["n_dropped"].max()) if len(table) else 0
+    if dropped:
+        sd.notes.append(f"Sobol' indices: up to {dropped} of {table.attrs['n_base']} base points dropped (a failed "
+                        "variant in their block of Saltelli's design); the indices use the complete ones.")
+    return table
+
+
+def _sobol_figures(sd: SweepData) -> list:
+    """[(file name, png bytes, caption)]: ``sobol*.png``, one per pantograph and grid point (at most MAX_SLICES)."""
+    table = sd.sobol
+    keys = [c for c in table.columns if c not in ("parameter", "statistic", "S1", "S1_conf", "ST", "ST_conf",
+                                                  "n_base", "n_dropped")]
+    slices = [dict(zip(keys, k if isinstance(k, tuple) else (k,)))
+              for k in table[keys].drop_duplicates().itertuples(index=False, name=None)]
+    if len(slices) > MAX_SLICES:
+        sd.notes.append(f"{len(slices)} slices of Sobol' indices: the figures show the first {MAX_SLICES} "
+                        f"(all are in {SOBOL_CSV}).")
+    out = []
+    for k, key in enumerate(slices[:MAX_SLICES]):
+        rows = _select(table, key)
+        rows.attrs.update(table.attrs)
+        title = ", ".join(f"{_short(a)} = {v:g}" if isinstance(v, float) else f"{_short(a)} {v}"
+                          for a, v in key.items() if a != "pantograph" or len(sd.pantographs) > 1)
+        tag = f"_{k + 1:02d}" if len(slices) > 1 else ""
+        n = int(rows["n_base"].min())
+        out.append((f"sobol{tag}.png", _png_bytes(sobol_figure(rows, f"{sd.name}: Sobol' indices"
+                                                               + (f" ({title})" if title else ""))),
+                    f"first-order (S1) and total (ST) Sobol' indices of every statistic (Saltelli's scheme, N = {n} "
+                    f"base points, SALib) with {100 * table.attrs['conf_level']:g} % bootstrap intervals "
+                    f"({table.attrs['num_resamples']} resamples)" + (f" ({title})" if title else "") + "."))
     return out
 
 
@@ -299,7 +353,8 @@ def make_report(sweep_dir, out_dir, criteria: Optional[dict] = None) -> list[Pat
     Returns
     -------
     the written paths: the PNG files in the order of the page, then (a sweep with replicates)
-    ``replicates.csv``, the table of :func:`warpcat.analysis.aggregate_replicates`, then ``index.html``
+    ``replicates.csv``, the table of :func:`warpcat.analysis.aggregate_replicates`, (a Saltelli sweep)
+    ``sobol.csv``, the table of :func:`warpcat.analysis.sobol_indices`, then ``index.html``
 
     Raises
     ------
@@ -317,6 +372,7 @@ def make_report(sweep_dir, out_dir, criteria: Optional[dict] = None) -> list[Pat
     if out.resolve() == sd.path.resolve() or any(o == out.resolve() or o in out.resolve().parents for o in own):
         raise InputError("<api>", "out_dir", str(out), "a directory outside the sweep's own folders")
     lim = criteria_limits(criteria)
+    sd.sobol = _sobol_table(sd)
     figures = _figures(sd, lim)
     rates = pass_rates(sd.summary, lim)
     agg = aggregate_replicates(sd.summary) if sd.replicates is not None else None
@@ -329,6 +385,9 @@ def make_report(sweep_dir, out_dir, criteria: Optional[dict] = None) -> list[Pat
     if agg is not None:
         atomic_write_text(out / REPLICATES_CSV, agg.to_csv(index=False))
         paths.append(out / REPLICATES_CSV)
+    if sd.sobol is not None:
+        atomic_write_text(out / SOBOL_CSV, sd.sobol.to_csv(index=False))
+        paths.append(out / SOBOL_CSV)
     atomic_write_text(out / HTML_NAME, page)
     paths.append(out / HTML_NAME)
     return paths

@@ -173,7 +173,7 @@ def parse_axes(axes_raw: list, base: Case, src: str, sampling_raw: dict) -> tupl
                     check_value(kind, params[k], src, f"{fld}.{k}", path)
             if not sampling_raw:
                 raise InputError(src, f"{fld}.distribution", dist,
-                                 "random axes need a [sampling] table (method = 'random' | 'lhs' | 'sobol', "
+                                 "random axes need a [sampling] table (method = 'random' | 'lhs' | 'sobol' | 'saltelli', "
                                  "samples, seed)")
             axis = Axis(path=path, kind="distribution", distribution=dist, params=params, index=i, dtype="float")
         if zip_name is not None:
@@ -212,13 +212,19 @@ def parse_sampling(s: dict, axes, src: str) -> Optional[Sampling]:
     samples = Integer(AT_LEAST_ONE).parse(s["samples"], "sampling.samples", src)
     seed = Integer(NON_NEGATIVE).parse(s["seed"], "sampling.seed", src)
     scramble = Boolean().parse(s.get("scramble", True), "sampling.scramble", src)
-    if "scramble" in s and method != "sobol":
-        raise InputError(src, "sampling.scramble", s["scramble"], "only used with method = 'sobol'")
-    if method == "sobol" and samples & (samples - 1):
+    if "scramble" in s and method not in ("sobol", "saltelli"):
+        raise InputError(src, "sampling.scramble", s["scramble"], "only used with method = 'sobol' or 'saltelli'")
+    if method in ("sobol", "saltelli") and samples & (samples - 1):
         raise InputError(src, "sampling.samples", samples,
                          "a power of 2 for Sobol' sequences (their balance properties need it), e.g. "
                          f"{1 << (samples.bit_length() - 1)} or {1 << samples.bit_length()}")
-    return Sampling(method=method, samples=samples, seed=seed, scramble=scramble, replicates=replicates)
+    d = sum(1 for a in axes if a.kind == "distribution")
+    if method == "saltelli" and d < 2:
+        raise InputError(src, "sampling.method", method,
+                         f"Saltelli's scheme needs at least 2 axes with a distribution (this sweep has {d}); "
+                         "for one use 'lhs' or 'sobol'")
+    return Sampling(method=method, samples=samples, seed=seed, scramble=scramble, replicates=replicates,
+                    dimensions=d)
 
 
 def _parse_replicates(s: dict, src: str) -> Optional[int]:

@@ -3,8 +3,11 @@
 The grid's factors are, in order of first appearance in ``[[axes]]``: every plain axis, every zip
 group (its axes vary together) and the random design of all distribution axes (``[sampling]``:
 ``random`` = independent draws of ``numpy.random.default_rng(seed)``, ``lhs`` = Latin hypercube,
-``sobol`` = scrambled Sobol' sequence, both of :mod:`scipy.stats.qmc` seeded with ``seed``; the unit
-samples are mapped through the inverse CDF of each axis' distribution). The variants are the
+``sobol`` = scrambled Sobol' sequence, both of :mod:`scipy.stats.qmc` seeded with ``seed``;
+``saltelli`` = Saltelli's scheme on a Sobol' sequence, :func:`SALib.sample.sobol.sample` with
+``calc_second_order=True``: ``samples`` base points N give N (2d + 2) rows in SALib's order, the
+order :func:`warpcat.analysis.sobol.sobol_indices` needs; the unit samples are mapped through the
+inverse CDF of each axis' distribution). The variants are the
 cartesian product of the factors, the first factor varying slowest; then the derived parameters are
 evaluated, in file order, for every variant. The same spec always gives the same table.
 
@@ -29,7 +32,7 @@ import pandas as pd
 from warpcat.formula import FormulaError
 from warpcat.sweep.sweepspec import SEED_PATH, Axis, Sampling, SweepSpec, factor_label
 
-__all__ = ["variants_table", "unit_samples", "derived_values", "replicate_seed"]
+__all__ = ["variants_table", "unit_samples", "saltelli_unit_samples", "derived_values", "replicate_seed"]
 
 _SEED_MASK = (1 << 63) - 1
 
@@ -47,8 +50,12 @@ def replicate_seed(sweep_seed: int, design_point: int, replicate: int) -> int:
 
 
 def unit_samples(sampling: Sampling, d: int) -> np.ndarray:
-    """``sampling.samples`` points in [0, 1)^d of the sampling method, shape (samples, d)."""
+    """``sampling.points`` points in [0, 1)^d of the sampling method, shape (points, d) (points =
+    samples, for "saltelli" samples * (2d + 2), in Saltelli's order: per base point j the rows
+    A_j, AB_j,1 .. AB_j,d, BA_j,1 .. BA_j,d, B_j)."""
     n, seed = sampling.samples, sampling.seed
+    if sampling.method == "saltelli":
+        return saltelli_unit_samples(n, d, seed, sampling.scramble)
     if sampling.method == "random":
         return np.random.default_rng(seed).random((n, d))
     from scipy.stats import qmc
@@ -63,6 +70,16 @@ def unit_samples(sampling: Sampling, d: int) -> np.ndarray:
         return engine(qmc.LatinHypercube).random(n)
     sobol = engine(qmc.Sobol, scramble=sampling.scramble)
     return sobol.random_base2(int(round(math.log2(n))))
+
+
+def saltelli_unit_samples(n: int, d: int, seed: int, scramble: bool = True) -> np.ndarray:
+    """Saltelli's design on the unit hypercube [0, 1]^d with ``n`` base points (a power of 2), shape
+    (n (2d + 2), d): :func:`SALib.sample.sobol.sample` with ``calc_second_order=True`` and
+    ``seed``. The same arguments always give the same matrix."""
+    from SALib.sample import sobol as salib_sobol
+
+    problem = {"num_vars": d, "names": [f"x{j}" for j in range(d)], "bounds": [[0.0, 1.0]] * d}
+    return np.asarray(salib_sobol.sample(problem, n, calc_second_order=True, scramble=scramble, seed=seed), float)
 
 
 def _map_distribution(axis: Axis, u: np.ndarray) -> np.ndarray:
@@ -100,7 +117,7 @@ def _factors(spec: SweepSpec) -> list[list[dict]]:
         if label == "<sampling>":
             u = unit_samples(spec.sampling, len(random_axes))
             cols = {r.path: _map_distribution(r, u[:, j]) for j, r in enumerate(random_axes)}
-            factors.append([{p: float(c[k]) for p, c in cols.items()} for k in range(spec.sampling.samples)])
+            factors.append([{p: float(c[k]) for p, c in cols.items()} for k in range(spec.sampling.points)])
         else:
             factors.append([{a.path: v} for v in a.values])
     return factors

@@ -31,8 +31,9 @@ variants are evaluated and what is written::
     high = 9.0
 
     [sampling]                             # the design of the random axes (one factor of the grid)
-    method = "lhs"                         # "random" | "lhs" | "sobol" (scipy.stats.qmc)
-    samples = 16
+    method = "lhs"                         # "random" | "lhs" | "sobol" (scipy.stats.qmc) | "saltelli"
+    samples = 16                           #   (Sobol' indices: samples = N base points, a power of 2,
+                                           #   N (2d + 2) points for d random axes, see below)
     seed = 1
     replicates = 32                        # optional: 32 realisations of the line per design point
                                            #   (1 .. 100000), each with its own catenary.irregularity.seed
@@ -68,6 +69,13 @@ then have the columns ``design_point`` (0 .. P-1), ``replicate`` (0 .. N-1) and
 point, the statistics' mean and 5-95 % quantiles and each criterion's pass probability. The seed is
 set by the replicates only: ``[fixed]``, an axis or a derived parameter that sets it is refused.
 Without ``replicates`` nothing of this exists and the case's own seed is used.
+
+Saltelli (``method = "saltelli"``): Saltelli's scheme on a scrambled Sobol' sequence
+(:func:`SALib.sample.sobol.sample`, second-order terms included) for Sobol' sensitivity indices: N
+base points (``samples``, a power of 2) give N (2d + 2) design points for d >= 2 distribution axes,
+stored in SALib's order (the variant ids follow it); :func:`warpcat.analysis.sobol_indices` gives the
+first-order and total indices of every statistic with bootstrap intervals, ``warpcat report`` draws
+them. Grid axes may be combined with it: the indices are then computed per grid point.
 
 Every problem raises :class:`warpcat.errors.InputError` naming the sweep file, the field (e.g.
 ``axes[1].path``), the value and what is allowed (the value kinds and messages of

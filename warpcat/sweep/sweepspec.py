@@ -21,7 +21,7 @@ STATISTICS = ("mean_N", "std_N", "stat_max_N", "stat_min_N", "actual_max_N", "ac
               "loss_of_contact_percent", "max_uplift_mm", "vertical_range_mm")
 
 DISTRIBUTIONS = ("uniform", "loguniform", "normal")
-METHODS = ("random", "lhs", "sobol")
+METHODS = ("random", "lhs", "sobol", "saltelli")
 
 #: ``[sampling] replicates``: at most this many realisations of the line per design point
 MAX_REPLICATES = 100_000
@@ -77,10 +77,11 @@ class Derived:
 class Sampling:
     """The ``[sampling]`` table: the design of the distribution axes and the replicates.
 
-    method: "random", "lhs" or "sobol"; samples: points of the random design (both None without
-        distribution axes)
+    method: "random", "lhs", "sobol" or "saltelli"; samples: points of the random design, for "saltelli"
+        the base points N of Saltelli's scheme (both None without distribution axes)
     seed: the seed of the random design and of the replicates' line seeds
     replicates: realisations of the line per design point (None: no replicates, the case's own seed)
+    dimensions: the number d of distribution axes (0 without them)
     """
 
     method: Optional[str]
@@ -88,6 +89,15 @@ class Sampling:
     seed: int
     scramble: bool = True
     replicates: Optional[int] = None
+    dimensions: int = 0
+
+    @property
+    def points(self) -> Optional[int]:
+        """Points of the random design: ``samples``, for "saltelli" N (2d + 2) (Saltelli's scheme with the
+        second-order terms: the matrices A, B, d matrices AB_i and d matrices BA_i, N rows each)."""
+        if self.method == "saltelli":
+            return self.samples * (2 * self.dimensions + 2)
+        return self.samples
 
 
 @dataclass(frozen=True)
@@ -197,12 +207,12 @@ def factor_label(axis: Axis) -> str:
 
 def factor_sizes(axes, sampling) -> list[tuple[str, int]]:
     """(factor label, size) of the grid's factors in order of first appearance (see :func:`factor_label`;
-    the distribution axes' factor has ``sampling.samples`` points)."""
+    the distribution axes' factor has ``sampling.points`` points)."""
     out: list[tuple[str, int]] = []
     seen = set()
     for a in axes:
         label = factor_label(a)
-        size = sampling.samples if label == "<sampling>" else len(a.values)
+        size = sampling.points if label == "<sampling>" else len(a.values)
         if label not in seen:
             seen.add(label)
             out.append((label, size))
