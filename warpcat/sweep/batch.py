@@ -186,6 +186,8 @@ def finish_batch(sim: SimulatedBatch) -> dict:
     n = len(job.rows)
     ev = evaluate_groups(spec, sim.groups, status, message, job.timeseries, timings)
     summary = summary_table(spec, job.rows, job.batch, job.dtypes, sim.prep.n_panto, status, message, ev)
+    for k, (name, value) in enumerate(job.extra.items()):  # e.g. the optimiser's generation, after "batch"
+        summary.insert(3 + k, name, value)
     dts = sorted(set(ev.dt_s.values()))
     element = sorted({c.scenario.element_length_m for c in sim.prep.cases.values()})
     meta = dict(job.meta)

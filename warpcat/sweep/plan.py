@@ -143,3 +143,4 @@ class BatchJob:
     timeseries: bool
     meta: dict = field(default_factory=dict)
     dtypes: dict = field(default_factory=dict)  # parameter column -> dtype of the variants table
+    extra: dict = field(default_factory=dict)   # constant columns added to the summary part (optimiser: generation)

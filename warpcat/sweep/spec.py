@@ -70,6 +70,10 @@ point, the statistics' mean and 5-95 % quantiles and each criterion's pass proba
 set by the replicates only: ``[fixed]``, an axis or a derived parameter that sets it is refused.
 Without ``replicates`` nothing of this exists and the case's own seed is used.
 
+``[optimize]``: the optimiser's settings, read by ``warpcat optimize`` (:mod:`warpcat.optimize.spec`);
+``warpcat sweep`` of the same file ignores it and runs the ``[sampling]`` design (e.g. the Latin
+hypercube to compare the optimiser with).
+
 Saltelli (``method = "saltelli"``): Saltelli's scheme on a scrambled Sobol' sequence
 (:func:`SALib.sample.sobol.sample`, second-order terms included) for Sobol' sensitivity indices: N
 base points (``samples``, a power of 2) give N (2d + 2) design points for d >= 2 distribution axes,
@@ -109,7 +113,7 @@ from warpcat.sweep.sweepspec import SweepSpec
 __all__ = ["parse_sweep", "load_sweep", "shipped_sweeps", "SweepSpec", "TABLES", "SWEEP_KEYS"]
 
 #: The tables of a sweep file.
-TABLES = ("sweep", "fixed", "axes", "sampling", "derived", "evaluation", "output", "execution")
+TABLES = ("sweep", "fixed", "axes", "sampling", "derived", "evaluation", "output", "execution", "optimize")
 SWEEP_KEYS = ("name", "description", "base")
 
 
