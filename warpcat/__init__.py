@@ -70,5 +70,6 @@ def aggregate_replicates(summary, parameters=None, statistics=None, level=0.95):
     return _aggregate(summary, parameters=parameters, statistics=statistics, level=level)
 
 
-__all__ = ["read_results", "aggregate_replicates", "sobol_indices", "load_case", "shipped_cases", "Case", "statics", "simulate",
+__all__ = ["read_results", "aggregate_replicates", "sobol_indices",
+           "load_case", "shipped_cases", "Case", "statics", "simulate",
            "evaluate", "__version__"]

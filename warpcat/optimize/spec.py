@@ -116,7 +116,8 @@ def _constraint(item, k: int, src: str, allowed: list) -> Constraint:
     try:
         formula = compile_formula(m.group("expr"))
     except FormulaError as e:
-        raise InputError(src, fld, text, f"the left side must be a column or formula of columns: {e}") from None
+        raise InputError(src, fld, text, f"a bound 'EXPR <= NUMBER' (or <, >=, >) whose left side is a column or "
+                                         f"formula of columns ({e})") from None
     _columns(formula, fld, text, src, allowed)
     return Constraint(text=text, op=m.group("op"), limit=float(m.group("num")), formula=formula)
 

@@ -16,7 +16,8 @@ import pandas as pd
 from warpcat.analysis.criteria import CRITERIA, criteria_limits, criteria_margins
 from warpcat.report.data import SweepData, _with_ratio, criteria_flags, plane, wave_speed_ratio
 
-__all__ = ["heatmaps_figure", "design_space_figure", "statistics_figure", "src_figure", "sobol_figure", "pass_rates_figure",
+__all__ = ["heatmaps_figure", "design_space_figure", "statistics_figure", "src_figure", "sobol_figure",
+           "pass_rates_figure",
            "pass_probability_figure", "replicate_fan_figure", "PLANE_STATISTICS", "FAN_STATISTICS", "FEASIBLE_KEYS",
            "DPI"]
 

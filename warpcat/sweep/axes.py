@@ -173,8 +173,8 @@ def parse_axes(axes_raw: list, base: Case, src: str, sampling_raw: dict) -> tupl
                     check_value(kind, params[k], src, f"{fld}.{k}", path)
             if not sampling_raw:
                 raise InputError(src, f"{fld}.distribution", dist,
-                                 "random axes need a [sampling] table (method = 'random' | 'lhs' | 'sobol' | 'saltelli', "
-                                 "samples, seed)")
+                                 "random axes need a [sampling] table (method = 'random' | 'lhs' | 'sobol' | "
+                                 "'saltelli', samples, seed)")
             axis = Axis(path=path, kind="distribution", distribution=dist, params=params, index=i, dtype="float")
         if zip_name is not None:
             if zip_name in zips and len(zips[zip_name].values) != len(axis.values):

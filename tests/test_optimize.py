@@ -1,0 +1,194 @@
+"""warpcat optimize: the CMA-ES loop on analytic functions (fake evaluator), the penalty, the
+[optimize] table's errors, and runs on a tiny line: stored as a sweep, resumed after a kill to the
+same best design, and no worse than a Latin hypercube of the same budget."""
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import warpcat
+from warpcat.errors import InputError, Interrupted
+from warpcat.optimize import Evaluation, cma_loop, parse_optimize, penalised, run_optimize
+from warpcat.sweep.spec import parse_sweep
+
+from .conftest import TINY_SWEEP
+
+
+def _best(gens, sign=1.0):
+    cands = [(sign * e.objective[i], U[i]) for U, e in gens for i in range(len(U)) if e.violation[i] == 0]
+    return min(cands, key=lambda t: t[0])
+
+
+def test_cma_loop_finds_the_optimum_of_a_shifted_sphere():
+    opt = np.array([0.2, 0.7, 0.4, 0.9])
+    gens = cma_loop(lambda g, U: Evaluation(((U - opt) ** 2).sum(axis=1), np.zeros(len(U))), 4, 800, 10, seed=3)
+    assert len(gens) == 80 and all(U.shape == (10, 4) for U, _ in gens)
+    f, u = _best(gens)
+    np.testing.assert_allclose(u, opt, atol=1e-3)
+    assert f < 1e-6
+
+
+def test_cma_loop_finds_the_rosenbrock_minimum_and_maximises_with_sign():
+    def rosen(U):
+        x, y = -2 + 4 * U[:, 0], -2 + 4 * U[:, 1]
+        return (1 - x) ** 2 + 100 * (y - x ** 2) ** 2
+
+    gens = cma_loop(lambda g, U: Evaluation(-rosen(U), np.zeros(len(U))), 2, 2000, 10, seed=1, sign=-1.0)
+    f, u = _best(gens, sign=-1.0)
+    np.testing.assert_allclose(-2 + 4 * u, [1.0, 1.0], atol=1e-2)
+
+
+def test_cma_loop_respects_a_constraint_and_is_deterministic():
+    opt = np.array([0.2, 0.7, 0.4])
+
+    def ev(g, U):
+        np.random.random(5)  # the evaluator's own use of numpy's global state must not change the run
+        return Evaluation(((U - opt) ** 2).sum(axis=1), np.maximum(0.0, 0.5 - U[:, 0]))
+
+    gens = cma_loop(ev, 3, 600, 10, seed=3)
+    f, u = _best(gens)
+    np.testing.assert_allclose(u, [0.5, 0.7, 0.4], atol=2e-3)  # on the constraint's boundary
+    again = cma_loop(ev, 3, 600, 10, seed=3)
+    for (U1, _), (U2, _) in zip(gens, again):
+        np.testing.assert_array_equal(U1, U2)
+    assert not np.array_equal(cma_loop(ev, 3, 20, 10, seed=4)[0][0], gens[0][0])
+
+
+def test_penalty_ranks_feasible_then_infeasible_by_violation_then_failed():
+    ev = Evaluation(np.array([5.0, 1.0, 0.5, np.nan, 3.0]), np.array([0.0, 0.2, 1.0, np.nan, 0.0]))
+    fit = penalised(ev, 1.0)
+    assert list(np.argsort(fit)) == [4, 0, 1, 2, 3]
+    fit_max = penalised(ev, -1.0)  # maximising: 5 is the best feasible
+    assert list(np.argsort(fit_max)) == [0, 4, 1, 2, 3]
+
+
+def tiny_optimize(speed=250.0, budget=12, population=4, samples=None, extra="", objective="std_N",
+                  constraints='["crit_all_pass", "max_uplift_mm <= 100"]', seed=3) -> str:
+    return TINY_SWEEP + f"""scenario.speed_kmh = {speed}
+[sampling]
+method = "lhs"
+samples = {samples or budget}
+seed = 5
+[[axes]]
+path = "catenary.contact_wire.tension_N"
+distribution = "uniform"
+low = 15000.0
+high = 30000.0
+[[axes]]
+path = "pantograph.static_force_N"
+distribution = "uniform"
+low = 60.0
+high = 120.0
+[execution]
+max_batch_size = 64
+[optimize]
+objective = "{objective}"
+direction = "minimize"
+constraints = {constraints}
+budget = {budget}
+population = {population}
+seed = {seed}
+{extra}"""
+
+
+@pytest.mark.parametrize("change, field, words", [
+    (dict(objective="std_kN"), "optimize.objective", ["std_kN", "std_N"]),
+    (dict(objective="std_N +"), "optimize.objective", ["formula"]),
+    (dict(constraints='["crit_everything_pass"]'), "optimize.constraints[0]", ["crit_all_pass"]),
+    (dict(constraints='["max_uplift_mm =< 100"]'), "optimize.constraints[0]", ["<="]),
+    (dict(constraints='"crit_all_pass"'), "optimize.constraints", ["list"]),
+    (dict(budget=10), "optimize.budget", ["multiple of population = 4", "8"]),
+    (dict(population=1), "optimize.population", [">= 2"]),
+    (dict(extra='direction = "minimise"'), "optimize.direction", ["minimize", "maximize"]),
+    (dict(extra='generations = 4'), "optimize.generations", ["budget", "population"]),
+    (dict(extra='sigma0 = 2.0'), "optimize.sigma0", ["<= 1"]),
+])
+def test_bad_optimize_tables_name_the_field(change, field, words):
+    text = tiny_optimize(**change)
+    if "direction" in change.get("extra", ""):
+        text = text.replace('direction = "minimize"\n', "")
+    with pytest.raises(InputError) as e:
+        parse_optimize(parse_sweep(text, "opt.toml"))
+    assert e.value.field == field and e.value.file == "opt.toml"
+    for w in words:
+        assert w in str(e.value)
+
+
+def test_grid_axes_and_normal_distributions_are_refused():
+    text = tiny_optimize() + '[[axes]]\npath = "pantograph.masses_kg[0]"\nvalues = [6.0, 7.0]\n'
+    with pytest.raises(InputError, match="only the axes with a distribution"):
+        parse_optimize(parse_sweep(text))
+    text = tiny_optimize() + ('[[axes]]\npath = "pantograph.masses_kg[0]"\ndistribution = "normal"\n'
+                              'mean = 7.0\nstd = 1.0\n')
+    with pytest.raises(InputError, match="needs bounds"):
+        parse_optimize(parse_sweep(text))
+
+
+def test_cli_bad_optimize_key_exits_2(tmp_path, capsys):
+    from warpcat.cli import main
+
+    spec = tmp_path / "opt.toml"
+    spec.write_text(tiny_optimize(budget=10))
+    assert main(["optimize", str(spec), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "optimize.budget" in err and "multiple of population" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_optimize_stores_a_sweep_and_resumes_after_a_kill_to_the_same_best(tmp_path, monkeypatch):
+    spec = tmp_path / "opt.toml"
+    spec.write_text(tiny_optimize())
+    best = run_optimize(spec, tmp_path / "full", progress=False)
+    assert best["feasible"] and best["evaluations"] == 12 and best["generations"] == 3
+    res = warpcat.read_results(tmp_path / "full")
+    assert len(res) == 12 and sorted(res["generation"].unique()) == [0, 1, 2]
+    assert list(res["variant"]) == list(range(12)) and (res["batch"] == res["generation"]).all()
+    row = res[res["variant"] == best["variant"]].iloc[0]
+    assert row["std_N"] == best["std_N"] and row["crit_all_pass"] and row["max_uplift_mm"] <= 100
+    ok = res[res["crit_all_pass"].astype(bool) & (res["max_uplift_mm"] <= 100)]
+    assert best["std_N"] == ok["std_N"].min()
+    for p, v in best["parameters"].items():
+        assert row[p] == v
+    assert (tmp_path / "full" / "convergence.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    import warpcat.sweep.batch as batch
+
+    real = batch.run_batch
+
+    def killed_in_generation_2(job, *a, **k):
+        if job.batch == 2:
+            raise KeyboardInterrupt
+        return real(job, *a, **k)
+
+    monkeypatch.setattr(batch, "run_batch", killed_in_generation_2)
+    with pytest.raises(Interrupted, match="2 of 3 generations.*--resume"):
+        run_optimize(spec, tmp_path / "killed", progress=False)
+    assert json.loads((tmp_path / "killed" / "best.json").read_text())["generations"] == 2
+    with pytest.raises(InputError, match="resume"):  # not without --resume
+        run_optimize(spec, tmp_path / "killed", progress=False)
+    monkeypatch.setattr(batch, "run_batch", real)
+    calls = []
+    monkeypatch.setattr(batch, "run_batch", lambda job, *a, **k: calls.append(job.batch) or real(job, *a, **k))
+    resumed = run_optimize(spec, tmp_path / "killed", resume=True, progress=False)
+    assert calls == [2]  # only the missing generation ran
+    assert resumed == best
+    pd.testing.assert_frame_equal(warpcat.read_results(tmp_path / "killed").drop(columns=["message"]),
+                                  res.drop(columns=["message"]), check_like=True)
+
+
+def test_optimizer_is_no_worse_than_a_latin_hypercube_of_the_same_budget(tmp_path, capsys):
+    """The tiny line at 250 km/h: minimal sigma under EN 50367 (all criteria) and uplift <= 100 mm,
+    48 evaluations each (CMA-ES: 6 generations of 8; LHS: the same file's [sampling], 48 samples)."""
+    from warpcat.sweep import run_sweep
+
+    spec = tmp_path / "opt.toml"
+    spec.write_text(tiny_optimize(budget=48, population=8))
+    best = run_optimize(spec, tmp_path / "cma", progress=False)
+    lhs = run_sweep(spec, tmp_path / "lhs", progress=False)
+    feasible = lhs[(lhs["status"] == "ok") & lhs["crit_all_pass"].astype(bool) & (lhs["max_uplift_mm"] <= 100)]
+    assert best["feasible"] and len(feasible) and len(lhs) == 48
+    with capsys.disabled():
+        print(f"\nbest feasible std_N at 48 evaluations: CMA-ES {best['std_N']:.4f} N, "
+              f"LHS {feasible['std_N'].min():.4f} N")
+    assert best["std_N"] <= feasible["std_N"].min()
