@@ -192,3 +192,14 @@ def test_optimizer_is_no_worse_than_a_latin_hypercube_of_the_same_budget(tmp_pat
         print(f"\nbest feasible std_N at 48 evaluations: CMA-ES {best['std_N']:.4f} N, "
               f"LHS {feasible['std_N'].min():.4f} N")
     assert best["std_N"] <= feasible["std_N"].min()
+
+
+def test_the_shipped_optimize_tension_sweep_parses():
+    from warpcat.sweep import load_sweep
+
+    opt = parse_optimize(load_sweep("optimize_tension"))
+    assert [a.path for a in opt.variables] == ["catenary.contact_wire.tension_N", "catenary.messenger_wire.tension_N",
+                                               "pantograph.static_force_N"]
+    assert opt.sweep.base_case.scenario.speed_kmh == 320.0 and opt.objective == "std_N"
+    assert [c.text for c in opt.constraints] == ["crit_all_pass", "max_uplift_mm <= 100"]
+    assert opt.budget == opt.sweep.sampling.samples == 320 and opt.generations == 20
