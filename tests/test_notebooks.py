@@ -21,7 +21,7 @@ FIGURES = {
     "01_quickstart": {"contact_force.png", "uplift.png"},
     "02_speed_tension": {"contours.png", "heatmaps.png", "design_space.png", "lines.png"},
     "03_validation": {"en50318.png", "wuguang.png", "wuguang_uplift.png"},
-    "04_sensitivity": {"src.png", "partial_dependence.png"},
+    "04_sensitivity": {"src.png", "partial_dependence.png", "sobol.png"},
     "05_double_pantograph": {"front_rear.png", "rear_minus_front.png", "heatmaps_rear.png"},
     "06_tolerances": {"pass_probability.png", "probability_vs_speed.png", "fan.png"},
 }
@@ -62,7 +62,7 @@ def notebook_env(notebook_cache, tmp_path, monkeypatch):
     monkeypatch.setenv("WARPCAT_FIGURE_DIR", str(figures))
     monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")
     for name in ("WARPCAT_SWEEP_DIR", "WARPCAT_VALIDATION_JSON", "WARPCAT_FULL", "WARPCAT_CASE",
-                 "WARPCAT_SPEED_KMH", "WARPCAT_DEVICE"):
+                 "WARPCAT_SPEED_KMH", "WARPCAT_DEVICE", "WARPCAT_SOBOL_SWEEP_DIR"):
         monkeypatch.delenv(name, raising=False)
     return figures
 
