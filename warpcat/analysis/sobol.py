@@ -2,7 +2,7 @@
 
 :func:`sobol_indices` takes a sweep's results (:func:`warpcat.read_results`, or any summary-like
 DataFrame with ``variant``, ``status`` and statistic columns) and the sweep (a
-:class:`~warpcat.sweep.sweepspec.SweepSpec`, a sweep file or a sweep directory) and returns, for every
+:class:`~warpcat.sweep.sweepspec.SweepSpec` or a sweep directory) and returns, for every
 statistic, random axis and pantograph (and grid point, when grid axes are combined with the random
 design), the first-order index S1 and the total index ST with the half-widths of their bootstrap
 confidence intervals (:func:`SALib.analyze.sobol.analyze`).
@@ -69,22 +69,20 @@ def _from_toml(text: str, design: pd.DataFrame, where: str) -> SaltelliLayout:
 
 
 def saltelli_layout(spec_or_sweep_dir) -> SaltelliLayout:
-    """The :class:`SaltelliLayout` of a SweepSpec, a sweep file (or a shipped sweep's name) or a sweep
-    directory (its ``variants.parquet`` and the spec text stored in it); ValueError if it is not a
-    Saltelli sweep."""
-    from warpcat.sweep.sweepspec import SweepSpec
-
-    if not isinstance(spec_or_sweep_dir, SweepSpec):
+    """The :class:`SaltelliLayout` of a SweepSpec (:func:`warpcat.sweep.load_sweep` of a sweep file) or
+    of a sweep directory (its ``variants.parquet`` and the spec text stored in it); ValueError if it is
+    not a Saltelli sweep. (No sweep-file loading here: :mod:`warpcat.sweep.spec` imports the analysis.)"""
+    if not hasattr(spec_or_sweep_dir, "sampling"):
         p = Path(os.fspath(spec_or_sweep_dir))
-        if p.is_dir():
-            from warpcat.sweep.store import VARIANTS, read_metadata, read_variants
+        if not p.is_dir():
+            raise ValueError(f"{p}: a sweep directory or a SweepSpec (warpcat.sweep.load_sweep of a sweep file)")
+        from warpcat.sweep.store import VARIANTS, read_metadata, read_variants
 
-            design = read_variants(p)
-            return _from_toml(read_metadata(p / VARIANTS).get("spec", ""), design, str(p))
+        design = read_variants(p)
+        return _from_toml(read_metadata(p / VARIANTS).get("spec", ""), design, str(p))
     from warpcat.sweep.design import variants_table
-    from warpcat.sweep.spec import load_sweep
 
-    spec = load_sweep(spec_or_sweep_dir)
+    spec = spec_or_sweep_dir
     if spec.sampling is None or spec.sampling.method != "saltelli":
         raise ValueError(f"{spec.source}: not a Saltelli sweep (Sobol' indices need [sampling] method = 'saltelli')")
     return SaltelliLayout([a.path for a in spec.axes if a.kind == "distribution"], spec.sampling.samples,
@@ -113,7 +111,7 @@ def sobol_indices(results: pd.DataFrame, spec_or_sweep_dir, statistics: Optional
 
     results: one row per variant and pantograph (``variant``, ``status``, the statistics; ``pantograph``
         optional), e.g. :func:`warpcat.read_results` of the sweep directory
-    spec_or_sweep_dir: the sweep (SweepSpec, sweep file or shipped name, or the sweep directory)
+    spec_or_sweep_dir: the sweep (a SweepSpec, e.g. ``warpcat.sweep.load_sweep(file)``, or the sweep directory)
     statistics: the columns to analyse (default: every numeric statistic of
         :data:`warpcat.sweep.sweepspec.STATISTICS` in ``results``)
     num_resamples, conf_level, seed: SALib's bootstrap (resamples of the base points, the confidence
