@@ -444,13 +444,16 @@ def _save_png(fig, path: Path) -> Path:
     return path
 
 
-def plot_result(result, out_dir, variant: int = 0, window=None, lowpass_hz=None, support=None) -> list[Path]:
+def plot_result(result, out_dir, variant: int = 0, window=None, lowpass_hz=None, support=None,
+                overwrite: bool = True) -> list[Path]:
     """Write ``contact_force.png``, ``uplift.png`` and ``head_trajectory.png`` of one variant.
 
     Parameters
     ----------
     result : a :class:`warpcat.result.Result` (from :func:`warpcat.simulate`)
-    out_dir : directory, created if missing
+    out_dir : directory, created if missing, written as a whole (:class:`warpcat.io.outdir.ResultDir`:
+        one holding other files than the three PNGs is refused)
+    overwrite : replace the plots in ``out_dir`` (False: refuse a directory that holds them)
     variant : which variant of the batch [-]
     window : (first, last) analysed spans, 1-based; None = the case's evaluation.analysis_spans
     lowpass_hz : low-pass cut-off [Hz]; None = the case's evaluation.lowpass_hz
@@ -464,21 +467,32 @@ def plot_result(result, out_dir, variant: int = 0, window=None, lowpass_hz=None,
     ------
     InputError : variant, support or window out of range; SimulationError : the variant failed
     """
-    out = Path(out_dir)
+    out = _result_dir(out_dir, overwrite)
     cf = contact_force_data(result, variant, window, lowpass_hz)  # validates variant, window, status
     up = uplift_data(result, variant, support, window)
     hd = head_trajectory_data(result, variant, window)
     figs = (contact_force_figure(cf), uplift_figure(up), head_trajectory_figure(hd))
-    return [_save_png(fig, out / name) for fig, name in zip(figs, FILE_NAMES)]
+    return out.write(lambda tmp: [_save_png(fig, tmp / name) for fig, name in zip(figs, FILE_NAMES)])
+
+
+def _result_dir(out_dir, overwrite: bool):
+    """The plots' directory (a :class:`warpcat.io.outdir.ResultDir`), or ``out_dir`` if it is one."""
+    from warpcat.io.outdir import ResultDir
+
+    if isinstance(out_dir, ResultDir):
+        return out_dir
+    return ResultDir(out_dir, overwrite, FILE_NAMES, what="warpcat plot")
 
 
 def plot_case(case_or_name, speed_kmh, out_dir, device: str = "cpu", solver: str = "explicit",
-              element_length_m=None, support=None, window=None, lowpass_hz=None, progress=None) -> list[Path]:
+              element_length_m=None, support=None, window=None, lowpass_hz=None, progress=None,
+              overwrite: bool = True) -> list[Path]:
     """Simulate one case (a Case, a shipped name or a TOML path) and write its three plots.
 
     speed_kmh : [km/h], None = the case's scenario.speed_kmh; element_length_m : optional override
     of scenario.element_length_m [m]; progress : callback(done, total) of :func:`warpcat.simulate`;
-    the other parameters as in :func:`plot_result`. The support index is checked before the run.
+    the other parameters as in :func:`plot_result`. The support index and ``out_dir`` (a path or a
+    :class:`warpcat.io.outdir.ResultDir`) are checked before the run.
     """
     import warpcat
 
@@ -487,6 +501,7 @@ def plot_case(case_or_name, speed_kmh, out_dir, device: str = "cpu", solver: str
         case = case.with_overrides({"scenario.element_length_m": element_length_m})
     if support is not None:
         _check_support(support, case.catenary.spans + 1)
+    out = _result_dir(out_dir, overwrite)
     speed = case.scenario.speed_kmh if speed_kmh is None else speed_kmh
     res = warpcat.simulate(case, speed, device=device, solver=solver, progress=progress)
-    return plot_result(res, out_dir, window=window, lowpass_hz=lowpass_hz, support=support)
+    return plot_result(res, out, window=window, lowpass_hz=lowpass_hz, support=support)

@@ -121,6 +121,43 @@ def case_and_overrides(args, **flag_overrides: Any):
         raise InputError(f"{e.file} with {given}", e.field, e.value, e.allowed) from None
 
 
+def add_overwrite(p, what: str = "the output") -> None:
+    """``--overwrite``: replace an existing result (warpcat.io.outdir: without it, one is refused)."""
+    p.add_argument("--overwrite", action="store_true",
+                   help=f"replace {what} if it exists (without this flag an existing result is refused; files "
+                        "that warpcat did not write are never deleted)")
+
+
+def output_file(args, name: str = "json"):
+    """The checked output file of ``--NAME`` (None when not given): refused when empty, a directory, or an
+    existing file without ``--overwrite``; its directory writable (:func:`warpcat.io.outdir.check_output_file`)."""
+    from warpcat.io.outdir import check_output_file
+
+    value = getattr(args, name, None)
+    if value is None:
+        return None
+    return check_output_file(value, getattr(args, "overwrite", False), f"--{name}", COMMAND_LINE)
+
+
+def result_dir(args, own, what: str):
+    """The checked result directory of ``--out`` (:class:`warpcat.io.outdir.ResultDir`)."""
+    from warpcat.io.outdir import ResultDir
+
+    return ResultDir(args.out, getattr(args, "overwrite", False), own, field="--out", file=COMMAND_LINE, what=what)
+
+
+def positive(name: str, value, integer: bool = False):
+    """``value`` of the flag ``name`` unless None: an InputError (exit 2) unless it is > 0 (and finite)."""
+    import math
+
+    if value is None:
+        return None
+    if not math.isfinite(value) or value <= 0:
+        kind = "an integer >= 1" if integer else "a number > 0"
+        raise InputError(COMMAND_LINE, name, value, kind)
+    return value
+
+
 def add_device(p) -> None:
     p.add_argument("--device", default="cpu", help='"cpu" or "cuda:N"')
 

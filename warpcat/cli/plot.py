@@ -4,16 +4,18 @@ from __future__ import annotations
 
 import sys
 
-from warpcat.cli.common import add_simulation, add_solver, case_from_args, flags_for, progress_printer
+from warpcat.cli.common import (add_overwrite, add_simulation, add_solver, case_from_args, flags_for, positive,
+                                progress_printer, result_dir)
 
 
 def cmd_plot(args) -> int:
-    from warpcat.plotting import plot_case
+    from warpcat.plotting import FILE_NAMES, plot_case
 
-    case = case_from_args(args, **{"scenario.element_length_m": args.element_length})
+    case = case_from_args(args, **{"scenario.element_length_m": positive("--element-length", args.element_length)})
+    target = result_dir(args, FILE_NAMES, "warpcat plot")  # refused or unwritable: before the simulation
     speed = args.speed if args.speed is not None else case.scenario.speed_kmh
     with flags_for(support="--support"):  # plot_case checks the support before the run
-        paths = plot_case(case, speed, args.out, device=args.device, solver=args.solver, support=args.support,
+        paths = plot_case(case, speed, target, device=args.device, solver=args.solver, support=args.support,
                           progress=progress_printer(f"{case.name} {speed:g} km/h ({args.solver})"))
     for p in paths:
         print(f"wrote {p}")
@@ -26,6 +28,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("plot", help="simulate a case and plot contact force, uplift and head trajectory (PNG)")
     add_simulation(p, "output directory of the PNG files", "wire element length [m] (default: the case's)")
     add_solver(p)
+    add_overwrite(p, "the plots in the output directory")
     p.add_argument("--support", type=int, metavar="N",
                    help="support whose uplift is plotted, numbered from 0 "
                         "(default: the one nearest the middle of the analysis window)")

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import sys
 
-from warpcat.cli.common import flags_for
+from warpcat.cli.common import add_overwrite, flags_for
 
 
 def cmd_report(args) -> int:
     from warpcat.report import make_report
 
     with flags_for(out_dir="--out"):
-        paths = make_report(args.dir, args.out)
+        paths = make_report(args.dir, args.out, overwrite=args.overwrite)
     for p in paths:
         print(f"wrote {p}")
     sys.stdout.flush()
@@ -26,4 +26,5 @@ def add_parser(sub) -> None:
                                    "criteria pass rates and the summary table.")
     p.add_argument("dir", metavar="DIR", help="sweep directory (with manifest.json, variants.parquet, summary/)")
     p.add_argument("--out", required=True, metavar="REPORT_DIR", help="output directory of the report")
+    add_overwrite(p, "a report in REPORT_DIR")
     p.set_defaults(func=cmd_report)

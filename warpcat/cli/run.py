@@ -6,17 +6,20 @@ import sys
 import time
 from pathlib import Path
 
-from warpcat.cli.common import add_simulation, add_solver, case_from_args, progress_printer
+from warpcat.cli.common import (add_overwrite, add_simulation, add_solver, case_from_args, positive, progress_printer,
+                                result_dir)
 from warpcat.engine import LAYOUTS
 from warpcat.io.atomic import write_parquet
+from warpcat.io.outdir import RUN_FILES
 
 
 def cmd_run(args) -> int:
     import warpcat
 
-    case = case_from_args(args, **{"scenario.element_length_m": args.element_length or None,
-                                   "scenario.precision": args.precision or None,
-                                   "scenario.pantographs": args.pantographs or None})
+    case = case_from_args(args, **{"scenario.element_length_m": positive("--element-length", args.element_length),
+                                   "scenario.precision": args.precision,
+                                   "scenario.pantographs": positive("--pantographs", args.pantographs, True)})
+    target = result_dir(args, RUN_FILES, "warpcat run")  # refused or unwritable: before the simulation
     speed = args.speed if args.speed is not None else case.scenario.speed_kmh
     t0 = time.perf_counter()
     res = warpcat.simulate(case, speed, device=args.device, solver=args.solver, layout=args.layout,
@@ -28,14 +31,16 @@ def cmd_run(args) -> int:
               f"{', ' + where if where else ''}", file=sys.stderr)
         return 1
     stats = warpcat.evaluate(res)
-    out = Path(args.out)
+    out = target.path
     meta = dict(version=warpcat.__version__, case=case.name, speed_kmh=speed, device=args.device, solver=args.solver,
                 dt_s=res.dt_s, element_length_m=case.scenario.element_length_m,
                 created=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
-    write_parquet(res.contact(), out / "contact.parquet", meta)
-    write_parquet(res.uplift(), out / "uplift.parquet", meta)
-    write_parquet(res.droppers(), out / "droppers.parquet", meta)
-    write_parquet(stats, out / "statistics.parquet", meta)
+
+    def write(tmp: Path) -> None:
+        for name, df in zip(RUN_FILES, (res.contact(), res.uplift(), res.droppers(), stats)):
+            write_parquet(df, tmp / name, meta)
+
+    target.write(write)  # the directory as a whole: the old result or the new one, never a mix
     cols = ["pantograph", "mean_N", "std_N", "stat_max_N", "stat_min_N", "actual_max_N", "actual_min_N",
             "max_uplift_mm", "loss_of_contact_percent"]
     print(stats[cols].to_string(index=False, float_format=lambda v: f"{v:.1f}"))
@@ -52,6 +57,7 @@ def add_parser(sub) -> None:
     r.add_argument("--precision", choices=["float32", "float64"])
     r.add_argument("--pantographs", type=int)
     add_solver(r)
+    add_overwrite(r, "the result in the output directory")
     r.add_argument("--layout", choices=LAYOUTS,
                    help="the engine's kernel layout (default: chain on the CPU; on GPUs block for float32 "
                         "lines that fit, else gather; docs/engine.md)")

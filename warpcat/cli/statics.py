@@ -3,18 +3,17 @@ static heights."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
-
 import numpy as np
 
-from warpcat.cli.common import add_case, case_from_args
+from warpcat.cli.common import add_case, add_overwrite, case_from_args, output_file, positive
 from warpcat.io.atomic import atomic_write_text
 
 
 def cmd_statics(args) -> int:
     import warpcat
 
-    case = case_from_args(args, **{"scenario.element_length_m": args.element_length or None})
+    case = case_from_args(args, **{"scenario.element_length_m": positive("--element-length", args.element_length)})
+    json_path = output_file(args, "json")  # refused or unwritable: before the solve
     st = warpcat.statics(case)
     mid = case.catenary.spans // 2
     print(f"{case.name}: static equilibrium, {st.mesh.n_nodes} nodes, residual {st.residual_N:.2e} N, "
@@ -37,7 +36,7 @@ def cmd_statics(args) -> int:
         print(f"largest contact-wire height departure from the form-found target at the droppers: {err * 1e3:.4f} mm")
     else:
         print(f"largest contact-wire height error at the droppers: {err * 1e3:.4f} mm")
-    if args.json:
+    if json_path is not None:
         heights = {k: v for k, v in st.static_heights_m.items() if k != "stitch_wire"}
         doc = dict(
             case=case.name, element_length_m=st.mesh.element_length_m, residual_N=st.residual_N,
@@ -49,7 +48,7 @@ def cmd_statics(args) -> int:
             messenger_support_reaction_N=st.messenger_support_reaction_N.tolist(),
             static_heights_m={k: {"x_m": v[0].tolist(), "z_m": v[1].tolist()} for k, v in heights.items()},
         )
-        atomic_write_text(Path(args.json), json.dumps(doc, indent=1))
+        atomic_write_text(json_path, json.dumps(doc, indent=1))
         print(f"wrote {args.json}")
     return 0
 
@@ -60,4 +59,5 @@ def add_parser(sub) -> None:
     add_case(s)
     s.add_argument("--json", help="write dropper lengths and static heights to this JSON file")
     s.add_argument("--element-length", type=float, help="wire element length [m]")
+    add_overwrite(s, "the --json file")
     s.set_defaults(func=cmd_statics)

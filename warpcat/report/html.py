@@ -25,7 +25,7 @@ from warpcat.report.figures import (DPI, _short, _slice_title, design_space_figu
                                     pass_probability_figure, pass_rates_figure, replicate_fan_figure, src_figure,
                                     statistics_figure)
 
-__all__ = ["make_report", "MAX_SLICES", "MAX_TABLE_ROWS", "HTML_NAME", "REPLICATES_CSV"]
+__all__ = ["make_report", "MAX_SLICES", "MAX_TABLE_ROWS", "HTML_NAME", "REPLICATES_CSV", "REPORT_FILES"]
 
 #: at most this many planes (combinations of the other axes and pantographs) get their own figures
 MAX_SLICES = 6
@@ -287,13 +287,20 @@ def _replicates_table(sd: SweepData, agg: pd.DataFrame) -> pd.DataFrame:
     return agg[[c for c in dict.fromkeys(cols) if c in agg.columns]]
 
 
-def make_report(sweep_dir, out_dir, criteria: Optional[dict] = None) -> list[Path]:
+#: the names of the files a report writes (the ``own`` of its :class:`warpcat.io.outdir.ResultDir`)
+REPORT_FILES = ("*.png", HTML_NAME, REPLICATES_CSV)
+
+
+def make_report(sweep_dir, out_dir, criteria: Optional[dict] = None, overwrite: bool = True) -> list[Path]:
     """Write the report of a sweep directory to ``out_dir``: the PNG figures and ``index.html``.
 
     Parameters
     ----------
     sweep_dir : a directory written by ``warpcat sweep`` / :func:`warpcat.sweep.run_sweep`
-    out_dir : directory of the report, created if missing (existing files of the same names are replaced)
+    out_dir : directory of the report, created if missing and written as a whole
+        (:class:`warpcat.io.outdir.ResultDir`): one that holds other files than a report's (PNG files,
+        ``index.html``, ``replicates.csv``) is refused
+    overwrite : replace a report in ``out_dir`` (False: refuse a directory that holds one)
     criteria : a dict of :func:`warpcat.analysis.load_criteria` (default: the packaged limits)
 
     Returns
@@ -305,31 +312,36 @@ def make_report(sweep_dir, out_dir, criteria: Optional[dict] = None) -> list[Pat
     ------
     InputError : a missing directory, one that is not a sweep directory, no completed batch (field
         ``DIR`` or ``summary``), or ``out_dir`` is a file or inside the sweep's own folders (field
-        ``out_dir``)
+        ``out_dir``), or holds a report and not ``overwrite``, or other files
     """
     from warpcat.io.atomic import atomic_write_bytes, atomic_write_text
+    from warpcat.io.outdir import ResultDir, check_output_path
 
     sd = load_sweep_dir(sweep_dir)
-    out = Path(out_dir)
+    out = check_output_path(out_dir, "out_dir")
     if out.exists() and not out.is_dir():
         raise InputError("<api>", "out_dir", str(out), "a directory for the report (this is a file)")
     own = [sd.path.resolve() / n for n in ("summary", "timeseries")]
     if out.resolve() == sd.path.resolve() or any(o == out.resolve() or o in out.resolve().parents for o in own):
         raise InputError("<api>", "out_dir", str(out), "a directory outside the sweep's own folders")
+    target = ResultDir(out, overwrite, REPORT_FILES, what="warpcat report")
     lim = criteria_limits(criteria)
     figures = _figures(sd, lim)
     rates = pass_rates(sd.summary, lim)
     agg = aggregate_replicates(sd.summary) if sd.replicates is not None else None
     page = _html(sd, figures, rates, _summary_table(sd), None if agg is None else _replicates_table(sd, agg))
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, png, _caption in figures:
-        atomic_write_bytes(out / name, png)
-        paths.append(out / name)
-    if agg is not None:
-        atomic_write_text(out / REPLICATES_CSV, agg.to_csv(index=False))
-        paths.append(out / REPLICATES_CSV)
-    atomic_write_text(out / HTML_NAME, page)
-    paths.append(out / HTML_NAME)
-    return paths
+
+    def write(tmp: Path) -> list[Path]:
+        paths = []
+        for name, png, _caption in figures:
+            atomic_write_bytes(tmp / name, png)
+            paths.append(tmp / name)
+        if agg is not None:
+            atomic_write_text(tmp / REPLICATES_CSV, agg.to_csv(index=False))
+            paths.append(tmp / REPLICATES_CSV)
+        atomic_write_text(tmp / HTML_NAME, page)
+        paths.append(tmp / HTML_NAME)
+        return paths
+
+    return target.write(write)
 
