@@ -60,10 +60,18 @@ class OutputError(WarpcatError):
 
 
 class Interrupted(KeyboardInterrupt):
-    """A run stopped by the user (SIGINT / Ctrl-C); ``str(error)`` says what was kept and how to go on.
+    """A run stopped by the user (SIGINT / Ctrl-C, or SIGTERM on the command line); ``str(error)`` says
+    what was kept and how to go on.
 
     A subclass of KeyboardInterrupt (not of WarpcatError), so that ``except Exception`` does not
     swallow a Ctrl-C. The CLI prints the message and exits with code 130 (128 + SIGINT).
     """
 
     exit_code = 130
+
+
+def terminate_as_interrupt(signum, frame):
+    """A SIGTERM handler that raises KeyboardInterrupt, so that SIGTERM stops a command as Ctrl-C does:
+    temporary files and directories removed, a sweep's lock released (the CLI installs it; a sweep
+    treats SIGTERM as its first Ctrl-C)."""
+    raise KeyboardInterrupt

@@ -4,18 +4,20 @@ from __future__ import annotations
 
 import sys
 
-from warpcat.cli.common import add_device
+from warpcat.cli.common import add_device, add_overwrite, output_file, positive
 from warpcat.engine import LAYOUTS
 
 
 def cmd_bench(args) -> int:
     from warpcat.bench.run import run_bench, to_markdown, write_report
 
+    positive("--steps", args.steps, integer=True)
+    json_path, markdown_path = output_file(args, "json"), output_file(args, "markdown")
     report = run_bench(device=args.device, quick=args.quick, steps=args.steps, layout=args.layout,
                        progress=lambda line: print(line, file=sys.stderr, flush=True))
     print(to_markdown(report))
-    write_report(report, args.json, args.markdown)
-    for path in (args.json, args.markdown):
+    write_report(report, json_path, markdown_path)
+    for path in (json_path, markdown_path):
         if path:
             print(f"wrote {path}")
     return 0
@@ -31,4 +33,5 @@ def add_parser(sub) -> None:
     b.add_argument("--markdown", help="write the table to this markdown file")
     b.add_argument("--layout", choices=LAYOUTS,
                    help="kernel layout of the full-run and batch workloads (default: the device's, docs/engine.md)")
+    add_overwrite(b, "the --json and --markdown files")
     b.set_defaults(func=cmd_bench)

@@ -6,9 +6,8 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
-from warpcat.cli.common import add_case, case_and_overrides
+from warpcat.cli.common import add_case, add_overwrite, case_and_overrides, output_file
 from warpcat.io.atomic import atomic_write_text
 
 #: a speed above this fraction of the contact wire's wave speed is legal but degrades the dynamics
@@ -89,16 +88,17 @@ def cmd_show(args) -> int:
     from warpcat.spec.resolved import resolved_toml, resolved_values
 
     case, over = case_and_overrides(args, **{"scenario.speed_kmh": args.speed})
+    json_path = output_file(args, "json")
     rows = resolved_values(case, over)
     derived = derived_quantities(case)
     print(f"# {case.name} ({case.source}): the resolved case; '# default' marks a value the file does not give")
     print(resolved_toml(rows))
     print(format_derived(derived))
-    if args.json:
+    if json_path is not None:
         doc = dict(case=case.name, source=case.source,
                    values={r.path: dict(value=r.value, origin=r.origin) for r in rows if r.section_used},
                    derived=derived)
-        atomic_write_text(Path(args.json), json.dumps(_json_safe(doc), indent=1))
+        atomic_write_text(json_path, json.dumps(_json_safe(doc), indent=1))
         print(f"wrote {args.json}")
     return 0
 
@@ -110,4 +110,5 @@ def add_parser(sub) -> None:
     add_case(s)
     s.add_argument("--speed", type=float, help="the run's speed [km/h] (default: the case's scenario.speed_kmh)")
     s.add_argument("--json", help="also write the resolved values and the derived quantities to this JSON file")
+    add_overwrite(s, "the --json file")
     s.set_defaults(func=cmd_show)

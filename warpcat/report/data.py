@@ -35,6 +35,7 @@ class SweepData:
     axes; derived: derived parameters; slice_axes: non-numeric varying axes (they split the planes);
     base_case: the sweep's base case with the fixed overrides, or None when it cannot be rebuilt;
     replicates: realisations of the line per design point (None: a sweep without replicates).
+    problems: part files left out of the summary, or missing (:func:`warpcat.sweep.store.summary_parts`)
     """
 
     path: Path
@@ -50,6 +51,7 @@ class SweepData:
     slice_axes: list
     base_case: object = None
     notes: list = field(default_factory=list)
+    problems: list = field(default_factory=list)
 
     @property
     def ok(self) -> pd.DataFrame:
@@ -127,7 +129,8 @@ def load_sweep_dir(sweep_dir) -> SweepData:
     except tomllib.TOMLDecodeError:
         spec = {}
     sd = SweepData(path=d, manifest=manifest, summary=summary, variants=variants, spec_text=text, spec=spec,
-                   grid_axes=[], zipped={}, random_axes=[], derived=[], slice_axes=[])
+                   grid_axes=[], zipped={}, random_axes=[], derived=[], slice_axes=[],
+                   problems=list(summary.attrs.get("problems", [])))
     _classify(sd)
     sd.base_case = _base_case(text, manifest)
     return sd

@@ -140,6 +140,9 @@ def _html(sd: SweepData, figures: list, rates: pd.DataFrame, table: pd.DataFrame
     parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
              f"<title>warpcat report: {e(sd.name)}</title><style>{_CSS}</style></head><body>",
              f"<h1>warpcat report: {e(sd.name)}</h1>",
+             *([f'<p class="note"><b>{len(sd.problems)} problem(s) with the part files: the results below leave '
+                f'them out.</b></p><ul>' + "".join(f'<li class="note">{e(t)}</li>' for t in sd.problems) + "</ul>"]
+               if sd.problems else []),
              '<table class="meta">' + "".join(f"<tr><th>{e(k)}</th><td>{e(str(v))}</td></tr>" for k, v in meta)
              + "</table>",
              "<h2>Design</h2>", _design_rows(sd).to_html(index=False, border=0)]

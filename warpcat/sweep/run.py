@@ -9,7 +9,7 @@
 3. The manifest (:func:`warpcat.sweep.store.manifest`) follows the progress; ``resume=True``
    continues a sweep in its directory, running only the batches whose part files are missing.
 
-A first SIGINT (Ctrl-C) stops the sweep after the current batch, a second one at once; either way
+A first SIGINT (Ctrl-C) or SIGTERM stops the sweep after the current batch, a second one at once; either way
 :class:`warpcat.errors.Interrupted` says what is complete and how to resume. Errors about the
 arguments of :func:`run_sweep` name the argument (file ``<api>``).
 """
@@ -28,7 +28,7 @@ import pandas as pd
 
 import warpcat.sweep.store as store
 from warpcat.engine import check_device, init_warp
-from warpcat.errors import InputError, Interrupted, WarpcatError
+from warpcat.errors import InputError, Interrupted, WarpcatError, terminate_as_interrupt
 from warpcat.io.atomic import write_parquet
 from warpcat.sweep.batch import finish_batch, prepare_batch, simulate_batch
 from warpcat.sweep.cluster import connect, local_cluster, require_dask, run_dask
@@ -42,33 +42,41 @@ from warpcat.sweep.spec import load_sweep
 __all__ = ["run_sweep", "resume_command"]
 
 
+#: the signals that stop a sweep after its batch, with the handlers that they may have for it to take
+#: them over (Python's default ones, or the CLI's SIGTERM handler; an application's own is left alone)
+_STOP_SIGNALS = {signal.SIGINT: (signal.default_int_handler,),
+                 signal.SIGTERM: (signal.SIG_DFL, terminate_as_interrupt)}
+
+
 class _StopRequest:
-    """SIGINT (Ctrl-C) while a sweep runs: the first one asks to stop after the current batch, a second
-    one stops at once (KeyboardInterrupt). Installed only in the main thread, and only where SIGINT has
-    Python's default handler (an ignored SIGINT, or an application's own handler, is left alone)."""
+    """SIGINT (Ctrl-C) or SIGTERM while a sweep runs: the first one asks to stop after the current batch,
+    a second one stops at once (KeyboardInterrupt). Installed only in the main thread, and only where the
+    signal has its default handler (see :data:`_STOP_SIGNALS`; an ignored signal is left alone)."""
 
     def __init__(self, enabled: bool = True):
         self.requested = False
         self.enabled = enabled
-        self._previous = None
+        self._previous: dict = {}
 
     def __enter__(self):
-        if (self.enabled and threading.current_thread() is threading.main_thread()
-                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
-            self._previous = signal.signal(signal.SIGINT, self._handle)
+        if self.enabled and threading.current_thread() is threading.main_thread():
+            for sig, defaults in _STOP_SIGNALS.items():
+                if signal.getsignal(sig) in defaults:
+                    self._previous[sig] = signal.signal(sig, self._handle)
         return self
 
     def _handle(self, signum, frame):
         if self.requested:
             raise KeyboardInterrupt
         self.requested = True
-        print("\ninterrupt: the sweep stops after the current batch (Ctrl-C again stops at once)",
-              file=sys.stderr, flush=True)
+        name = "SIGTERM" if signum == signal.SIGTERM else "Ctrl-C"
+        print(f"\ninterrupt ({name}): the sweep stops after the current batch (Ctrl-C or SIGTERM again stops "
+              "at once)", file=sys.stderr, flush=True)
 
     def __exit__(self, *exc):
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
+        for sig, previous in self._previous.items():
+            signal.signal(sig, previous)
+        self._previous = {}
         return False
 
 

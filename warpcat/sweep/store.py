@@ -18,10 +18,23 @@ Every Parquet file carries key-value metadata ``warpcat.*``: version, warp_versi
 spec (the sweep file's text), spec_sha256, base_case_sha256, device, dt_s, element_length_m,
 created, kind, and batch / n_variants for part files.
 
+``overwrite`` removes only what warpcat wrote there: the manifest, the design and the part files of the
+batches that the manifest names (without a manifest: the parts that carry the design's spec hash),
+warpcat's temporary files, and then the part folders if they are empty. Anything else in the directory
+(a foreign file, a stray part) makes it refuse, naming those entries, and nothing is deleted.
+
+:func:`read_summary` and :func:`read_timeseries` read only the part files of the batches that the
+manifest names and that carry its spec hash, batch and variant count; a part of another sweep, a stray
+or foreign file in the part folders, and a missing part of a batch the manifest marks done are
+reported (:class:`SweepDataWarning`, and the frame's ``attrs["problems"]``), never silently counted or
+dropped.
+
 A write that fails (permissions, a full disk) raises :class:`warpcat.errors.OutputError` naming the
-file and removes its temporary file. While a sweep runs, ``DIR/.warpcat-sweep.lock`` (JSON: pid,
-host, process start, start time, command) keeps a second sweep out of the directory; the lock of a
-process that no longer runs on this host (a crashed or killed sweep) is taken over, with a note.
+file and removes its temporary file; so does a directory that cannot be created or written.
+
+While a sweep runs, ``DIR/.warpcat-sweep.lock`` (JSON: pid, host, process start, start time, command)
+keeps a second sweep out of the directory; the lock of a process that no longer runs on this host (a
+crashed or killed sweep) is taken over, with a note.
 """
 from __future__ import annotations
 
@@ -34,6 +47,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Iterable, Optional
 
@@ -45,13 +59,19 @@ from warpcat.version import __version__
 
 __all__ = ["read_metadata", "provenance", "summary_part", "timeseries_part", "batch_complete", "prepare_out_dir",
            "manifest", "write_manifest", "read_manifest", "read_summary", "read_variants", "read_timeseries",
-           "OWN_ENTRIES", "MANIFEST", "VARIANTS", "LOCK", "acquire_lock", "release_lock"]
+           "OWN_ENTRIES", "MANIFEST", "VARIANTS", "LOCK", "acquire_lock", "release_lock", "sweep_files",
+           "summary_parts", "SweepDataWarning"]
 
 MANIFEST = "manifest.json"
 VARIANTS = "variants.parquet"
 LOCK = ".warpcat-sweep.lock"
 OWN_ENTRIES = (MANIFEST, VARIANTS, "summary", "timeseries")
 _TMP = TEMPORARY_NAME
+
+
+class SweepDataWarning(UserWarning):
+    """A sweep directory whose part files and manifest disagree (a part of another sweep, a stray file,
+    a missing part): the rows read leave it out, and this says so."""
 
 
 def read_metadata(path) -> dict:
@@ -173,10 +193,10 @@ def prepare_out_dir(out_dir, resume: bool, overwrite: bool) -> Optional[dict]:
         _make_dir(out)
         _check_writable(out)
         return None
-    foreign = [e for e in entries if e not in OWN_ENTRIES and not _TMP.match(e)]
+    top_foreign = [e for e in entries if e not in OWN_ENTRIES and not _TMP.match(e)]
     if resume:
         if not (out / MANIFEST).is_file():
-            if not foreign and not _parts(out / "summary", "part-*.parquet"):
+            if not top_foreign and not _parts(out / "summary", "part-*.parquet"):
                 # stopped while it started (the design written, not yet its manifest): start it again
                 print(f"note: {out}: the sweep there stopped before its first batch; starting it again",
                       file=sys.stderr, flush=True)
@@ -193,13 +213,93 @@ def prepare_out_dir(out_dir, resume: bool, overwrite: bool) -> Optional[dict]:
         raise InputError("<api>", "out_dir", str(out),
                          "the directory exists and is not empty: pass resume=True (--resume) to continue the sweep "
                          "in it, overwrite=True (--overwrite) to replace it, or choose another directory")
+    own, foreign = sweep_files(out)
     if foreign:
+        more = f" and {len(foreign) - 8} more" if len(foreign) > 8 else ""
         raise InputError("<api>", "out_dir", str(out),
-                         "overwrite=True (--overwrite) only replaces a warpcat sweep directory; this one also holds "
-                         f"{', '.join(foreign[:8])}: choose another directory")
+                         "overwrite=True (--overwrite) only deletes what warpcat wrote; this directory also holds "
+                         f"{', '.join(foreign[:8])}{more}, which it did not write (nothing was deleted): move them "
+                         "or choose another directory")
     _check_writable(out)
-    _remove_entries(out, entries)
+    _remove_own(out, own)
     return None
+
+
+def _manifest_or_none(out: Path) -> Optional[dict]:
+    """The manifest of ``out`` if it has a readable one, else None."""
+    try:
+        doc = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) else None
+
+
+def _named_batches(man: Optional[dict]) -> dict:
+    """batch -> its entry in the manifest ``man`` (the batches whose parts it names)."""
+    out = {}
+    for b in (man or {}).get("batches", []) or []:
+        if isinstance(b, dict) and isinstance(b.get("batch"), int) and not isinstance(b.get("batch"), bool):
+            out[b["batch"]] = b
+    return out
+
+
+def _spec_sha(path: Path) -> Optional[str]:
+    try:
+        return read_metadata(path).get("spec_sha256")
+    except Exception:  # noqa: BLE001 -- not a Parquet file warpcat wrote
+        return None
+
+
+def sweep_files(out_dir) -> tuple[list[str], list[str]]:
+    """(own, foreign): the entries of a sweep directory (paths relative to it, folders with a trailing
+    ``/``) that warpcat wrote, and the others. Own: the manifest, the design, the summary and time-series
+    parts of the batches that the manifest names (without a readable manifest: the parts that carry the
+    design's spec hash), warpcat's temporary files in the sweep's folders and those folders. The lock
+    file is neither (it is kept)."""
+    out = Path(out_dir)
+    man = _manifest_or_none(out)
+    named = {str(summary_part(".", b)) for b in _named_batches(man)}
+    named |= {str(timeseries_part(".", b)) for b in _named_batches(man)}
+    spec_sha = man.get("spec_sha256") if man else (_spec_sha(out / VARIANTS) if (out / VARIANTS).is_file() else None)
+    folders = {"summary", "timeseries"}
+    own, foreign = [], []
+    for p in sorted(out.rglob("*")):
+        rel = p.relative_to(out).as_posix()
+        parent = p.parent.relative_to(out).as_posix()
+        in_own_folder = parent in (".", "summary", "timeseries") or (
+            parent.startswith("timeseries/batch=") and "/" not in parent[len("timeseries/"):])
+        if rel == LOCK:
+            continue
+        if p.is_dir() and not p.is_symlink():
+            if rel in folders or (parent == "timeseries" and p.name.startswith("batch=")):
+                own.append(rel + "/")
+            elif not any(p.iterdir()):
+                foreign.append(rel + "/")
+            continue
+        if (rel in (MANIFEST, VARIANTS) or (in_own_folder and _TMP.match(p.name)) or rel in named
+                or (man is None and spec_sha and parent != "." and _spec_sha(p) == spec_sha)):
+            own.append(rel)
+        else:
+            foreign.append(rel)
+    return own, foreign
+
+
+def _remove_own(out: Path, own: list[str]) -> None:
+    """Remove warpcat's files of ``own`` (:func:`sweep_files`), then its folders where they are empty;
+    OutputError naming the one that cannot go."""
+    for rel in own:
+        if not rel.endswith("/"):
+            try:
+                os.remove(out / rel)
+            except FileNotFoundError:
+                pass
+            except OSError as err:
+                raise OutputError(out / rel, "remove", err) from None
+    for rel in sorted((r for r in own if r.endswith("/")), key=len, reverse=True):
+        try:
+            (out / rel).rmdir()
+        except OSError:  # not empty: it holds something that is not warpcat's (refused above) or a race
+            pass
 
 
 def _remove_entries(out: Path, entries) -> None:
@@ -216,22 +316,21 @@ def _remove_entries(out: Path, entries) -> None:
 
 
 def _make_dir(out: Path) -> None:
-    """Create ``out`` (and its parents); InputError (argument ``out_dir``) if that fails."""
+    """Create ``out`` (and its parents); OutputError naming it if that fails (exit code 1)."""
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise InputError("<api>", "out_dir", str(out),
-                         f"a directory that can be created ({_os_error_text(e)})") from None
+        raise OutputError(out, "create the directory", e) from None
 
 
 def _check_writable(out: Path) -> None:
-    """InputError unless a file can be created in ``out`` (a probe file, removed at once).
+    """OutputError (exit code 1) unless a file can be created in ``out`` (a probe file, removed at once).
 
     os.access is not enough: root ignores the mode bits, read-only mounts and quotas show only on writing."""
     try:
         fd, probe = tempfile.mkstemp(dir=out, prefix=".warpcat-probe.", suffix=".tmp")
     except OSError as e:
-        raise InputError("<api>", "out_dir", str(out), f"a writable directory ({_os_error_text(e)})") from None
+        raise OutputError(out, "write into the directory", e) from None
     os.close(fd)
     _remove_quietly(probe)
 
@@ -437,13 +536,71 @@ def _parts(folder: Path, pattern: str) -> list[Path]:
     return sorted(p for p in folder.glob(pattern) if p.is_file() and not _TMP.match(p.name))
 
 
+def summary_parts(out_dir, kind: str = "summary") -> tuple[list[Path], list[str]]:
+    """(parts, problems): the ``kind`` ("summary" or "timeseries") part files of a sweep directory that
+    count, in batch order, and what is wrong with the others. A part counts when the manifest names its
+    batch and its metadata carries the manifest's spec hash, the batch and the batch's variant count.
+    Problems (each a sentence naming the file): a part of another sweep or batch, a file in the part
+    folder that the manifest does not name (stray or foreign), a missing part of a batch marked done.
+    Without a readable manifest no part counts (one problem says so)."""
+    out = Path(out_dir)
+    folder = out / kind
+    found = sorted(p for p in folder.rglob("*") if p.is_file() and not _TMP.match(p.name)) if folder.is_dir() else []
+    man = _manifest_or_none(out)
+    if man is None:
+        if not found:
+            return [], []
+        return [], [f"{out}: no readable {MANIFEST}: its {len(found)} {kind} part file(s) are not counted "
+                    "(they cannot be checked against a sweep)"]
+    path_of = summary_part if kind == "summary" else timeseries_part
+    named = _named_batches(man)
+    sha = man.get("spec_sha256")
+    parts, problems = [], []
+    expected = {path_of(out, b): (b, entry) for b, entry in named.items()}
+    for p in found:
+        if p not in expected:
+            problems.append(f"{p}: not a part file that the manifest names (stray or foreign): not counted")
+    for p, (b, entry) in sorted(expected.items(), key=lambda kv: kv[1][0]):
+        if not p.is_file():
+            if entry.get("done") and (kind == "summary" or man.get("timeseries")):
+                problems.append(f"{p}: missing, though the manifest marks batch {b} done: its "
+                                f"{entry.get('n_variants', '?')} variant(s) are not in the results (rerun with "
+                                "--resume to recompute it)")
+            continue
+        try:
+            meta = read_metadata(p)
+        except Exception as e:  # noqa: BLE001 -- pyarrow raises several types for a damaged file
+            raise WarpcatError(f"{p}: not a readable Parquet part file ({type(e).__name__}: {e}); delete it and "
+                               "rerun with --resume to recompute its batch") from None
+        if meta.get("spec_sha256") != sha:
+            problems.append(f"{p}: a part of another sweep (spec sha256 {str(meta.get('spec_sha256'))[:12]}…, the "
+                            f"manifest's {str(sha)[:12]}…): not counted")
+        elif kind == "summary" and (meta.get("batch") != str(b)
+                                    or meta.get("n_variants") != str(entry.get("n_variants"))):
+            problems.append(f"{p}: holds batch {meta.get('batch')} with {meta.get('n_variants')} variant(s), the "
+                            f"manifest's batch {b} has {entry.get('n_variants')}: not counted")
+        else:
+            parts.append(p)
+    return parts, problems
+
+
+def _report(problems: list[str], df: pd.DataFrame) -> pd.DataFrame:
+    """``df`` with ``attrs["problems"]``; each problem also as a :class:`SweepDataWarning`."""
+    for text in problems:
+        warnings.warn(text, SweepDataWarning, stacklevel=3)
+    df.attrs["problems"] = list(problems)
+    return df
+
+
 def read_summary(out_dir) -> pd.DataFrame:
-    """The summary of a sweep directory: all part files, sorted by variant and pantograph."""
-    files = _parts(Path(out_dir) / "summary", "part-*.parquet")
+    """The summary of a sweep directory: the part files that its manifest names (see
+    :func:`summary_parts`), sorted by variant and pantograph. Parts left out are reported
+    (:class:`SweepDataWarning`; ``attrs["problems"]`` of the frame)."""
+    files, problems = summary_parts(out_dir, "summary")
     if not files:
-        return pd.DataFrame()
+        return _report(problems, pd.DataFrame())
     df = pd.concat([_read_part(f) for f in files], ignore_index=True)
-    return df.sort_values(["variant", "pantograph"], kind="stable").reset_index(drop=True)
+    return _report(problems, df.sort_values(["variant", "pantograph"], kind="stable").reset_index(drop=True))
 
 
 def _read_part(path: Path, **kw) -> pd.DataFrame:
@@ -462,14 +619,14 @@ def read_variants(out_dir) -> pd.DataFrame:
 
 def read_timeseries(out_dir, variants: Optional[Iterable[int]] = None) -> pd.DataFrame:
     """The time series of a sweep directory (long format, with the batch from the partition folder),
-    optionally of some variants only."""
-    files = _parts(Path(out_dir) / "timeseries", "batch=*/part-*.parquet")
+    optionally of some variants only: the parts that its manifest names (see :func:`summary_parts`)."""
+    files, problems = summary_parts(out_dir, "timeseries")
     if not files:
-        return pd.DataFrame()
+        return _report(problems, pd.DataFrame())
     filters = [("variant", "in", [int(v) for v in variants])] if variants is not None else None
     frames = []
     for f in files:
         df = _read_part(f, filters=filters)
         frames.append(df.assign(batch=int(f.parent.name.split("=", 1)[1])))
     df = pd.concat(frames, ignore_index=True)
-    return df.sort_values(["variant", "pantograph", "time_s"], kind="stable").reset_index(drop=True)
+    return _report(problems, df.sort_values(["variant", "pantograph", "time_s"], kind="stable").reset_index(drop=True))
