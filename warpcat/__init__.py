@@ -3,33 +3,65 @@
 Public API: :func:`load_case`, :func:`statics`, :func:`simulate`, :func:`evaluate`,
 :func:`read_results` (a sweep directory), :func:`aggregate_replicates` (its replicates per design
 point); sweeps in :mod:`warpcat.sweep`.
+
+The functions check their arguments before any work (:mod:`warpcat.api_checks`): a bad one raises
+:class:`InputError` naming it (its ``field``), the value and what is allowed.
 """
 from __future__ import annotations
 
+from warpcat.errors import InputError, OutputError, SimulationError, WarpcatError
 from warpcat.spec.case import Case
 from warpcat.spec.load import load_case, shipped_cases
 from warpcat.version import __version__
 
 
 def statics(case):
-    """Static equilibrium of a case: :class:`warpcat.model.statics.Statics` (dropper lengths etc.)."""
+    """Static equilibrium of a case (a Case, a shipped case name or a TOML path):
+    :class:`warpcat.model.statics.Statics` (dropper lengths etc.)."""
+    from warpcat.api_checks import check_case
     from warpcat.model.statics import solve_statics
 
-    return solve_statics(case)
+    return solve_statics(check_case(case, "case"))
 
 
 def simulate(cases_or_case, speed_kmh=None, device="cpu", progress=None, solver="explicit", threads=None,
              layout=None, options=None):
-    """Simulate a case or a batch of cases; see :func:`warpcat.engine.simulate`."""
+    """Simulate a case or a batch of cases; see :func:`warpcat.engine.simulate`.
+
+    cases_or_case: a Case, a shipped case name or a TOML path, or a non-empty list of them; speed_kmh:
+    None (each case's own), a speed > 0 [km/h] or a sequence of one per case; progress: None or a
+    callable ``progress(done, total)``; threads: None or an integer >= 1; layout: None or one of
+    :data:`warpcat.engine.LAYOUTS`; options: None or a :class:`warpcat.engine.LayoutOptions`."""
+    from warpcat import api_checks as chk
+    from warpcat.engine import LAYOUTS, SOLVERS, LayoutOptions
     from warpcat.engine import simulate as _simulate
 
-    return _simulate(cases_or_case, speed_kmh=speed_kmh, device=device, progress=progress, solver=solver,
+    cases = chk.check_cases(cases_or_case, "cases_or_case")
+    speed_kmh = chk.check_speeds(speed_kmh, len(cases), "speed_kmh")
+    chk.check_device(device, "device")
+    chk.check_progress(progress, "progress")
+    chk.check_choice(solver, "solver", SOLVERS)
+    chk.check_count(threads, "threads")
+    chk.check_choice(layout, "layout", LAYOUTS, allow_none=True)
+    if options is not None and not isinstance(options, LayoutOptions):
+        raise InputError(chk.API, "options", options, "None or a warpcat.engine.LayoutOptions")
+    return _simulate(cases, speed_kmh=speed_kmh, device=device, progress=progress, solver=solver,
                      threads=threads, layout=layout, options=options)
 
 
 def evaluate(result, window=None, lowpass_hz=None, filter_order=None, criteria=None):
-    """EN 50317/50318 statistics per variant and pantograph; see :func:`warpcat.analysis.evaluate`."""
+    """EN 50317/50318 statistics per variant and pantograph; see :func:`warpcat.analysis.evaluate`.
+
+    result: a Result of :func:`simulate`; window: None or (first, last) spans, 1-based; lowpass_hz: None or
+    a number > 0 [Hz]; filter_order: None or an integer >= 1; criteria: None, a dict or a TOML path."""
+    from warpcat import api_checks as chk
     from warpcat.analysis import evaluate as _evaluate
+
+    chk.check_result(result, "result")
+    window = chk.check_window(window, "window")
+    chk.check_positive(lowpass_hz, "lowpass_hz")
+    chk.check_count(filter_order, "filter_order")
+    chk.check_mapping(criteria, "criteria", allow_path=True)
 
     return _evaluate(result, window=window, lowpass_hz=lowpass_hz, filter_order=filter_order, criteria=criteria)
 
@@ -61,4 +93,4 @@ def aggregate_replicates(summary, parameters=None, statistics=None, level=0.95):
 
 
 __all__ = ["read_results", "aggregate_replicates", "load_case", "shipped_cases", "Case", "statics", "simulate",
-           "evaluate", "__version__"]
+           "evaluate", "InputError", "OutputError", "SimulationError", "WarpcatError", "__version__"]

@@ -21,6 +21,7 @@ import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Optional
 
@@ -89,6 +90,31 @@ def resume_command(spec, out_dir, device: str = "cpu") -> str:
     return " ".join(shlex.quote(c) for c in cmd)
 
 
+def _check_api(spec_or_path, out_dir, device, resume, overwrite, client, timeseries, progress, resources) -> None:
+    """The types of :func:`run_sweep`'s arguments (:mod:`warpcat.api_checks`); ``workers`` and the device's
+    existence are :func:`_check_arguments`'."""
+    from warpcat import api_checks as chk
+    from warpcat.sweep.sweepspec import SweepSpec
+
+    if not isinstance(spec_or_path, SweepSpec):
+        try:
+            chk.check_path(spec_or_path, "spec_or_path")
+        except InputError as e:
+            raise InputError(chk.API, e.field, e.value, "a SweepSpec, a sweep file or the name of a shipped sweep") \
+                from None
+    chk.check_path(out_dir, "out_dir")
+    chk.check_device(device, "device")
+    chk.check_flag(resume, "resume")
+    chk.check_flag(overwrite, "overwrite")
+    chk.check_optional_flag(timeseries, "timeseries")
+    chk.check_flag(progress, "progress")
+    chk.check_mapping(resources, "resources")
+    if client is not None and (isinstance(client, (bool, int, float, Mapping)) or (isinstance(client, str)
+                                                                                    and not client.strip())):
+        raise InputError(chk.API, "client", client, "None, a dask.distributed.Client or a scheduler address "
+                                                    "tcp://host:port")
+
+
 def _check_arguments(device, client, workers) -> None:
     """InputError naming the argument of :func:`run_sweep` that is wrong."""
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
@@ -124,6 +150,7 @@ def run_sweep(spec_or_path, out_dir, device: str = "cpu", resume: bool = False, 
     bad sweep file, one naming the file and the field.
     """
     t_start = time.perf_counter()
+    _check_api(spec_or_path, out_dir, device, resume, overwrite, client, timeseries, progress, resources)
     spec = load_sweep(spec_or_path)
     ts = spec.output.timeseries if timeseries is None else bool(timeseries)
     check_output_size(spec, ts)
