@@ -320,8 +320,8 @@ def make_report(sweep_dir, out_dir, criteria: Optional[dict] = None, overwrite: 
     from warpcat.io.atomic import atomic_write_bytes, atomic_write_text
     from warpcat.io.outdir import ResultDir, check_output_path
 
-    sd = load_sweep_dir(sweep_dir)
     out = check_output_path(out_dir, "out_dir")
+    sd = load_sweep_dir(sweep_dir)
     if out.exists() and not out.is_dir():
         raise InputError("<api>", "out_dir", str(out), "a directory for the report (this is a file)")
     own = [sd.path.resolve() / n for n in ("summary", "timeseries")]
