@@ -227,6 +227,24 @@ def test_sigint_stops_after_the_current_batch_and_says_how_to_resume(baseline, t
     assert_same_dataset(out, baseline, "(after SIGINT)")
 
 
+def test_sigterm_behaves_like_sigint(baseline, tmp_path):
+    spec, _, _ = baseline
+    out = tmp_path / "terminated"
+    sw = Sweep(spec, out)
+    sw.wait_for(lambda: summary_part(out, 0).exists(), what="the first batch")
+    rc = sw.kill(signal.SIGTERM)
+    err = sw.stderr()
+    assert rc == 130, (rc, err)
+    assert "interrupt (SIGTERM): the sweep stops after the current batch" in err and "Traceback" not in err, err
+    last = [ln for ln in err.splitlines() if ln.strip()][-1]
+    assert last.startswith("interrupted: ") and f"resume with: warpcat sweep {spec} --out {out} --resume" in last, err
+    complete = n_parts(out)
+    assert 1 <= complete < N_BATCHES and f"{complete} of {N_BATCHES} batches" in last, err
+    assert not list(out.rglob("*.tmp")) and not (out / LOCK).exists()  # the lock released
+    assert main(["sweep", str(spec), "--out", str(out), "--resume", "--quiet"]) == 0
+    assert_same_dataset(out, baseline, "(after SIGTERM)")
+
+
 def test_a_second_sweep_on_the_same_directory_is_refused_and_a_dead_ones_lock_taken_over(baseline, tmp_path,
                                                                                            capsys):
     spec, _, _ = baseline
@@ -382,10 +400,10 @@ def test_unwritable_directory_chmod(baseline, tmp_path, capsys):
     d.mkdir()
     d.chmod(0o500)
     try:
-        assert main(["sweep", str(spec), "--out", str(d / "out")]) == 2
+        assert main(["sweep", str(spec), "--out", str(d / "out")]) == 1  # exit 1: an unwritable output
         assert str(d / "out") in capsys.readouterr().err
-        assert main(["sweep", str(spec), "--out", str(d)]) == 2
-        assert "writable" in capsys.readouterr().err
+        assert main(["sweep", str(spec), "--out", str(d)]) == 1
+        assert "cannot" in capsys.readouterr().err
     finally:
         d.chmod(0o700)
     assert not list(d.iterdir())
@@ -403,9 +421,9 @@ def test_unwritable_directory_is_refused_before_anything_runs(baseline, tmp_path
         return real(*args, dir=dir, **kwargs)
 
     monkeypatch.setattr(store.tempfile, "mkstemp", mkstemp)
-    assert main(["sweep", str(spec), "--out", str(out)]) == 2
+    assert main(["sweep", str(spec), "--out", str(out)]) == 1  # exit 1: an unwritable output, as on every command
     err = capsys.readouterr().err
-    assert f"--out = '{out}': a writable directory (Permission denied (EACCES))" in err, err
+    assert f"error: {out}: cannot write into the directory: Permission denied (EACCES)" in err, err
     assert not list(out.iterdir())
 
 
