@@ -155,7 +155,7 @@ def test_spans_keeps_or_moves_the_analysis_window(tmp_path, capsys):
 
     def shown(*extra):
         assert main(["show", "benchmark-55m", "--set", "scenario.element_length_m=1.0", "--json", str(out),
-                     *extra]) == 0
+                     "--overwrite", *extra]) == 0  # the same file each time: replaced
         values = json.loads(out.read_text())["values"]
         return values["catenary.spans"]["value"], values["evaluation.analysis_spans"]["value"]
 

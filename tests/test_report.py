@@ -289,3 +289,34 @@ def test_cli_report_exit_codes(grid_dir, tmp_path, capsys):
     (tmp_path / "plain").mkdir()
     assert main(["report", str(tmp_path / "plain"), "--out", str(tmp_path / "r")]) == 2
     assert "manifest.json" in capsys.readouterr().err
+
+
+def test_cli_report_refuses_an_existing_report_unless_overwrite(grid_dir, tmp_path, capsys):
+    out = tmp_path / "cli"
+    assert main(["report", str(grid_dir), "--out", str(out)]) == 0
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    capsys.readouterr()
+    assert main(["report", str(grid_dir), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"--out = '{out}': a new or empty directory: this one holds a result" in err and "--overwrite" in err, err
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+    (out / "mine.txt").write_text("keep")
+    assert main(["report", str(grid_dir), "--out", str(out), "--overwrite"]) == 2
+    assert "also holds mine.txt" in capsys.readouterr().err
+    (out / "mine.txt").unlink()
+    assert main(["report", str(grid_dir), "--out", str(out), "--overwrite"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted(before)
+
+
+def test_the_report_names_parts_it_left_out(grid_dir, tmp_path):
+    from warpcat.sweep.store import SweepDataWarning, summary_part
+
+    d = tmp_path / "sweep"
+    shutil.copytree(grid_dir, d)
+    stray = summary_part(d, 99)
+    shutil.copy(summary_part(d, 0), stray)  # a copy: the manifest names no batch 99
+    with pytest.warns(SweepDataWarning, match="not a part file that the manifest names"):
+        paths = make_report(d, tmp_path / "r")
+    page = paths[-1].read_text()
+    assert "1 problem(s) with the part files" in page and str(stray) in page
+    assert len(load_sweep_dir(d).summary) == len(read_summary(grid_dir))

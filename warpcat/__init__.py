@@ -75,13 +75,19 @@ def read_results(sweep_dir):
     ``catenary.irregularity.seed`` (the replicate's line seed); every varied parameter by dotted path;
     ``status``, ``status_code``, ``message``, ``dt_s``, ``failure_time_s``; the statistics of
     :func:`evaluate` and the ``crit_*`` criteria columns. Every replicate is a row of its own;
-    :func:`aggregate_replicates` summarises them per design point."""
+    :func:`aggregate_replicates` summarises them per design point. Only the part files that the manifest
+    names and that belong to this sweep count; the others are reported (``attrs["problems"]``, a
+    :class:`warpcat.sweep.store.SweepDataWarning`)."""
     from warpcat.sweep import read_summary, read_variants
 
     summary = read_summary(sweep_dir)
     variants = read_variants(sweep_dir)
     extra = [c for c in variants.columns if c == "variant" or c not in summary.columns]
-    return summary.merge(variants[extra], on="variant", how="left", validate="many_to_one")
+    if summary.empty:
+        return summary
+    out = summary.merge(variants[extra], on="variant", how="left", validate="many_to_one")
+    out.attrs["problems"] = list(summary.attrs.get("problems", []))  # parts left out (see read_summary)
+    return out
 
 
 def aggregate_replicates(summary, parameters=None, statistics=None, level=0.95):
