@@ -51,12 +51,21 @@ def check_cases(value, name: str = "cases_or_case") -> list:
 
     if isinstance(value, Case) or _is_path(value):
         return [check_case(value, name)]
-    if isinstance(value, (Mapping, str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
+    if not _is_sequence(value):
         raise _bad(name, value, f"{_CASE}, or a non-empty list of them")
     items = list(value)
     if not items:
         raise _bad(name, value, f"{_CASE}, or a non-empty list of them")
     return [check_case(v, f"{name}[{i}]") for i, v in enumerate(items)]
+
+
+def _is_sequence(value) -> bool:
+    """A list, tuple, array, Series or other iterable of items (not a str, bytes or a dict)."""
+    if isinstance(value, (str, bytes, Mapping)):
+        return False
+    if isinstance(value, np.ndarray):
+        return value.ndim == 1
+    return isinstance(value, Sequence) or hasattr(value, "__iter__")
 
 
 def _speed(value, name: str) -> float:
@@ -83,9 +92,13 @@ def check_speeds(value, n: int, name: str = "speed_kmh", allow_none: bool = True
     floats); each a finite real number > 0."""
     if value is None and allow_none:
         return None
-    if isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, (str, bytes)):
-        items = list(np.asarray(value, dtype=object).ravel()) if isinstance(value, np.ndarray) else list(value)
-        if isinstance(value, np.ndarray) and value.ndim != 1 or len(items) != n:
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if isinstance(value, np.ndarray) and value.ndim != 1:
+        raise _bad(name, value, f"one speed, or a sequence of {n} speeds (one per case of the batch) [km/h]")
+    if _is_sequence(value):
+        items = list(value)
+        if len(items) != n:
             raise _bad(name, value, f"one speed, or a sequence of {n} speeds (one per case of the batch) [km/h]")
         return [_speed(v, f"{name}[{i}]") for i, v in enumerate(items)]
     return _speed(value, name)
