@@ -319,4 +319,5 @@ def test_the_report_names_parts_it_left_out(grid_dir, tmp_path):
         paths = make_report(d, tmp_path / "r")
     page = paths[-1].read_text()
     assert "1 problem(s) with the part files" in page and str(stray) in page
-    assert len(load_sweep_dir(d).summary) == len(read_summary(grid_dir))
+    with pytest.warns(SweepDataWarning):
+        assert len(load_sweep_dir(d).summary) == len(read_summary(grid_dir))  # the stray copy not counted
