@@ -15,6 +15,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import textwrap
 import time
 from pathlib import Path
@@ -413,14 +414,14 @@ def test_unwritable_directory_is_refused_before_anything_runs(baseline, tmp_path
     spec, _, _ = baseline
     out = tmp_path / "ro"
     out.mkdir()
-    real = store.tempfile.mkstemp
+    real = tempfile.mkstemp
 
     def mkstemp(*args, dir=None, **kwargs):
         if dir is not None and Path(dir) == out:
             raise PermissionError(errno.EACCES, "Permission denied", str(dir))
         return real(*args, dir=dir, **kwargs)
 
-    monkeypatch.setattr(store.tempfile, "mkstemp", mkstemp)
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
     assert main(["sweep", str(spec), "--out", str(out)]) == 1  # exit 1: an unwritable output, as on every command
     err = capsys.readouterr().err
     assert f"error: {out}: cannot write into the directory: Permission denied (EACCES)" in err, err

@@ -32,7 +32,7 @@ def simulate(cases_or_case, speed_kmh=None, device="cpu", progress=None, solver=
     None (each case's own), a speed > 0 [km/h] or a sequence of one per case; progress: None or a
     callable ``progress(done, total)``; threads: None or an integer >= 1; layout: None or one of
     :data:`warpcat.engine.LAYOUTS`; options: None or a :class:`warpcat.engine.LayoutOptions`."""
-    from warpcat import api_checks as chk
+    import warpcat.api_checks as chk
     from warpcat.engine import LAYOUTS, SOLVERS, LayoutOptions
     from warpcat.engine import simulate as _simulate
 
@@ -54,7 +54,7 @@ def evaluate(result, window=None, lowpass_hz=None, filter_order=None, criteria=N
 
     result: a Result of :func:`simulate`; window: None or (first, last) spans, 1-based; lowpass_hz: None or
     a number > 0 [Hz]; filter_order: None or an integer >= 1; criteria: None, a dict or a TOML path."""
-    from warpcat import api_checks as chk
+    import warpcat.api_checks as chk
     from warpcat.analysis import evaluate as _evaluate
 
     chk.check_result(result, "result")

@@ -93,7 +93,7 @@ def resume_command(spec, out_dir, device: str = "cpu") -> str:
 def _check_api(spec_or_path, out_dir, device, resume, overwrite, client, timeseries, progress, resources) -> None:
     """The types of :func:`run_sweep`'s arguments (:mod:`warpcat.api_checks`); ``workers`` and the device's
     existence are :func:`_check_arguments`'."""
-    from warpcat import api_checks as chk
+    import warpcat.api_checks as chk
     from warpcat.sweep.sweepspec import SweepSpec
 
     if not isinstance(spec_or_path, SweepSpec):
