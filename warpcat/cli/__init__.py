@@ -18,7 +18,9 @@ assembles the parser and runs one (:func:`main`, the console script ``warpcat`` 
 warpcat``). ``run``, ``plot``, ``statics``, ``validate`` and ``show`` take the what-ifs ``--set
 PATH=VALUE`` and ``--spans N`` (:func:`warpcat.cli.common.case_from_args`). Bad input exits with code 2
 and one message naming the file, the field, the value and what is allowed; a failed run or check (or
-a file that could not be written) exits with 1, an interrupted one with 130. No library module imports this package.
+a file that could not be written) exits with 1, an interrupted one (Ctrl-C or SIGTERM) with 130. Every
+output is checked before the work starts and is never silently replaced: an existing result needs
+``--overwrite`` (:mod:`warpcat.io.outdir`; docs/outputs.md). No library module imports this package.
 """
 from __future__ import annotations
 
