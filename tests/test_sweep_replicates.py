@@ -14,7 +14,7 @@ from warpcat.sweep.batch import run_batch
 from warpcat.sweep.design import replicate_seed
 from warpcat.sweep.evaluate import plain_value
 from warpcat.sweep.plan import BatchJob, variant_case
-from warpcat.sweep.store import provenance, read_summary, summary_part
+from warpcat.sweep.store import provenance, summary_part
 from warpcat.sweep.sweepspec import MAX_REPLICATES, SEED_PATH
 from tests.conftest import TINY_SWEEP
 
@@ -240,7 +240,9 @@ def test_a_replicate_does_not_depend_on_its_place_in_the_batch(replicate_runs, t
                    meta=provenance(spec, "cpu"), dtypes={c: str(design[c].dtype) for c in spec.parameters})
     report = run_batch(job)
     assert report["n_variants"] == 6 and report["status_counts"] == {"ok": 6}
-    again = read_summary(tmp_path)
+    # the batch's part alone (no manifest here, so read_summary would count no part: it reports them)
+    again = pd.read_parquet(summary_part(tmp_path, 0)).sort_values(["variant", "pantograph"], kind="stable")
+    again = again.reset_index(drop=True)
     pd.testing.assert_frame_equal(again[_SAME], summary[_SAME])
 
 
