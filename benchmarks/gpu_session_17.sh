@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 17's whole GPU session in one call, within DEADLINE seconds (default 570): Warp unpacked
+# Issue 17's whole GPU session in one call, within DEADLINE seconds (default 570; REPEATS A/B rounds, default 2): Warp unpacked
 # (../shared/device/README.md, call 2), the A/B of benchmarks/gpu_rate.py (the block layout,
 # BASE against this package, alternating; then tests/test_cuda.py), then as much of
 # benchmarks/gpu_layout_workloads.py as the time allows. Results under $OUT.
@@ -12,7 +12,7 @@ left() { echo $(( DEADLINE - SECONDS > 5 ? DEADLINE - SECONDS : 5 )); }
 SITE=$HOME/gpu-site
 export PYTHONUNBUFFERED=1
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/card.txt"
-for i in 1 2; do
+for i in $(seq "${REPEATS:-2}"); do
   for v in base new; do
     path=$PWD; [ $v = base ] && path=${BASE:-.baseline}
     PYTHONPATH=$SITE:$path timeout "$(left)" python benchmarks/gpu_rate.py --tag $v 2>&1 | grep -v "^Module\|^Warp"
