@@ -21,7 +21,6 @@ import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Optional
 
@@ -109,8 +108,9 @@ def _check_api(spec_or_path, out_dir, device, resume, overwrite, client, timeser
     chk.check_optional_flag(timeseries, "timeseries")
     chk.check_flag(progress, "progress")
     chk.check_mapping(resources, "resources")
-    if client is not None and (isinstance(client, (bool, int, float, Mapping)) or (isinstance(client, str)
-                                                                                    and not client.strip())):
+    # a client is a scheduler address or anything that submits tasks (a dask.distributed.Client)
+    address = isinstance(client, str) and client.strip()
+    if client is not None and not address and not callable(getattr(client, "submit", None)):
         raise InputError(chk.API, "client", client, "None, a dask.distributed.Client or a scheduler address "
                                                     "tcp://host:port")
 
