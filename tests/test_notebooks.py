@@ -24,6 +24,7 @@ FIGURES = {
     "04_sensitivity": {"src.png", "partial_dependence.png", "sobol.png"},
     "05_double_pantograph": {"front_rear.png", "rear_minus_front.png", "heatmaps_rear.png"},
     "06_tolerances": {"pass_probability.png", "probability_vs_speed.png", "fan.png"},
+    "07_uncertainty": {"wuguang_bands.png", "en50318_bands.png", "drivers.png"},
 }
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -62,7 +63,8 @@ def notebook_env(notebook_cache, tmp_path, monkeypatch):
     monkeypatch.setenv("WARPCAT_FIGURE_DIR", str(figures))
     monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")
     for name in ("WARPCAT_SWEEP_DIR", "WARPCAT_VALIDATION_JSON", "WARPCAT_FULL", "WARPCAT_CASE",
-                 "WARPCAT_SPEED_KMH", "WARPCAT_DEVICE", "WARPCAT_SOBOL_SWEEP_DIR"):
+                 "WARPCAT_SPEED_KMH", "WARPCAT_DEVICE", "WARPCAT_SOBOL_SWEEP_DIR", "WARPCAT_UNCERTAINTY_JSON",
+                 "WARPCAT_UNC_SAMPLES", "WARPCAT_UNC_METHOD"):
         monkeypatch.delenv(name, raising=False)
     return figures
 
