@@ -121,6 +121,16 @@ def test_tiny_run_gives_a_band_around_the_nominal_value_of_every_statistic(tiny)
     assert std.drivers and all(0 <= s <= 1 for _, s in std.drivers)
 
 
+def test_tiny_saltelli_run_ranks_the_drivers_by_total_index():
+    only = ["pantograph.masses_kg[0]", "catenary.supports.steady_arm_mass_kg"]
+    res = uncertainty(short_en50318(), samples=4, method="saltelli", only=only)
+    assert res.samples == 4 * (2 + 2) and res.measure == "ST" and sorted(p.path for p in res.parameters) == sorted(only)
+    std = next(b for b in res.bands if b.statistic == "standard deviation")
+    assert std.n == 16 and std.p5 < std.p95
+    # the head mass moves sigma (test_validation: a heavier head raises it); its total index leads
+    assert std.drivers[0][0] == "pantograph.masses_kg[0]"
+
+
 def test_json_of_the_tiny_run(tiny):
     doc = json.loads(json.dumps(uncertainty_as_json(tiny)))
     assert doc["case"] == "en50318-2002" and doc["importance_measure"] == "rho^2"

@@ -250,10 +250,12 @@ def reference_targets(case) -> list[tuple]:
 
 
 def uncertainty(case, samples: int = 256, method: str = "lhs", rel_range: float = 0.2, seed: int = 0,
-                device: str = "cpu", batch: int = 64, progress=None, top: int = 3) -> UncertaintyResult:
+                device: str = "cpu", batch: int = 64, progress=None, top: int = 3,
+                only: Optional[list[str]] = None) -> UncertaintyResult:
     """Monte Carlo over the case's uncertain parameters (module docstring); ``samples`` runs per speed
     (``samples * (d + 2)`` for saltelli), in engine batches of ``batch`` variants. The case may be shortened
-    (``with_overrides``): the file's tags and the unchanged case's references are used."""
+    (``with_overrides``): the file's tags and the unchanged case's references are used. only: sample just
+    these dotted paths (the others at their nominal values); top: how many drivers each band keeps."""
     from warpcat.errors import InputError
 
     if method not in METHODS:
@@ -262,7 +264,7 @@ def uncertainty(case, samples: int = 256, method: str = "lhs", rel_range: float 
         raise InputError("<api>", "samples", samples, "an integer >= 2 (the number of Monte Carlo samples)")
     if not 0 < rel_range < 1:
         raise InputError("<api>", "rel_range", rel_range, "a fraction between 0 and 1, e.g. 0.2")
-    params = uncertain_parameters(case, rel_range)
+    params = [p for p in uncertain_parameters(case, rel_range) if only is None or p.path in only]
     if not params:
         raise InputError("<api>", "case", case.name, "a case file with uncertain (S, S/M, A) real values")
     d = len(params)
