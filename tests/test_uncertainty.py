@@ -155,6 +155,7 @@ def test_cli_refuses_too_few_samples(capsys):
     (["--uncertainty", "--rel-change", "1.5"], "--rel-change"),
     (["--uncertainty", "--sensitivity"], "--sensitivity"),
     (["--samples", "16"], "--samples"),
+    (["--sensitivity", "--seed", "3"], "--seed"),
 ])
 def test_cli_refuses_bad_options(args, flag, capsys):
     assert main(["validate", "en50318-2002", *args]) == 2

@@ -17,13 +17,13 @@ def cmd_validate(args) -> int:
 
     if args.sensitivity and args.uncertainty:
         raise InputError(COMMAND_LINE, "--uncertainty", True, "not together with --sensitivity: give one")
-    if args.sensitivity:
-        return _validate_sensitivity(args)
     if args.uncertainty:
         return _validate_uncertainty(args)
     for flag, value in (("--samples", args.samples), ("--method", args.method), ("--seed", args.seed)):
         if value is not None:
             raise InputError(COMMAND_LINE, flag, value, "only with --uncertainty")
+    if args.sensitivity:
+        return _validate_sensitivity(args)
     case, over = case_and_overrides(args)
     json_path = output_file(args, "json")  # refused or unwritable: before the simulations
     if over:
