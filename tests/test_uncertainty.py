@@ -123,7 +123,7 @@ def test_tiny_run_gives_a_band_around_the_nominal_value_of_every_statistic(tiny)
 
 def test_tiny_saltelli_run_ranks_the_drivers_by_total_index():
     only = ["pantograph.masses_kg[0]", "catenary.supports.steady_arm_mass_kg"]
-    res = uncertainty(short_en50318(), samples=4, method="saltelli", only=only)
+    res = uncertainty(short_en50318(), samples=4, method="saltelli", only=only, batch=5)  # 17 runs in 4 batches
     assert res.samples == 4 * (2 + 2) and res.measure == "ST" and sorted(p.path for p in res.parameters) == sorted(only)
     std = next(b for b in res.bands if b.statistic == "standard deviation")
     assert std.n == 16 and std.p5 < std.p95

@@ -135,7 +135,7 @@ def overrides(case, params: list[Uncertain], values) -> dict:
     return over
 
 
-def run_design(case, params, values: np.ndarray, speed_kmh: float, device: str = "cpu", batch: int = 64,
+def run_design(case, params, values: np.ndarray, speed_kmh: float, device: str = "cpu", batch: int = 256,
                progress=None) -> pd.DataFrame:
     """Statistics of the nominal case (run -1) and of each row of ``values`` (runs 0..), one row per run and
     pantograph: columns run, pantograph, ok, and the evaluate() columns of :data:`STATS`."""
@@ -250,7 +250,7 @@ def reference_targets(case) -> list[tuple]:
 
 
 def uncertainty(case, samples: int = 256, method: str = "lhs", rel_range: float = 0.2, seed: int = 0,
-                device: str = "cpu", batch: int = 64, progress=None, top: int = 3,
+                device: str = "cpu", batch: int = 256, progress=None, top: int = 3,
                 only: Optional[list[str]] = None) -> UncertaintyResult:
     """Monte Carlo over the case's uncertain parameters (module docstring); ``samples`` runs per speed
     (``samples * (d + 2)`` for saltelli), in engine batches of ``batch`` variants. The case may be shortened
