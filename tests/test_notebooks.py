@@ -142,3 +142,24 @@ def test_report_of_the_notebook_sweeps(notebook_cache, tmp_path, monkeypatch):
         assert page.count("data:image/png;base64,") == len([p for p in paths if p.suffix == ".png"])
         assert "criteria pass rates" in page.lower() and "<table" in page
         assert os.path.getsize(tmp_path / name / "index.html") > 20000
+
+
+def test_uncertainty_notebook_reads_uncertainty_json(notebook_env, tmp_path, monkeypatch):
+    """07_uncertainty with UNCERTAINTY_JSON: the files of `warpcat validate --uncertainty --json` (here of
+    shortened lines and 8 samples, so still called illustrative)."""
+    import warpcat
+    from warpcat.uncertainty import uncertainty, uncertainty_as_json
+
+    files = []
+    for name, over in (("en50318-2002", {"catenary.spans": 4, "evaluation.analysis_spans": [2, 3]}),
+                       ("wuguang", {"catenary.spans": 5, "evaluation.analysis_spans": [2, 4]})):
+        case = warpcat.load_case(name).with_overrides({**over, "scenario.element_length_m": 1.0})
+        f = tmp_path / f"{name}.json"
+        f.write_text(json.dumps(uncertainty_as_json(uncertainty(case, samples=8, top=99))))
+        files.append(str(f))
+    monkeypatch.setenv("WARPCAT_UNCERTAINTY_JSON", os.pathsep.join(files))
+    nb, _wall = _execute(NB_DIR / "07_uncertainty.ipynb")
+    text = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
+    assert f"read from {os.pathsep.join(files)}" in text and "ILLUSTRATIVE" in text
+    assert "standard deviation (rear, CATMOS): reference 40.5 is" in text
+    assert FIGURES["07_uncertainty"] <= {p.name for p in (notebook_env / "07_uncertainty").glob("*.png")}
