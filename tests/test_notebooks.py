@@ -24,6 +24,7 @@ FIGURES = {
     "04_sensitivity": {"src.png", "partial_dependence.png", "sobol.png"},
     "05_double_pantograph": {"front_rear.png", "rear_minus_front.png", "heatmaps_rear.png"},
     "06_tolerances": {"pass_probability.png", "probability_vs_speed.png", "fan.png"},
+    "07_uncertainty": {"wuguang_bands.png", "en50318_bands.png", "drivers.png"},
 }
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -62,7 +63,8 @@ def notebook_env(notebook_cache, tmp_path, monkeypatch):
     monkeypatch.setenv("WARPCAT_FIGURE_DIR", str(figures))
     monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")
     for name in ("WARPCAT_SWEEP_DIR", "WARPCAT_VALIDATION_JSON", "WARPCAT_FULL", "WARPCAT_CASE",
-                 "WARPCAT_SPEED_KMH", "WARPCAT_DEVICE", "WARPCAT_SOBOL_SWEEP_DIR"):
+                 "WARPCAT_SPEED_KMH", "WARPCAT_DEVICE", "WARPCAT_SOBOL_SWEEP_DIR", "WARPCAT_UNCERTAINTY_JSON",
+                 "WARPCAT_UNC_SAMPLES", "WARPCAT_UNC_METHOD"):
         monkeypatch.delenv(name, raising=False)
     return figures
 
@@ -140,3 +142,24 @@ def test_report_of_the_notebook_sweeps(notebook_cache, tmp_path, monkeypatch):
         assert page.count("data:image/png;base64,") == len([p for p in paths if p.suffix == ".png"])
         assert "criteria pass rates" in page.lower() and "<table" in page
         assert os.path.getsize(tmp_path / name / "index.html") > 20000
+
+
+def test_uncertainty_notebook_reads_uncertainty_json(notebook_env, tmp_path, monkeypatch):
+    """07_uncertainty with UNCERTAINTY_JSON: the files of `warpcat validate --uncertainty --json` (here of
+    shortened lines and 8 samples, so still called illustrative)."""
+    import warpcat
+    from warpcat.uncertainty import uncertainty, uncertainty_as_json
+
+    files = []
+    for name, over in (("en50318-2002", {"catenary.spans": 4, "evaluation.analysis_spans": [2, 3]}),
+                       ("wuguang", {"catenary.spans": 5, "evaluation.analysis_spans": [2, 4]})):
+        case = warpcat.load_case(name).with_overrides({**over, "scenario.element_length_m": 1.0})
+        f = tmp_path / f"{name}.json"
+        f.write_text(json.dumps(uncertainty_as_json(uncertainty(case, samples=8, top=99))))
+        files.append(str(f))
+    monkeypatch.setenv("WARPCAT_UNCERTAINTY_JSON", os.pathsep.join(files))
+    nb, _wall = _execute(NB_DIR / "07_uncertainty.ipynb")
+    text = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
+    assert f"read from {os.pathsep.join(files)}" in text and "ILLUSTRATIVE" in text
+    assert "standard deviation (rear, CATMOS): reference 40.5 is" in text
+    assert FIGURES["07_uncertainty"] <= {p.name for p in (notebook_env / "07_uncertainty").glob("*.png")}
