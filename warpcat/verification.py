@@ -143,7 +143,7 @@ def moving_force_deflection(x, t, v, L, T, rho, F=FORCE_N, modes=4000):
 
 
 def _run(system: System, device="cpu", initial_u=None):
-    init_warp()
+    init_warp(device)
     batch = Batch([system], device)
     if initial_u is not None:
         u = np.zeros((1, len(initial_u), 3))

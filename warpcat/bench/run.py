@@ -103,7 +103,7 @@ def measure_full(overrides: dict, device: str, layout: Optional[str] = None,
     """One complete run with the phases timed (compile, statics, dynamics, evaluation, output)."""
     import warpcat
 
-    init_warp()
+    init_warp(device)
     case = _case(overrides)
     phases = {}
     t = time.perf_counter()
@@ -142,7 +142,7 @@ def measure_steps(workload: str, overrides: dict, variants: int, steps: int, dev
     :meth:`LayoutOptions.from_environment`); case: a shipped case (default: benchmark-55m)."""
     import warp as wp
 
-    init_warp()
+    init_warp(device)
     case = _case(overrides, case)
     t = time.perf_counter()
     s0 = build_system(case)
@@ -223,7 +223,7 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
     spans and mesh workloads use the default (the block layout does not fit their longer lines)."""
     import warp as wp
 
-    init_warp()
+    init_warp(device)
     device = check_device(device)
     base = dict(QUICK_OVERRIDES) if quick else {}
     steps = steps or (200 if quick else 2000)

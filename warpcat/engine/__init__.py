@@ -11,6 +11,9 @@ layout (``variant``, ``chain``, ``gather``, ``block``).
 """
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
 import time
 from typing import Callable, Iterable, Optional, Union
 
@@ -31,13 +34,55 @@ __all__ = ["simulate", "Batch", "LayoutOptions", "LAYOUTS", "SOLVERS", "default_
 SOLVERS = ("explicit", "newmark")
 
 
-def init_warp() -> None:
-    """Initialise Warp without its start-up banner or module-load lines on stdout."""
+#: The line Warp's native library writes to stderr when a machine has no NVIDIA driver.
+_NO_DRIVER = "Could not find or load the NVIDIA CUDA driver"
+
+
+def _wants_cuda(device: Optional[str]) -> bool:
+    """Whether ``device`` names a CUDA device ("cuda", "cuda:N"), the only case the driver matters."""
+    return isinstance(device, str) and device.strip().lower().startswith("cuda")
+
+
+def _without_driver_warning(fn: Callable[[], None]) -> None:
+    """Call ``fn`` with the process's stderr (file descriptor 2, where Warp's C++ code prints)
+    captured; pass everything on to stderr except the no-CUDA-driver line."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):  # no real stderr descriptor: nothing to filter
+        fn()
+        return
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            fn()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        tmp.seek(0)
+        text = tmp.read().decode("utf-8", errors="replace")
+    rest = "".join(line for line in text.splitlines(keepends=True) if _NO_DRIVER not in line)
+    if rest:
+        sys.stderr.write(rest)
+        sys.stderr.flush()
+
+
+def init_warp(device: Optional[str] = None) -> None:
+    """Initialise Warp without its start-up banner or module-load lines on stdout.
+
+    device: the device the caller will use. Unless it is a CUDA device, Warp's "Could not find or
+    load the NVIDIA CUDA driver" warning of a machine without a GPU is not shown (a CPU run does not
+    need the driver); for a CUDA device it is, and :func:`check_device` then refuses the device
+    with a message that names the missing driver.
+    """
     if hasattr(wp, "LOG_WARNING"):  # Warp >= 1.19
         wp.config.log_level = wp.LOG_WARNING
     else:
         wp.config.quiet = True
-    wp.init()
+    if _wants_cuda(device):
+        wp.init()
+    else:
+        _without_driver_warning(wp.init)
 
 
 def check_device(device: str) -> str:
@@ -45,8 +90,12 @@ def check_device(device: str) -> str:
     try:
         return str(wp.get_device(device))
     except Exception:
-        allowed = ["cpu"] + [f"cuda:{i}" for i in range(wp.get_cuda_device_count())]
-        raise InputError("<api>", "device", device, f"one of {', '.join(allowed)}") from None
+        n_cuda = wp.get_cuda_device_count()
+        allowed = ["cpu"] + [f"cuda:{i}" for i in range(n_cuda)]
+        why = ""
+        if _wants_cuda(device) and n_cuda == 0:
+            why = " (this machine has no usable CUDA device: Warp could not find or load the NVIDIA CUDA driver)"
+        raise InputError("<api>", "device", device, f"one of {', '.join(allowed)}{why}") from None
 
 
 def _as_cases(cases_or_case, speed_kmh) -> list[Case]:
@@ -87,7 +136,7 @@ def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device:
         if device != "cpu":
             raise InputError("<api>", "device", device, '"cpu" (the Newmark reference solver runs on the CPU)')
         return simulate_newmark(_as_cases(cases_or_case, speed_kmh), progress=progress)
-    init_warp()
+    init_warp(device)
     device = check_device(device)
     options = options or LayoutOptions.from_environment()
     if threads is not None:

@@ -229,7 +229,7 @@ def run_optimize(spec_or_path, out_dir, device: str = "cpu", resume: bool = Fals
 
     opt = parse_optimize(load_sweep(spec_or_path))
     sweep = opt.sweep
-    init_warp()
+    init_warp(device)
     check_device(device)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():

@@ -140,7 +140,7 @@ def simulate_batch(job: BatchJob, progress: Optional[Callable[[float], None]] = 
     t_start = time.perf_counter()
     spec = job.spec
     tick = progress or (lambda x: None)
-    init_warp()
+    init_warp(job.device)
     device = check_device(job.device)
     options = LayoutOptions.from_environment()
     prep = prepared if prepared is not None else prepare_batch(job)

@@ -124,7 +124,7 @@ def _check_arguments(device, client, workers) -> None:
                          "only on the CPU; for several GPUs start a Dask cluster with one worker per GPU "
                          "and pass client=ADDRESS (--scheduler)")
     if client is None and (workers is None or workers <= 1):
-        init_warp()
+        init_warp(device)
         check_device(device)
     if isinstance(client, str):
         require_dask("client", client)
