@@ -31,7 +31,7 @@ import numpy as np
 from warpcat.errors import InputError, SimulationError
 
 __all__ = [
-    "FIGSIZE_IN", "DPI", "FILE_NAMES",
+    "FIGSIZE_IN", "DPI", "FILE_NAMES", "result_figures", "save_figures",
     "ContactForceData", "UpliftData", "HeadTrajectoryData",
     "contact_force_data", "uplift_data", "head_trajectory_data", "default_support",
     "contact_force_figure", "uplift_figure", "head_trajectory_figure",
@@ -468,11 +468,23 @@ def plot_result(result, out_dir, variant: int = 0, window=None, lowpass_hz=None,
     InputError : variant, support or window out of range; SimulationError : the variant failed
     """
     out = _result_dir(out_dir, overwrite)
+    figs = result_figures(result, variant, window, lowpass_hz, support)
+    return out.write(lambda tmp: save_figures(figs, tmp))
+
+
+def result_figures(result, variant: int = 0, window=None, lowpass_hz=None, support=None) -> list[tuple[str, object]]:
+    """The three figures of one variant, ``[(file name, matplotlib Figure)]`` in the order of
+    :data:`FILE_NAMES`; the parameters and errors as in :func:`plot_result` (nothing is written)."""
     cf = contact_force_data(result, variant, window, lowpass_hz)  # validates variant, window, status
     up = uplift_data(result, variant, support, window)
     hd = head_trajectory_data(result, variant, window)
     figs = (contact_force_figure(cf), uplift_figure(up), head_trajectory_figure(hd))
-    return out.write(lambda tmp: [_save_png(fig, tmp / name) for fig, name in zip(figs, FILE_NAMES)])
+    return list(zip(FILE_NAMES, figs))
+
+
+def save_figures(figures, directory) -> list[Path]:
+    """Write ``figures`` (of :func:`result_figures`) as PNG files in ``directory``; returns their paths."""
+    return [_save_png(fig, Path(directory) / name) for name, fig in figures]
 
 
 def _result_dir(out_dir, overwrite: bool):

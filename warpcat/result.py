@@ -127,16 +127,26 @@ class Result:
     def n_variants(self) -> int:
         return len(self.cases)
 
-    def contact(self) -> pd.DataFrame:
+    def contact(self, filtered: bool = False) -> pd.DataFrame:
         """Long table per variant, pantograph and sample: time_s, x_m, contact_force_N,
-        contact_loss_fraction, head_z_m and stage_<s>_z_m (only samples on the line)."""
+        contact_loss_fraction, head_z_m and stage_<s>_z_m (only samples on the line).
+
+        filtered: also ``contact_force_filtered_N``, beside the raw force, low-pass filtered with the
+        case's ``evaluation.lowpass_hz`` and ``filter_order`` as the statistics are
+        (:func:`warpcat.analysis.filtered.filtered_contact_force`; NaN on a stretch too short to filter).
+        """
         V, P, n = self.contact_force_N.shape
+        if filtered:
+            from warpcat.analysis.filtered import filtered_contact_force
+
+            force_filtered = filtered_contact_force(self)
         frames = []
         for v in range(V):
             for p in range(P):
                 on = np.isfinite(self.head_x_m[v, p])
                 d = {"variant": self.variant_ids[v], "pantograph": p, "time_s": self.time_s[on],
                      "x_m": self.head_x_m[v, p, on], "contact_force_N": self.contact_force_N[v, p, on],
+                     **({"contact_force_filtered_N": force_filtered[v, p, on]} if filtered else {}),
                      "contact_loss_fraction": self.contact_loss_fraction[v, p, on],
                      "head_z_m": self.head_z_m[v, p, on]}
                 for s in range(self.stage_z_m.shape[2]):

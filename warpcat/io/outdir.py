@@ -25,13 +25,20 @@ from typing import Callable, Sequence, TypeVar
 
 from warpcat.errors import InputError, OutputError
 
-__all__ = ["check_output_path", "check_output_file", "ResultDir", "RUN_FILES", "NEW_TAG", "OLD_TAG"]
+__all__ = ["check_output_path", "check_output_file", "ResultDir", "RUN_FILES", "RUN_CSV_FILES", "RUN_FIGURES",
+           "RUN_OWN_FILES", "NEW_TAG", "OLD_TAG"]
 
 #: the temporary siblings of a result directory: ``.NAME.warpcat-new-XXXX`` and ``.NAME.warpcat-old-XXXX``
 NEW_TAG = ".warpcat-new-"
 OLD_TAG = ".warpcat-old-"
 #: the files of ``warpcat run``
 RUN_FILES = ("contact.parquet", "uplift.parquet", "droppers.parquet", "statistics.parquet")
+#: the CSV copies of ``run --csv``, one per table of :data:`RUN_FILES`
+RUN_CSV_FILES = tuple(name.replace(".parquet", ".csv") for name in RUN_FILES)
+#: the figures of ``run`` (those of ``plot``, :data:`warpcat.plotting.FILE_NAMES`)
+RUN_FIGURES = ("contact_force.png", "uplift.png", "head_trajectory.png")
+#: every file ``run`` may write: a run directory holds only these
+RUN_OWN_FILES = RUN_FILES + RUN_CSV_FILES + RUN_FIGURES
 
 T = TypeVar("T")
 
