@@ -93,3 +93,14 @@ def test_verdict_table_words_and_margins():
 def test_verdict_table_names_variants_when_several():
     table = verdict_table(pd.DataFrame([_row(), _row(variant=1)]))
     assert list(table.columns) == ["variant 0, pantograph 0", "variant 1, pantograph 0"]
+
+
+def test_plot_takes_pantographs(tmp_path, monkeypatch, capsys):
+    import warpcat.plotting
+
+    seen = []
+    monkeypatch.setattr(warpcat.plotting, "plot_case", lambda case, *a, **k: seen.append(case) or [])
+    assert main(["plot", "benchmark-55m", "--spans", "3", "--pantographs", "2", "--out", str(tmp_path / "p")]) == 0
+    assert seen[0].scenario.pantographs == 2
+    assert main(["plot", "benchmark-55m", "--pantographs", "0", "--out", str(tmp_path / "q")]) == 2
+    assert "--pantographs" in capsys.readouterr().err

@@ -11,7 +11,8 @@ from warpcat.cli.common import (add_overwrite, add_simulation, add_solver, case_
 def cmd_plot(args) -> int:
     from warpcat.plotting import FILE_NAMES, plot_case
 
-    case = case_from_args(args, **{"scenario.element_length_m": positive("--element-length", args.element_length)})
+    case = case_from_args(args, **{"scenario.element_length_m": positive("--element-length", args.element_length),
+                                   "scenario.pantographs": positive("--pantographs", args.pantographs, True)})
     target = result_dir(args, FILE_NAMES, "warpcat plot")  # refused or unwritable: before the simulation
     speed = args.speed if args.speed is not None else case.scenario.speed_kmh
     with flags_for(support="--support"):  # plot_case checks the support before the run
@@ -27,6 +28,7 @@ def add_parser(sub) -> None:
     """Register the ``plot`` subcommand on the argparse subparsers ``sub``."""
     p = sub.add_parser("plot", help="simulate a case and plot contact force, uplift and head trajectory (PNG)")
     add_simulation(p, "output directory of the PNG files", "wire element length [m] (default: the case's)")
+    p.add_argument("--pantographs", type=int, help="number of pantographs (default: the case's scenario.pantographs)")
     add_solver(p)
     add_overwrite(p, "the plots in the output directory")
     p.add_argument("--support", type=int, metavar="N",
