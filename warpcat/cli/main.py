@@ -13,6 +13,7 @@ import numpy as np
 
 import warpcat.cli.bench as bench
 import warpcat.cli.cases as cases
+import warpcat.cli.compare as compare
 import warpcat.cli.optimize as optimize
 import warpcat.cli.plot as plot
 import warpcat.cli.report as report
@@ -27,7 +28,7 @@ from warpcat.cli.common import flags_for
 from warpcat.errors import InputError, WarpcatError
 
 #: the subcommands' modules, in the order of ``warpcat --help``
-COMMANDS = (statics, run, show, schema, verify, validate, cases, bench, plot, sweep, optimize, report)
+COMMANDS = (statics, run, show, schema, verify, validate, cases, bench, plot, compare, sweep, optimize, report)
 #: the arguments of the library's functions that the commands take as flags of the same name
 ENGINE_FLAGS = ("device", "layout", "solver")
 #: the environment variable that shows tracebacks of unexpected errors, and its allowed values
