@@ -12,10 +12,26 @@ def cmd_report(args) -> int:
 
     with flags_for(out_dir="--out"):
         paths = make_report(args.dir, args.out, overwrite=args.overwrite)
+    warn = _caveat(args.dir)
+    if warn:
+        print(f"warning: {warn}")  # the first line, as on the page and in every figure's title
     for p in paths:
         print(f"wrote {p}")
     sys.stdout.flush()
     return 0
+
+
+def _caveat(sweep_dir) -> str:
+    """The report's caveat (:func:`warpcat.report.caveat.caveat`) of the sweep directory just reported on
+    (its part-file warnings were shown by the report already)."""
+    import warnings
+
+    from warpcat.report.caveat import caveat
+    from warpcat.report.data import load_sweep_dir
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return caveat(load_sweep_dir(sweep_dir))
 
 
 def add_parser(sub) -> None:

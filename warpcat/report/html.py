@@ -22,6 +22,7 @@ from warpcat.analysis.regression import standardised_regression
 from warpcat.analysis.replicates import aggregate_replicates
 from warpcat.analysis.sobol import sobol_indices
 from warpcat.errors import InputError
+from warpcat.report.caveat import CAVEAT, caveat, stamp
 from warpcat.report.data import SweepData, _is_numeric, _n_unique, load_sweep_dir, pass_rates
 from warpcat.report.figures import (DPI, _short, _slice_title, design_space_figure, heatmaps_figure,
                                     pass_probability_figure, pass_rates_figure, replicate_fan_figure, sobol_figure,
@@ -42,6 +43,8 @@ SOBOL_CSV = "sobol.csv"
 
 
 def _png_bytes(fig) -> bytes:
+    """The figure as PNG, its title led by the report's caveat (:data:`warpcat.report.caveat.CAVEAT`)."""
+    stamp(fig, CAVEAT.get())
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": "warpcat report (matplotlib)"})
     return buf.getvalue()
@@ -142,8 +145,11 @@ def _html(sd: SweepData, figures: list, rates: pd.DataFrame, table: pd.DataFrame
             ("created", m.get("created", "")), ("warpcat", m.get("warpcat_version", "")),
             ("warp", m.get("warp_version", "")), ("git commit", m.get("git_commit", "")),
             ("spec sha256", m.get("spec_sha256", "")), ("directory", str(sd.path))]
+    warn = caveat(sd)
     parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
-             f"<title>warpcat report: {e(sd.name)}</title><style>{_CSS}</style></head><body>",
+             f"<title>warpcat report: {e(sd.name)}{e(' (' + warn + ')') if warn else ''}</title>"
+             f"<style>{_CSS}</style></head><body>",
+             *([f'<p class="note" id="caveat"><b>{e(warn)}</b></p>'] if warn else []),
              f"<h1>warpcat report: {e(sd.name)}</h1>",
              *([f'<p class="note"><b>{len(sd.problems)} problem(s) with the part files: the results below leave '
                 f'them out.</b></p><ul>' + "".join(f'<li class="note">{e(t)}</li>' for t in sd.problems) + "</ul>"]
@@ -386,7 +392,11 @@ def make_report(sweep_dir, out_dir, criteria: Optional[dict] = None, overwrite: 
     target = ResultDir(out, overwrite, REPORT_FILES, what="warpcat report")
     lim = criteria_limits(criteria)
     sd.sobol = _sobol_table(sd)
-    figures = _figures(sd, lim)
+    token = CAVEAT.set(caveat(sd))  # every figure's title says it
+    try:
+        figures = _figures(sd, lim)
+    finally:
+        CAVEAT.reset(token)
     rates = pass_rates(sd.summary, lim)
     agg = aggregate_replicates(sd.summary) if sd.replicates is not None else None
     page = _html(sd, figures, rates, _summary_table(sd), None if agg is None else _replicates_table(sd, agg))
