@@ -198,6 +198,38 @@ def _batches_from_design(design: pd.DataFrame, old_manifest: dict) -> list[dict]
     return out
 
 
+def _check_same_sweep(spec, out: Path, old: dict) -> None:
+    """InputError unless the sweep in ``out`` (manifest ``old``) was made from the same spec content and
+    base case; the message says what changed: the spec's keys (old -> new), or the base case."""
+    from warpcat.sweep.specdiff import MAX_SHOWN, spec_changes
+
+    same_spec = old.get("spec_sha256") == spec.sha256
+    if same_spec and old.get("base_case_sha256") == spec.base_sha256:
+        return
+    what = []
+    if not same_spec:
+        try:
+            old_text = str(store.read_metadata(out / store.VARIANTS).get("spec", ""))
+        except (OSError, ValueError):
+            old_text = ""
+        changes = spec_changes(old_text, spec.text) if old_text else []
+        if changes:
+            shown = "; ".join(changes[:MAX_SHOWN]) + (f"; and {len(changes) - MAX_SHOWN} more"
+                                                       if len(changes) > MAX_SHOWN else "")
+            what.append(f"the spec changed: {shown}")
+        elif old_text:
+            what.append("the sweep was made by an earlier warpcat, which identified a spec by its bytes")
+        else:
+            what.append(f"the spec changed (spec sha256 {str(old.get('spec_sha256'))[:12]}…, now "
+                        f"{spec.sha256[:12]}…; {store.VARIANTS} holds no copy of the old one)")
+    if old.get("base_case_sha256") != spec.base_sha256:
+        what.append(f"the base case {spec.base_name!r} (with the [fixed] overrides) is not the one the sweep was "
+                    "made from")
+    raise InputError("<api>", "resume", str(out),
+                     f"a sweep directory made from this spec's content (comments and formatting may differ): "
+                     f"{'; '.join(what)}; use overwrite=True (--overwrite) or another directory")
+
+
 def _design(spec, out: Path, device, old, meta, ts, timeseries):
     """(variants table, batches, created, time series on) of the sweep: the stored ones when resuming
     (``old``: the manifest there), else planned now and ``variants.parquet`` written."""
@@ -209,11 +241,7 @@ def _design(spec, out: Path, device, old, meta, ts, timeseries):
         write_parquet(design, out / store.VARIANTS,
                       {**meta, "kind": "variants", "n_variants": len(design), "created": created})
         return design, batches, created, ts
-    if old.get("spec_sha256") != spec.sha256 or old.get("base_case_sha256") != spec.base_sha256:
-        raise InputError("<api>", "resume", str(out),
-                         f"the sweep in {out} was made from a different spec or base case "
-                         f"(spec sha256 {str(old.get('spec_sha256'))[:12]}…, now {spec.sha256[:12]}…): "
-                         "use overwrite=True (--overwrite) or another directory")
+    _check_same_sweep(spec, out, old)
     try:
         design = store.read_variants(out)
     except (OSError, ValueError) as e:

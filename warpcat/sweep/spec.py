@@ -108,6 +108,7 @@ from warpcat.sweep.parameters import (check_indexed_base, check_value, element_k
                                       split_index)
 from warpcat.sweep.settings import parse_evaluation, parse_execution, parse_output
 from warpcat.sweep.size import check_output_size
+from warpcat.sweep.specdiff import spec_sha256
 from warpcat.sweep.sweepspec import SweepSpec
 
 __all__ = ["parse_sweep", "load_sweep", "shipped_sweeps", "SweepSpec", "TABLES", "SWEEP_KEYS"]
@@ -220,7 +221,7 @@ def parse_sweep(text: str, source: str = "<string>", base_dir: Union[str, Path, 
     execution = parse_execution(_table(data, "execution", src), src)
     spec = SweepSpec(
         name=name, description=description, source=src, text=text,
-        sha256=hashlib.sha256(text.encode("utf-8")).hexdigest(), base_name=base_name, base_case=base,
+        sha256=spec_sha256(data), base_name=base_name, base_case=base,
         base_sha256=_case_sha(base), fixed=fixed, axes=axes, derived=derived, sampling=sampling,
         evaluation=evaluation, output=output, execution=execution, constants=constants,
     )

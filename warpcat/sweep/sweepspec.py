@@ -132,7 +132,8 @@ class ExecutionSettings:
 class SweepSpec:
     """A validated sweep.
 
-    name, description: from ``[sweep]``; source: the file (for messages); text: its text, sha256 its hash
+    name, description: from ``[sweep]``; source: the file (for messages); text: its text, sha256 the hash of
+    its parsed content (:func:`warpcat.sweep.specdiff.spec_sha256`: comments and formatting do not count)
     base_name: the base as written; base_case: the base case with the fixed overrides applied
     base_sha256: hash of the base case's content (with the fixed overrides)
     fixed: dotted path -> value; axes, derived: in file order; sampling: the random design or None
