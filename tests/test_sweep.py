@@ -452,7 +452,8 @@ def test_existing_output_directories_are_refused(run_dir, tmp_path):
     assert (foreign / "notes.txt").read_text() == "mine"
     other = tmp_path / "other.toml"
     other.write_text(RUN.replace("320.0", "330.0"))
-    with pytest.raises(InputError, match=r"the spec changed: axes\[0\]\.values: \[300\.0, 320\.0\] -> \[300\.0, 330\.0\]"):
+    changed = r"the spec changed: axes\[0\]\.values: \[300\.0, 320\.0\] -> \[300\.0, 330\.0\]"
+    with pytest.raises(InputError, match=changed):
         run_sweep(other, out, resume=True, progress=False)
 
 
