@@ -15,6 +15,11 @@ def cmd_plot(args) -> int:
                                    "scenario.pantographs": positive("--pantographs", args.pantographs, True)})
     target = result_dir(args, FILE_NAMES, "warpcat plot")  # refused or unwritable: before the simulation
     speed = args.speed if args.speed is not None else case.scenario.speed_kmh
+    if args.solver == "explicit":  # legal but probably not meant (warpcat.advice), before the run
+        from warpcat.advice import run_warnings
+
+        for text in run_warnings(case, speed, args.device):
+            print(f"warning: {text}", file=sys.stderr)
     with flags_for(support="--support"):  # plot_case checks the support before the run
         paths = plot_case(case, speed, target, device=args.device, solver=args.solver, support=args.support,
                           progress=progress_printer(f"{case.name} {speed:g} km/h ({args.solver})"))

@@ -32,6 +32,11 @@ def cmd_run(args) -> int:
                                    "scenario.pantographs": positive("--pantographs", args.pantographs, True)})
     target = result_dir(args, RUN_OWN_FILES, "warpcat run")  # refused or unwritable: before the simulation
     speed = args.speed if args.speed is not None else case.scenario.speed_kmh
+    if args.solver == "explicit":  # legal but probably not meant (warpcat.advice), before the run
+        from warpcat.advice import run_warnings
+
+        for text in run_warnings(case, speed, args.device):
+            print(f"warning: {text}", file=sys.stderr)
     t0 = time.perf_counter()
     res = warpcat.simulate(case, speed, device=args.device, solver=args.solver, layout=args.layout,
                            progress=progress_printer(f"{case.name} {speed:g} km/h ({args.solver})"))

@@ -7,11 +7,9 @@ from __future__ import annotations
 import json
 import math
 
+from warpcat.advice import HIGH_SPEED_RATIO  # a speed above it: legal, but the contact degrades
 from warpcat.cli.common import add_case, add_overwrite, case_and_overrides, output_file
 from warpcat.io.atomic import atomic_write_text
-
-#: a speed above this fraction of the contact wire's wave speed is legal but degrades the dynamics
-HIGH_SPEED_RATIO = 0.7
 
 
 def derived_quantities(case) -> dict:
