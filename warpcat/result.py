@@ -1,8 +1,10 @@
 """Recorded channels of a simulated batch, as arrays and as pandas DataFrames.
 
 Shapes lead with the variant axis V; P pantographs (0 = front), S stages (0 = head), N supports,
-D droppers, n samples at ``sample_rate_hz``. Samples after a variant's run ended (variants of a
-batch with different speeds) and samples while a pantograph is off the line are NaN in head_x_m.
+D droppers, n samples at ``sample_rate_hz``. Numbering (docs/engine.md, "Numbering"): variants,
+pantographs, stages and supports from 0; spans and the droppers within a span from 1. Samples after
+a variant's run ended (variants of a batch with different speeds) and samples while a pantograph is
+off the line are NaN in head_x_m.
 """
 from __future__ import annotations
 
@@ -128,8 +130,8 @@ class Result:
         return len(self.cases)
 
     def contact(self, filtered: bool = False) -> pd.DataFrame:
-        """Long table per variant, pantograph and sample: time_s, x_m, contact_force_N,
-        contact_loss_fraction, head_z_m and stage_<s>_z_m (only samples on the line).
+        """Long table per variant (from 0), pantograph (from 0, the front one) and sample: time_s, x_m,
+        contact_force_N, contact_loss_fraction, head_z_m and stage_<s>_z_m (only samples on the line).
 
         filtered: also ``contact_force_filtered_N``, beside the raw force, low-pass filtered with the
         case's ``evaluation.lowpass_hz`` and ``filter_order`` as the statistics are
@@ -155,7 +157,8 @@ class Result:
         return pd.concat(frames, ignore_index=True)
 
     def uplift(self) -> pd.DataFrame:
-        """Long table per variant, support and sample: time_s, support_x_m, uplift_m."""
+        """Long table per variant, support and sample: ``variant`` (from 0), ``support`` (from 0, support 0 at
+        x = 0), support_x_m, time_s, uplift_m."""
         V, N, n = self.uplift_m.shape
         return pd.DataFrame({
             "variant": np.repeat(self.variant_ids, N * n),
@@ -166,7 +169,8 @@ class Result:
         })
 
     def droppers(self) -> pd.DataFrame:
-        """Per variant and dropper: span, index, static length and force, slack time and events."""
+        """Per variant and dropper: ``variant`` (from 0), ``span`` (from 1), ``dropper`` (its number within the
+        span, from 1), x_m, static length and force, slack time and events."""
         rows = []
         for v, st in enumerate(self.statics):
             m = st.mesh
