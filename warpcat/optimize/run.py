@@ -189,7 +189,10 @@ def _manifest(opt: OptimizeSpec, device: str, history: list, created: str, compl
             "objective": opt.objective, "direction": opt.direction, "budget": opt.budget,
             "population": opt.population, "seed": opt.seed, "generations_done": len(history),
             "n_variants": sum(len(r) for _, r, _ in history), "created": created, "updated": store.now(),
-            "complete": complete}
+            "complete": complete,
+            # one batch per generation: the parts that read_summary / read_results count (store.summary_parts)
+            "batches": [{"batch": g, "n_variants": len(rows), "done": True, "part": str(store.summary_part(".", g))}
+                        for g, rows, _ in history]}
 
 
 def _write_state(opt, out: Path, device, history, created, complete, meta) -> dict:
