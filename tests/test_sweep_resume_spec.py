@@ -81,3 +81,20 @@ def test_resume_refusal_names_the_changed_keys(interrupted, tmp_path, capsys):
     assert main(["sweep", str(base), "--out", str(out), "--resume", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "fixed.scenario.element_length_m: 1.0 -> 0.5" in err and "the base case 'benchmark-55m'" in err
+
+
+def test_resume_of_a_sweep_hashed_by_its_bytes_says_so(interrupted, tmp_path, capsys):
+    """A directory of an earlier warpcat (spec_sha256 of the text's bytes) with the same spec content."""
+    import hashlib
+    import json
+
+    out = tmp_path / "out"
+    shutil.copytree(interrupted / "out", out)
+    man = json.loads((out / "manifest.json").read_text())
+    man["spec_sha256"] = hashlib.sha256(SPEC.encode()).hexdigest()
+    (out / "manifest.json").write_text(json.dumps(man))
+    (tmp_path / "s.toml").write_text(SPEC)
+    capsys.readouterr()
+    assert main(["sweep", str(tmp_path / "s.toml"), "--out", str(out), "--resume", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "made by an earlier warpcat, which identified a spec by its bytes" in err and "--overwrite" in err
