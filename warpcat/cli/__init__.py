@@ -1,12 +1,14 @@
-"""Command line: ``warpcat cases | schema | show | statics | run | plot | sweep | validate | verify | bench |
-report``.
+"""Command line: ``warpcat cases | schema | show | statics | run | plot | compare | sweep | validate | verify |
+bench | report``.
 
 * ``cases``: list the shipped cases (:mod:`warpcat.cli.cases`);
 * ``schema [SECTION]``: the case-file reference, generated from the schema (:mod:`warpcat.cli.schema`);
 * ``show CASE``: the resolved case, wave speeds, v/c, static elasticity, stable step (:mod:`warpcat.cli.show`);
 * ``statics CASE``: static equilibrium and dropper lengths (:mod:`warpcat.cli.statics`);
-* ``run CASE --out DIR``: simulate and write the channels and statistics to Parquet (:mod:`warpcat.cli.run`);
+* ``run CASE --out DIR``: simulate; the channels and statistics as Parquet (``--csv`` also CSV), the figures,
+  the EN 50367 verdicts printed (:mod:`warpcat.cli.run`);
 * ``plot CASE --out DIR``: simulate and plot contact force, uplift and head trajectory (:mod:`warpcat.cli.plot`);
+* ``compare A B``: two runs, sweeps or a run and a validation JSON side by side (:mod:`warpcat.cli.compare`);
 * ``sweep SPEC --out DIR``: a parametric sweep to a Parquet dataset (:mod:`warpcat.cli.sweep`);
 * ``validate CASE``: the seed paper's comparisons, or ``--sensitivity`` (:mod:`warpcat.cli.validate`);
 * ``verify``: verification against analytic solutions, or ``--convergence CASE`` (:mod:`warpcat.cli.verify`);
