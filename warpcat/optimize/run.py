@@ -190,8 +190,9 @@ def _manifest(opt: OptimizeSpec, device: str, history: list, created: str, compl
             "population": opt.population, "seed": opt.seed, "generations_done": len(history),
             "n_variants": sum(len(r) for _, r, _ in history), "created": created, "updated": store.now(),
             "complete": complete,
-            # one batch per generation: the parts that read_summary / read_results count
-            "batches": [{"batch": g, "n_variants": len(rows), "done": True} for g, rows, _ in history]}
+            # one batch per generation: the parts that read_summary / read_results count (store.summary_parts)
+            "batches": [{"batch": g, "n_variants": len(rows), "done": True, "part": str(store.summary_part(".", g))}
+                        for g, rows, _ in history]}
 
 
 def _write_state(opt, out: Path, device, history, created, complete, meta) -> dict:
@@ -231,7 +232,7 @@ def run_optimize(spec_or_path, out_dir, device: str = "cpu", resume: bool = Fals
 
     opt = parse_optimize(load_sweep(spec_or_path))
     sweep = opt.sweep
-    init_warp()
+    init_warp(device)
     check_device(device)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
