@@ -152,8 +152,9 @@ Every number of the shipped cases carries a trailing comment tag that says where
 For example `tension_N = 22000.0  # S` or `EA_N = 1.44e7  # A (CuAg 120 mm2)`; combined tags such as
 `S/M` are allowed, and the comment may say more in parentheses. The tags are comments: the reader
 ignores them, but `warpcat validate CASE --sensitivity` varies every numeric value tagged `S`, `S/M`
-or `A` to show how much the uncertain data move the results. Tag the values of your own cases the
-same way.
+or `A` to show how much the uncertain data move the results, and `warpcat validate CASE --uncertainty`
+draws them all at once (uniform within +-20 %) to give the 5-95 % band of every statistic beside the
+reference values. Tag the values of your own cases the same way.
 
 ## Speeds
 
