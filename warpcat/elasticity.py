@@ -24,6 +24,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from warpcat.model.statics import Statics, VerticalSprings, all_forces, newton_equilibrium
+from warpcat.model.system import support_springs
 from warpcat.spec.case import Case
 
 __all__ = ["Elasticity", "static_elasticity", "load_nodes", "classical_midspan_elasticity_mm_per_N"]
@@ -64,20 +65,10 @@ def load_nodes(case: Case, st: Statics) -> tuple[int, Optional[int], int, Option
 
 def _springs(case: Case, st: Statics) -> Optional[VerticalSprings]:
     """The vertical support springs of the dynamics, about the static position."""
-    sup = case.catenary.supports
-    mesh = st.mesh
-    nodes, k = [], []
-    if sup.messenger_support == "spring":
-        nodes.append(mesh.support_messenger_node)
-        k.append(np.full(len(mesh.support_messenger_node), sup.messenger_support_stiffness_N_per_m))
-    if sup.steady_arm == "spring" and sup.steady_arm_stiffness_N_per_m > 0:
-        inner = mesh.support_contact_node[1:-1]
-        nodes.append(inner)
-        k.append(np.full(len(inner), sup.steady_arm_stiffness_N_per_m))
-    if not nodes:
+    nodes, k = support_springs(case, st.mesh)
+    if not len(nodes):
         return None
-    n = np.concatenate(nodes).astype(int)
-    return VerticalSprings(n, np.concatenate(k), st.X_m[n, 2].copy())
+    return VerticalSprings(nodes, k, st.X_m[nodes, 2].copy())
 
 
 def _uplift_m(st: Statics, springs: Optional[VerticalSprings], node: int, force_N: float, method: str) -> float:

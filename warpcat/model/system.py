@@ -147,6 +147,23 @@ def line_statics(case: Case) -> Statics:
     return _statics_of(repr(case.catenary), case.catenary, float(case.scenario.element_length_m))
 
 
+def support_springs(case: Case, mesh) -> tuple[np.ndarray, np.ndarray]:
+    """The vertical support springs of the dynamics (they act about the static position): spring
+    messenger supports and interior spring steady arms. Returns (node, shape (n,); k [N/m], shape (n,))."""
+    nodes, k = [], []
+    sup = case.catenary.supports
+    if sup.messenger_support == "spring":
+        nodes.append(mesh.support_messenger_node)
+        k.append(np.full(len(mesh.support_messenger_node), sup.messenger_support_stiffness_N_per_m))
+    if sup.steady_arm == "spring" and sup.steady_arm_stiffness_N_per_m > 0:
+        inner = mesh.support_contact_node[1:-1]
+        nodes.append(inner)
+        k.append(np.full(len(inner), sup.steady_arm_stiffness_N_per_m))
+    if not nodes:
+        return np.zeros(0, int), np.zeros(0)
+    return np.concatenate(nodes).astype(int), np.concatenate(k)
+
+
 _LINE_PARTS: dict = {}  # (catenary repr, element length) -> (statics, line arrays, topology)
 
 
@@ -176,17 +193,7 @@ def _line_part(st: Statics, case: Case) -> tuple[LineArrays, Topology]:
     np.add.at(f_static, bars.j, -e0T)
     f_static[st.fixed_dynamic] = 0.0
 
-    springs, spring_k = [], []
-    sup = case.catenary.supports
-    if sup.messenger_support == "spring":
-        springs.append(mesh.support_messenger_node)
-        spring_k.append(np.full(len(mesh.support_messenger_node), sup.messenger_support_stiffness_N_per_m))
-    if sup.steady_arm == "spring" and sup.steady_arm_stiffness_N_per_m > 0:
-        inner = mesh.support_contact_node[1:-1]
-        springs.append(inner)
-        spring_k.append(np.full(len(inner), sup.steady_arm_stiffness_N_per_m))
-    spring_node = np.concatenate(springs).astype(int) if springs else np.zeros(0, int)
-    spring_k = np.concatenate(spring_k) if spring_k else np.zeros(0)
+    spring_node, spring_k = support_springs(case, mesh)
 
     inv_mass = np.where(st.fixed_dynamic, 0.0, 1.0 / st.mass_kg[:, None])
     cw = mesh.contact_nodes
