@@ -107,13 +107,12 @@ def design(d: int, samples: int, method: str = "lhs", seed: int = 0) -> np.ndarr
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # balance properties want a power of 2; any n is a valid sample
             return qmc.Sobol(d, scramble=True, seed=seed).random(samples)
-    if method == "saltelli":
-        from SALib.sample import sobol as salib_sobol
+    if method == "saltelli":  # the sweep's Saltelli design, first and total indices only
+        from warpcat.sweep.design import saltelli_unit_samples
 
-        problem = {"num_vars": d, "names": [f"x{i}" for i in range(d)], "bounds": [[0.0, 1.0]] * d}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            return salib_sobol.sample(problem, samples, calc_second_order=False, seed=seed)
+            return saltelli_unit_samples(samples, d, seed, second_order=False)
     raise ValueError(f"method {method!r}: one of {', '.join(METHODS)}")
 
 

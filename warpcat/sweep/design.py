@@ -72,14 +72,15 @@ def unit_samples(sampling: Sampling, d: int) -> np.ndarray:
     return sobol.random_base2(int(round(math.log2(n))))
 
 
-def saltelli_unit_samples(n: int, d: int, seed: int, scramble: bool = True) -> np.ndarray:
+def saltelli_unit_samples(n: int, d: int, seed: int, scramble: bool = True, second_order: bool = True) -> np.ndarray:
     """Saltelli's design on the unit hypercube [0, 1]^d with ``n`` base points (a power of 2), shape
-    (n (2d + 2), d): :func:`SALib.sample.sobol.sample` with ``calc_second_order=True`` and
-    ``seed``. The same arguments always give the same matrix."""
+    (n (2d + 2), d), or (n (d + 2), d) without the second-order rows: :func:`SALib.sample.sobol.sample`
+    with ``calc_second_order=second_order`` and ``seed``. The same arguments always give the same matrix."""
     from SALib.sample import sobol as salib_sobol
 
     problem = {"num_vars": d, "names": [f"x{j}" for j in range(d)], "bounds": [[0.0, 1.0]] * d}
-    return np.asarray(salib_sobol.sample(problem, n, calc_second_order=True, scramble=scramble, seed=seed), float)
+    return np.asarray(salib_sobol.sample(problem, n, calc_second_order=second_order, scramble=scramble, seed=seed),
+                      float)
 
 
 def _map_distribution(axis: Axis, u: np.ndarray) -> np.ndarray:
