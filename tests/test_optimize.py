@@ -203,3 +203,103 @@ def test_the_shipped_optimize_tension_sweep_parses():
     assert opt.sweep.base_case.scenario.speed_kmh == 320.0 and opt.objective == "std_N"
     assert [c.text for c in opt.constraints] == ["crit_all_pass", "max_uplift_mm <= 100"]
     assert opt.budget == opt.sweep.sampling.samples == 320 and opt.generations == 20
+
+
+# ---- robust objectives over realisations of the line as built ([sampling] replicates) ----
+
+def test_robust_evaluation_aggregates_realisations_and_the_pass_share():
+    from warpcat.optimize.robust import robust_evaluation
+
+    f = np.array([[1.0, 2.0, 3.0, 4.0], [1.0, 1.0, 1.0, np.nan], [5.0, 5.0, 5.0, 5.0]])
+    v = np.array([[0.0, 0.0, 0.0, 0.5], [0.0, 0.0, 0.0, 0.0], [0.2, 0.4, 0.0, 0.0]])
+    ev, share = robust_evaluation(f, v, "q75", pass_probability=0.75)
+    np.testing.assert_allclose(ev.objective, [np.quantile([1, 2, 3, 4], 0.75), np.nan, 5.0])
+    np.testing.assert_allclose(share, [0.75, np.nan, 0.5])
+    # design 0 meets the constraints in 3 of 4 realisations = 0.75: feasible; design 2 in 2 of 4:
+    # violation = (0.75 - 0.5) + the mean violation of its failing realisations (0.3)
+    np.testing.assert_allclose(ev.violation, [0.0, np.nan, 0.25 + 0.3])
+    ev_all, _ = robust_evaluation(f, v, "max")  # pass_probability 1: every realisation must pass
+    assert ev_all.violation[0] > 0 and ev_all.objective[0] == 4.0
+    assert robust_evaluation(f[:1], v[:1], "median")[0].objective[0] == 2.5
+    assert robust_evaluation(f[:1], v[:1], "mean")[0].objective[0] == 2.5
+    assert robust_evaluation(f[:1], v[:1], "min")[0].objective[0] == 1.0
+
+
+def test_cma_with_a_robust_quantile_finds_the_sample_average_optimum_not_the_nominal_one():
+    """f(x, xi) = (x - 0.9)^2 + 0.4 x xi with 16 fixed draws xi_r (common random numbers): the mean
+    over the draws is minimal near x = 0.9 - 0.2 mean(xi), the 95 % quantile near 0.9 - 0.2 q95(xi)
+    (for x > 0 the quantile of 0.4 x xi is 0.4 x q95(xi)). CMA-ES on the aggregated values must find
+    the optimum that a fine grid search of the same aggregate finds."""
+    from warpcat.optimize.robust import robust_evaluation
+
+    xi = np.random.default_rng(7).standard_normal(16)
+
+    def realisations(x):  # (designs,) -> (designs, 16)
+        return (x[:, None] - 0.9) ** 2 + 0.4 * x[:, None] * xi[None, :]
+
+    grid = np.linspace(0.0, 1.0, 100_001)
+    for aggregate in ("q95", "mean"):
+        def ev(g, U, aggregate=aggregate):
+            f = realisations(U[:, 0])
+            return robust_evaluation(f, np.zeros_like(f), aggregate)[0]
+
+        gens = cma_loop(ev, 1, 400, 8, seed=2)
+        _, u = _best(gens)
+        from warpcat.optimize.robust import aggregate_values
+        want = grid[np.argmin(aggregate_values(realisations(grid), aggregate))]
+        assert abs(u[0] - want) < 2e-3, (aggregate, u, want)
+    assert 0.9 - 0.2 * np.quantile(xi, 0.95) < 0.9 - 0.2 * xi.mean()  # the two optima differ: robust is not nominal
+
+
+@pytest.mark.parametrize("sampling, extra, field, words", [
+    ("", 'aggregate = "q95"', "optimize.aggregate", ["replicates"]),
+    ("", "pass_probability = 0.9", "optimize.pass_probability", ["replicates"]),
+    ("replicates = 3\n", "", "optimize.aggregate", ["required", "q95"]),
+    ("replicates = 3\n", 'aggregate = "q100"', "optimize.aggregate", ["01 to 99"]),
+    ("replicates = 3\n", 'aggregate = "p95"', "optimize.aggregate", ["median"]),
+    ("replicates = 3\n", 'aggregate = "q95"\npass_probability = 0.0', "optimize.pass_probability", ["> 0"]),
+])
+def test_bad_robust_keys_name_the_field(sampling, extra, field, words):
+    text = tiny_optimize(extra=extra).replace("seed = 5\n", "seed = 5\n" + sampling)
+    with pytest.raises(InputError) as e:
+        parse_optimize(parse_sweep(text, "opt.toml"))
+    assert e.value.field == field
+    for w in words:
+        assert w in str(e.value)
+
+
+def test_robust_optimize_runs_the_same_realisations_for_every_design_and_aggregates_them(tmp_path):
+    """The tiny line with a 5 mm dropper-length tolerance, 3 realisations per design, the 95 % quantile
+    of Fm + 3 sigma: best.json must be the design whose quantile, recomputed here from the stored
+    summary, is the smallest among the designs that pass in every realisation."""
+    text = tiny_optimize(budget=8, population=4, objective="mean_N + 3 * std_N",
+                         extra='aggregate = "q95"').replace(
+        "seed = 5\n", "seed = 5\nreplicates = 3\n").replace(
+        "[sampling]", "catenary.irregularity.dropper_length_std_m = 0.005\n[sampling]")
+    spec = tmp_path / "robust.toml"
+    spec.write_text(text)
+    best = run_optimize(spec, tmp_path / "r", progress=False)
+    res = warpcat.read_results(tmp_path / "r")
+    assert len(res) == 8 * 3 and best["evaluations"] == 8 and best["runs"] == 24 and best["replicates"] == 3
+    assert list(res["variant"]) == list(range(24))
+    assert (res["variant"] == res["design_point"] * 3 + res["replicate"]).all()
+    seeds = res.groupby("replicate")["catenary.irregularity.seed"].nunique()
+    assert (seeds == 1).all() and res["catenary.irregularity.seed"].nunique() == 3  # common random numbers
+    assert res.groupby("design_point")["mean_N"].nunique().max() == 3  # the realisations differ
+    per = res.assign(obj=res["mean_N"] + 3 * res["std_N"],
+                     ok=res["crit_all_pass"].astype(bool) & (res["max_uplift_mm"] <= 100))
+    agg = per.groupby("design_point").agg(q=("obj", lambda s: np.quantile(s, 0.95)), ok=("ok", "all"))
+    assert best["feasible"] and agg["ok"].any()
+    want = agg[agg["ok"]]["q"]
+    assert best["design_point"] == int(want.idxmin())
+    assert best["mean_N + 3 * std_N"] == pytest.approx(want.min(), rel=1e-12)
+    assert "catenary.irregularity.seed" not in best["parameters"]
+
+
+def test_the_shipped_robust_optimize_sweep_parses():
+    from warpcat.sweep import load_sweep
+
+    opt = parse_optimize(load_sweep("optimize_tension_robust"))
+    assert opt.replicates == 16 and opt.aggregate == "q95" and opt.quantile == 0.95 and opt.pass_probability == 0.9
+    assert opt.sweep.base_case.catenary.irregularity.dropper_length_std_m == 0.005
+    assert opt.generations == 10 and opt.population * opt.replicates <= opt.sweep.execution.max_batch_size

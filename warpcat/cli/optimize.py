@@ -20,7 +20,8 @@ def cmd_optimize(args) -> int:
         print(f"error: no feasible design in {best['evaluations']} evaluations (see {args.out}/best.json and the "
               "summary's constraint columns)", file=sys.stderr)
         return 1
-    print(json.dumps({k: best[k] for k in (best["objective"], "parameters", "variant", "generation")}, indent=1))
+    keys = (best["objective"], "parameters", "variant", "design_point", "aggregate", "generation")
+    print(json.dumps({k: best[k] for k in keys if k in best}, indent=1))
     return 0
 
 

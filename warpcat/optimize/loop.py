@@ -64,19 +64,25 @@ def cma_loop(evaluate: Callable[[int, np.ndarray], Evaluation], d: int, budget: 
     """
     import cma
 
+    # cma refuses a one-dimensional problem ("not yet initialized (dimension needed)"): run it in two
+    # dimensions and give the evaluator the first one only (the second is a free coordinate that CMA-ES
+    # random-walks and that changes no fitness value).
+    pad = 1 if int(d) == 1 else 0
+    if pad and x0 is not None:
+        x0 = np.append(np.asarray(x0, float), 0.5)
     outer = np.random.get_state()
     try:
         opts = {"bounds": [0.0, 1.0], "popsize": int(population), "seed": int(seed) + 1, "verbose": -9,
                 "verb_log": 0, "verb_disp": 0}
-        es = cma.CMAEvolutionStrategy(list(np.full(d, 0.5) if x0 is None else x0), float(sigma0), opts)
+        es = cma.CMAEvolutionStrategy(list(np.full(d + pad, 0.5) if x0 is None else x0), float(sigma0), opts)
         out = []
         for g in range(int(budget) // int(population)):
             U = np.asarray(es.ask(), float)
             state = np.random.get_state()
-            ev = evaluate(g, U)
+            ev = evaluate(g, U[:, :d])
             np.random.set_state(state)
             es.tell(list(U), list(penalised(ev, sign)))
-            out.append((U, ev))
+            out.append((U[:, :d], ev))
         return out
     finally:
         np.random.set_state(outer)

@@ -19,6 +19,13 @@ Objective and constraints per variant: with several pantographs the worst one co
 objective when minimising, the smallest when maximising) and a constraint must hold for every
 pantograph. A variant that did not run (status != "ok") is infeasible and ranks last.
 
+Robust objectives (``[sampling] replicates = N``, :mod:`warpcat.optimize.robust`): a design is N
+variants, the same N lines as built for every design (:func:`design_variants`); ``variants.parquet``
+and the summary parts carry ``design_point`` and ``replicate``; the design's objective is the
+``aggregate`` of its N values and it is feasible when at least ``pass_probability`` of them meet every
+constraint. best.json then names the ``design_point`` (not a variant) and the ``aggregate``;
+``evaluations`` and ``budget`` count designs, ``runs`` the engine runs (designs x N).
+
 Resuming (``resume=True``, ``--resume``): the loop is replayed from the seed (see
 :mod:`warpcat.optimize.loop`); the generations whose summary part is complete are read back, after
 checking that the replayed designs equal the stored parameters, and the others run. A run killed
@@ -39,12 +46,14 @@ import warpcat.sweep.store as store
 from warpcat.errors import InputError, Interrupted
 from warpcat.io.atomic import atomic_write_bytes, atomic_write_text, write_parquet
 from warpcat.optimize.loop import Evaluation, cma_loop
+from warpcat.optimize.robust import robust_evaluation
 from warpcat.optimize.spec import OptimizeSpec, parse_optimize
-from warpcat.sweep.design import _map_distribution, derived_values
+from warpcat.sweep.design import _map_distribution, derived_values, replicate_seed
 from warpcat.sweep.plan import BatchJob
 from warpcat.sweep.spec import load_sweep
+from warpcat.sweep.sweepspec import SEED_PATH
 
-__all__ = ["run_optimize", "design_rows", "evaluate_summary", "FORMAT", "BEST", "CONVERGENCE"]
+__all__ = ["run_optimize", "design_rows", "design_variants", "evaluate_summary", "FORMAT", "BEST", "CONVERGENCE"]
 
 FORMAT = "warpcat-optimize/1"
 BEST = "best.json"
@@ -54,15 +63,38 @@ _DTYPES = {"float": "float64", "int": "int64"}
 
 def design_rows(opt: OptimizeSpec, generation: int, U: np.ndarray) -> list:
     """The variant rows of one generation: unit designs U (population, d) mapped onto the axes' ranges,
-    with ``variant`` = generation * population + k and the derived parameters."""
+    with the derived parameters. Design k of generation g is design ``g * population + k``; without
+    replicates it is one variant of that number, with N replicates the variants ``design * N + r``
+    (``design_point`` = the design, ``replicate`` = r) of :func:`design_variants`."""
     sweep = opt.sweep
     cols = {a.path: _map_distribution(a, U[:, j]) for j, a in enumerate(opt.variables)}
     rows = []
     for k in range(U.shape[0]):
         row = {p: float(c[k]) for p, c in cols.items()}
         row.update(derived_values(sweep, row)[0])
-        rows.append({"variant": generation * opt.population + k, **row})
+        rows.extend(design_variants(opt, generation * opt.population + k, row))
     return rows
+
+
+def design_variants(opt: OptimizeSpec, design: int, row: dict) -> list:
+    """The variant rows of one design. With replicates: N rows, realisation r with the line seed
+    ``replicate_seed(sampling.seed, 0, r)`` for every design: common random numbers, so that all designs
+    meet the same N lines as built and the optimiser ranks designs, not draws (with a seed per design the
+    quantile of 16 realisations would carry their own sampling noise into every comparison)."""
+    if opt.replicates is None:
+        return [{"variant": design, **row}]
+    seed = opt.sweep.sampling.seed
+    return [{"variant": design * opt.replicates + r, "design_point": design, "replicate": r, **row,
+             SEED_PATH: replicate_seed(seed, 0, r)} for r in range(opt.replicates)]
+
+
+def _designs(rows: list) -> list:
+    """The designs of variant rows, in order: (design id, its first row, its variant ids)."""
+    out: dict = {}
+    for r in rows:
+        d = int(r.get("design_point", r["variant"]))
+        out.setdefault(d, (d, r, []))[2].append(int(r["variant"]))
+    return list(out.values())
 
 
 def _value(formula, rec: dict) -> float:
@@ -107,20 +139,28 @@ def _violation(opt: OptimizeSpec, rec: dict) -> float:
     return total
 
 
-def evaluate_summary(opt: OptimizeSpec, summary: pd.DataFrame, variants: list) -> Evaluation:
-    """Objective and violation of each variant of ``variants`` from its summary rows (see the module docstring)."""
+def evaluate_summary(opt: OptimizeSpec, summary: pd.DataFrame, rows: list) -> Evaluation:
+    """Objective and violation of each design of the variant ``rows`` (in their order) from the summary
+    rows (see the module docstring); with replicates through :func:`~warpcat.optimize.robust.robust_evaluation`."""
     worst = max if opt.direction == "minimize" else min
+    by_variant = {v: g.to_dict("records") for v, g in summary.groupby("variant")}
     obj, vio = [], []
-    for vid in variants:
-        rows = summary[summary["variant"] == vid].to_dict("records")
-        if not rows or any(r["status"] != "ok" for r in rows):
-            obj.append(math.nan)
-            vio.append(math.nan)
-            continue
-        values = [_value(opt.formula, r) for r in rows]
-        obj.append(math.nan if any(math.isnan(v) for v in values) else worst(values))
-        vio.append(sum(_violation(opt, r) for r in rows))
-    return Evaluation(np.asarray(obj, float), np.asarray(vio, float))
+    for _, _, vids in _designs(rows):
+        fo, fv = [], []
+        for vid in vids:
+            recs = by_variant.get(vid, [])
+            if not recs or any(r["status"] != "ok" for r in recs):
+                fo.append(math.nan)
+                fv.append(math.nan)
+                continue
+            values = [_value(opt.formula, r) for r in recs]
+            fo.append(math.nan if any(math.isnan(v) for v in values) else worst(values))
+            fv.append(sum(_violation(opt, r) for r in recs))
+        obj.append(fo)
+        vio.append(fv)
+    if opt.replicates is None:
+        return Evaluation(np.asarray(obj, float)[:, 0], np.asarray(vio, float)[:, 0])
+    return robust_evaluation(np.asarray(obj, float), np.asarray(vio, float), opt.aggregate, opt.pass_probability)[0]
 
 
 def _best(opt: OptimizeSpec, history: list) -> dict:
@@ -128,20 +168,26 @@ def _best(opt: OptimizeSpec, history: list) -> dict:
     sign = 1.0 if opt.direction == "minimize" else -1.0
     best = None
     for g, rows, ev in history:
-        for k, row in enumerate(rows):
+        for k, (d, row, _) in enumerate(_designs(rows)):
             f = ev.objective[k]
             if np.isfinite(f) and ev.violation[k] == 0.0 and (best is None or sign * f < sign * best[0]):
-                best = (float(f), g, row)
-    n = sum(len(rows) for _, rows, _ in history)
+                best = (float(f), g, d, row)
+    n = sum(len(_designs(rows)) for _, rows, _ in history)
     doc = {"objective": opt.objective, "direction": opt.direction,
            "constraints": [c.text for c in opt.constraints], "evaluations": n, "generations": len(history),
            "budget": opt.budget, "population": opt.population, "seed": opt.seed, "feasible": best is not None}
+    if opt.replicates is not None:
+        doc.update({"replicates": opt.replicates, "aggregate": opt.aggregate,
+                    "pass_probability": opt.pass_probability,
+                    "runs": sum(len(rows) for _, rows, _ in history)})
+    design_key = "variant" if opt.replicates is None else "design_point"
     if best is None:
-        doc.update({opt.objective: None, "variant": None, "generation": None, "parameters": None})
+        doc.update({opt.objective: None, design_key: None, "generation": None, "parameters": None})
     else:
-        f, g, row = best
-        doc.update({opt.objective: f, "variant": int(row["variant"]), "generation": g,
-                    "parameters": {p: row[p] for p in opt.sweep.parameters}})
+        f, g, d, row = best
+        names = [p for p in opt.sweep.parameters if p != SEED_PATH or opt.replicates is None]
+        doc.update({opt.objective: f, design_key: d, "generation": g,
+                    "parameters": {p: row[p] for p in names}})
     return doc
 
 
@@ -171,8 +217,9 @@ def _convergence_png(opt: OptimizeSpec, history: list) -> bytes:
     ax.step(n, best, where="post", color="k", lw=1.6, label="best feasible")
     for g in range(1, len(history)):
         ax.axvline(g * opt.population + 0.5, color="0.85", lw=0.6, zorder=0)
-    ax.set_xlabel("evaluations")
-    ax.set_ylabel(opt.objective)
+    robust = opt.replicates is not None
+    ax.set_xlabel(f"designs evaluated ({opt.replicates} realisations of the line each)" if robust else "evaluations")
+    ax.set_ylabel(f"{opt.aggregate} of {opt.objective} over the realisations" if robust else opt.objective)
     ax.set_title(f"{opt.sweep.name}: CMA-ES, {opt.direction} {opt.objective}, population {opt.population}",
                  fontsize=10)
     ax.legend(fontsize=8)
@@ -188,7 +235,8 @@ def _manifest(opt: OptimizeSpec, device: str, history: list, created: str, compl
             "warpcat_version": meta["version"], "git_commit": meta["git_commit"], "device": device,
             "objective": opt.objective, "direction": opt.direction, "budget": opt.budget,
             "population": opt.population, "seed": opt.seed, "generations_done": len(history),
-            "n_variants": sum(len(r) for _, r, _ in history), "created": created, "updated": store.now(),
+            "n_variants": sum(len(r) for _, r, _ in history), "replicates": opt.replicates,
+            "aggregate": opt.aggregate, "created": created, "updated": store.now(),
             "complete": complete,
             # one batch per generation: the parts that read_summary / read_results count (store.summary_parts)
             "batches": [{"batch": g, "n_variants": len(rows), "done": True, "part": str(store.summary_part(".", g))}
@@ -198,10 +246,11 @@ def _manifest(opt: OptimizeSpec, device: str, history: list, created: str, compl
 def _write_state(opt, out: Path, device, history, created, complete, meta) -> dict:
     """variants.parquet, manifest.json, best.json and convergence.png after a generation (each atomically)."""
     sweep = opt.sweep
-    recs = [{"variant": r["variant"], "generation": g, "batch": g, **{p: r[p] for p in sweep.parameters}}
+    ids = ["variant", *sweep.id_columns]
+    recs = [{**{c: r[c] for c in ids}, "generation": g, "batch": g, **{p: r[p] for p in sweep.parameters}}
             for g, rows, _ in history for r in rows]
-    design = pd.DataFrame.from_records(recs, columns=["variant", "generation", "batch", *sweep.parameters])
-    design = design.astype({"variant": "int64", "generation": "int64", "batch": "int64",
+    design = pd.DataFrame.from_records(recs, columns=[*ids, "generation", "batch", *sweep.parameters])
+    design = design.astype({**{c: "int64" for c in ids}, "generation": "int64", "batch": "int64",
                             **{p: _DTYPES.get(sweep.dtype_of(p), "object") for p in sweep.parameters}})
     write_parquet(design, out / store.VARIANTS, {**meta, "kind": "variants", "n_variants": len(design),
                                                  "created": created})
@@ -274,12 +323,13 @@ def run_optimize(spec_or_path, out_dir, device: str = "cpu", resume: bool = Fals
                 run_batch(job)
                 summary = pd.read_parquet(store.summary_part(out, g))
                 how = "ran"
-            ev = evaluate_summary(opt, summary, ids)
+            ev = evaluate_summary(opt, summary, rows)
             history.append((g, rows, ev))
             best = _write_state(opt, out, device, history, created, g + 1 == opt.generations, meta)
             if progress:
                 shown = best[opt.objective]
-                print(f"generation {g + 1}/{opt.generations} ({how}): {int(np.sum(ev.violation == 0))} of {len(rows)} "
+                print(f"generation {g + 1}/{opt.generations} ({how}): {int(np.sum(ev.violation == 0))} of "
+                      f"{len(ev.violation)} designs "
                       f"feasible; best feasible {opt.objective} = "
                       f"{'none yet' if shown is None else f'{shown:.6g}'} [{time.perf_counter() - t0:.0f} s]",
                       file=sys.stderr, flush=True)

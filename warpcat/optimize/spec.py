@@ -12,11 +12,21 @@
     population = 12                        # designs per generation (one engine batch each)
     seed = 1                               # the optimiser's seed (default: sampling.seed)
     sigma0 = 0.3                           # CMA-ES's initial step on the unit cube (optional)
+    aggregate = "q95"                      # with [sampling] replicates only: the objective of a design
+                                           #   over its realisations: "mean", "median", "min", "max" or
+                                           #   "qNN" (the NN % quantile, e.g. q95)
+    pass_probability = 0.9                 # with replicates only: the share of realisations in which
+                                           #   every constraint must hold (default 1: all of them)
 
 The design variables are the sweep's axes with a ``uniform`` or ``loguniform`` distribution (their
-``low``/``high`` are the bounds); grid axes, normal distributions and replicates are refused. Every
-problem raises :class:`~warpcat.errors.InputError` naming the file, the field, the value and what is
-allowed.
+``low``/``high`` are the bounds); grid axes and normal distributions are refused. Every problem raises
+:class:`~warpcat.errors.InputError` naming the file, the field, the value and what is allowed.
+
+Robust objectives (``[sampling] replicates = N`` and ``seed``, a line with ``[catenary.irregularity]``
+tolerances): every design runs N realisations of the line as built, the same N for every design
+(common random numbers, :func:`warpcat.optimize.run.design_variants`); ``aggregate`` turns the
+design's N objective values into its objective (e.g. the 95 % quantile of Fm + 3 sigma over 16
+realisations) and ``pass_probability`` says how often the constraints must hold.
 """
 from __future__ import annotations
 
@@ -30,10 +40,15 @@ from warpcat.spec.load import parse_toml
 from warpcat.spec.schema import AT_LEAST_ONE, MISSING, NON_NEGATIVE, Check, Choice, Integer, Number, Text, check_keys
 from warpcat.sweep.sweepspec import SweepSpec
 
-__all__ = ["OptimizeSpec", "Constraint", "parse_optimize", "summary_columns", "OPTIMIZE_KEYS", "DIRECTIONS"]
+__all__ = ["OptimizeSpec", "Constraint", "parse_optimize", "summary_columns", "OPTIMIZE_KEYS", "DIRECTIONS",
+           "AGGREGATES"]
 
-OPTIMIZE_KEYS = ("objective", "direction", "constraints", "budget", "population", "seed", "sigma0")
+OPTIMIZE_KEYS = ("objective", "direction", "constraints", "budget", "population", "seed", "sigma0", "aggregate",
+                 "pass_probability")
 DIRECTIONS = ("minimize", "maximize")
+#: ``aggregate``: the statistics of a design's realisations that may be its objective (and "qNN")
+AGGREGATES = ("mean", "median", "min", "max")
+_QUANTILE = re.compile(r"^q(?P<pct>\d{2})$")
 _BOUND = re.compile(r"^(?P<expr>.+?)\s*(?P<op><=|>=|<|>)\s*(?P<num>[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*$")
 _COLUMN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -61,6 +76,10 @@ class OptimizeSpec:
     objective: the text; formula: it compiled; direction: "minimize" or "maximize"
     constraints: Constraint objects; budget: evaluations; population: designs per generation;
     seed: the optimiser's seed; sigma0: CMA-ES's initial step on the unit cube [0, 1]^d
+    replicates: realisations of the line per design ([sampling] replicates; None: one run per design)
+    aggregate: with replicates, how a design's realisations make its objective ("mean", "median",
+        "min", "max" or "qNN"; None without replicates)
+    pass_probability: with replicates, the share of realisations in which every constraint must hold
     """
 
     sweep: SweepSpec
@@ -72,6 +91,16 @@ class OptimizeSpec:
     population: int
     seed: int
     sigma0: float
+    replicates: Optional[int] = None
+    aggregate: Optional[str] = None
+    pass_probability: float = 1.0
+
+    @property
+    def quantile(self) -> Optional[float]:
+        """The quantile (0..1) that ``aggregate`` names ("q95": 0.95, "median": 0.5), or None."""
+        if self.aggregate is None or self.aggregate in ("mean", "min", "max"):
+            return None
+        return 0.5 if self.aggregate == "median" else int(self.aggregate[1:]) / 100.0
 
     @property
     def variables(self) -> list:
@@ -173,8 +202,33 @@ def parse_optimize(sweep: SweepSpec) -> OptimizeSpec:
         if a.distribution not in ("uniform", "loguniform"):
             raise InputError(src, f"{a.field}.distribution", a.distribution,
                              "a design variable needs bounds: 'uniform' or 'loguniform' with low and high")
-    if sweep.replicates is not None:
-        raise InputError(src, "sampling.replicates", sweep.replicates,
-                         "not supported by warpcat optimize yet (robust objectives over replicates); remove it")
+    aggregate, pass_probability = _robust(raw, sweep.replicates, src)
     return OptimizeSpec(sweep=sweep, objective=objective, formula=formula, direction=direction,
-                        constraints=constraints, budget=budget, population=population, seed=seed, sigma0=sigma0)
+                        constraints=constraints, budget=budget, population=population, seed=seed, sigma0=sigma0,
+                        replicates=sweep.replicates, aggregate=aggregate, pass_probability=pass_probability)
+
+
+def _robust(raw: dict, replicates: Optional[int], src: str) -> tuple:
+    """``aggregate`` and ``pass_probability``: both only with ``[sampling] replicates``; ``aggregate``
+    then required (how N realisations make one objective is the designer's choice, not a default)."""
+    if replicates is None:
+        for key in ("aggregate", "pass_probability"):
+            if key in raw:
+                raise InputError(src, f"optimize.{key}", raw[key],
+                                 "only with [sampling] replicates = N (realisations of the line per design); "
+                                 "add replicates and seed to [sampling], or remove this key")
+        return None, 1.0
+    if "aggregate" not in raw:
+        raise InputError(src, "optimize.aggregate", MISSING,
+                         f"required with [sampling] replicates = {replicates}: how a design's realisations make "
+                         "its objective: " + ", ".join(f'"{a}"' for a in AGGREGATES) + ' or "qNN" (the NN % '
+                         'quantile, e.g. "q95")')
+    aggregate = Text().parse(raw["aggregate"], "optimize.aggregate", src).strip()
+    m = _QUANTILE.match(aggregate)
+    if aggregate not in AGGREGATES and (m is None or not 1 <= int(m.group("pct")) <= 99):
+        raise InputError(src, "optimize.aggregate", aggregate,
+                         ", ".join(f'"{a}"' for a in AGGREGATES) + ' or "qNN" with NN from 01 to 99 (the NN % '
+                         'quantile over the realisations, e.g. "q95")')
+    pass_probability = Number(Check(lambda x: 0 < x <= 1, "must be > 0 and <= 1")).parse(
+        raw.get("pass_probability", 1.0), "optimize.pass_probability", src)
+    return aggregate, pass_probability
