@@ -125,7 +125,7 @@ def test_cpu_threads_split_variants_without_changing_results():
     assert np.array_equal(one.uplift_m, two.uplift_m)
 
 
-@pytest.mark.parametrize("layout", ["variant", "chain", "gather", "block"])
+@pytest.mark.parametrize("layout", ["variant", "chain", pytest.param("gather", marks=pytest.mark.slow), "block"])
 def test_unstable_variant_is_stopped_with_time_and_place_others_untouched(layout):
     """A variant stepped at three times its time step blows up; it is stopped at the first step
     where a displacement exceeds 10 m (or is not finite), with the node, and its neighbours in
@@ -135,7 +135,7 @@ def test_unstable_variant_is_stopped_with_time_and_place_others_untouched(layout
     from warpcat.result import Result
 
     init_warp()
-    system = build_system(small_benchmark())
+    system = build_system(small_benchmark(**{"scenario.element_length_m": 1.0}))  # 1 m: the CPU gather layout is slow
     batch = Batch([system] * 3, "cpu")
     stepper = make_stepper(batch, layout)
     dt = batch.variant.dt.numpy()

@@ -5,6 +5,13 @@ import pytest
 import warpcat
 from tests.conftest import small_benchmark
 
+#: the line of these tests: the small benchmark on a 1 m mesh (the gather layout, written for GPUs, is
+#: about ten times slower than the others on the CPU; the equalities asserted do not depend on the mesh)
+LINE = {"scenario.precision": "float64", "scenario.element_length_m": 1.0}
+#: the layouts besides the variant loop; the gather layout's longer tests run in CI's slow step
+#: (`pytest -m slow tests/test_layouts.py tests/test_engine.py`), its bit-for-bit test by default
+SLOW_GATHER = pytest.param("gather", marks=pytest.mark.slow)
+
 
 @pytest.mark.parametrize("layout", ["chain", "gather", "block"])
 def test_layouts_equal_variant_layout_bit_for_bit(layout):
@@ -12,7 +19,7 @@ def test_layouts_equal_variant_layout_bit_for_bit(layout):
     variants of different tension so that per-variant arrays are indexed correctly. (On the CPU
     the block layout runs one lane per block here; tests/test_block_kernel.py runs it with
     multi-lane CPU blocks and tests/test_cuda.py on a GPU.)"""
-    case = small_benchmark(**{"scenario.precision": "float64"})
+    case = small_benchmark(**LINE)
     cases = [case, case.with_overrides({"catenary.contact_wire.tension_N": 20000.0})]
     a = warpcat.simulate(cases, 300.0, layout="variant")
     b = warpcat.simulate(cases, 300.0, layout=layout)
@@ -23,7 +30,7 @@ def test_layouts_equal_variant_layout_bit_for_bit(layout):
     assert a.slack_droppers.max() > 0  # the bookkeeping was exercised
 
 
-@pytest.mark.parametrize("layout", ["variant", "chain", "gather", "block"])
+@pytest.mark.parametrize("layout", ["variant", "chain", SLOW_GATHER, "block"])
 def test_variants_of_one_line_share_its_arrays_and_give_their_own_runs(layout):
     """A speed sweep's variants have the same line: the batch stores its arrays once (read from
     cache by every variant) and every variant still gives exactly its own separate run."""
@@ -31,7 +38,7 @@ def test_variants_of_one_line_share_its_arrays_and_give_their_own_runs(layout):
     from warpcat.model.system import build_system
 
     init_warp()
-    case = small_benchmark(**{"scenario.precision": "float64"})
+    case = small_benchmark(**LINE)
     fast = case.with_overrides({"scenario.speed_kmh": 320.0})
     systems = [build_system(case), build_system(fast)]
     assert make_stepper(Batch(systems, "cpu"), layout).batch.n_lines == 1
@@ -45,12 +52,12 @@ def test_variants_of_one_line_share_its_arrays_and_give_their_own_runs(layout):
         assert np.array_equal(both.uplift_m[v], alone.uplift_m[0])
 
 
-@pytest.mark.parametrize("layout", ["variant", "chain", "gather", "block"])
+@pytest.mark.parametrize("layout", ["variant", "chain", SLOW_GATHER, "block"])
 def test_a_faster_variant_stops_at_its_own_end(layout):
     """A batch runs as long as its slowest variant. A faster one stops at its own end: every
     record of its own run and its slack totals equal its run alone bit for bit (before, it went
     on stepping and its slack totals grew with the batch), and its channels after its end are NaN."""
-    case = small_benchmark(**{"scenario.precision": "float64"})
+    case = small_benchmark(**LINE)
     fast = case.with_overrides({"scenario.speed_kmh": 320.0})
     slow = case.with_overrides({"scenario.speed_kmh": 250.0})
     alone = warpcat.simulate(fast, layout=layout)
