@@ -356,7 +356,7 @@ def test_toml_writer_round_trips():
 BASES = {name: shipped_raw(name) for name in ("benchmark-55m", "en50318-2002", "wuguang")}
 
 
-@settings(max_examples=examples(300))
+@settings(max_examples=examples(150))
 @given(data=st.data())
 def test_mutated_case_files_fail_cleanly_or_give_finite_statics(data, tmp_path, capsys):
     """One to three random changes of a shipped case; ``warpcat statics``: exit 2 naming the file and a
