@@ -45,6 +45,10 @@ def test_bench_quick_report(tmp_path, capsys):
     assert all(math.isfinite(v) for v in g.values())
     assert md.read_text().count("\n| ") == len(report["rows"]) + 1
     assert "cost growth (fitted exponent, expected)" in md.read_text()
+    st = report["statics"]  # the statics over worker processes (None with one usable core)
+    if st is not None:
+        assert st["all_built"] and st["lines"] == 8 and st["workers"] >= 2 and st["speedup"] > 0
+        assert f"statics of {st['lines']} distinct lines" in md.read_text()
 
 
 def test_gpu_block_parts_switch_kernel_parts_off():

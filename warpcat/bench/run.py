@@ -17,6 +17,11 @@ How each number is measured:
   full-run dynamics time.
 - peak host memory: the process's maximum resident set [MiB]; device memory: total minus free
   memory of the device after the allocation of the batch [MiB] (CUDA only).
+- ``statics`` (report key ``statics``, not a row: no time steps): the engine systems of K distinct
+  lines (contact-wire tensions), built one after the other in this process, then by a
+  :class:`~warpcat.model.parallel.StaticsPool` of one process per usable core (started before the
+  clock; its start-up reported apart), on two sets of tensions of equal size so that neither run
+  reads the other's line cache; ``speedup`` = in-process time / pool time, measured side by side.
 
 Nothing here asserts timings; tests only check that the report is complete.
 """
@@ -206,6 +211,35 @@ def measure_newmark(overrides: dict, quick: bool) -> Optional[Measurement]:
                        note=f"implicit, dt = {res.dt_s:.3g} s")
 
 
+def measure_statics(overrides: dict, lines: int) -> Optional[dict]:
+    """The statics workload (see the module docstring); None where no worker processes are available
+    (not Linux) or only one core is usable."""
+    from warpcat.model.parallel import POOL_AVAILABLE, StaticsPool, build_one
+
+    workers = usable_cores()
+    if not POOL_AVAILABLE or workers < 2:
+        return None
+    case = _case(overrides)
+    T = case.catenary.contact_wire.tension_N
+    tensions = np.linspace(0.8 * T, 1.2 * T, 2 * lines)  # interleaved: two sets of equal cost
+    sets = [{k: case.with_overrides({"catenary.contact_wire.tension_N": float(t)})
+             for k, t in enumerate(tensions[i::2])} for i in (0, 1)]
+    t0 = time.perf_counter()
+    one = {k: build_one(c) for k, c in sets[0].items()}
+    in_process = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    with StaticsPool(workers) as pool:
+        pool.start()
+        started = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        many = pool.build(sets[1])
+        pooled = time.perf_counter() - t0
+    ok = all(r[0] is not None for r in (*one.values(), *many.values()))
+    return dict(lines=lines, nodes=int(one[0][0].statics.mesh.n_nodes) if ok else None, workers=workers,
+                in_process_s=in_process, pool_s=pooled, pool_start_s=started, speedup=in_process / pooled,
+                lines_per_s_in_process=lines / in_process, lines_per_s_pool=lines / pooled, all_built=ok)
+
+
 def _git_commit() -> str:
     try:
         return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
@@ -254,6 +288,10 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
         add(measure_steps("spans", {**base, "catenary.spans": n}, 1, steps, device))
     for h in meshes:
         add(measure_steps("mesh", {**base, "scenario.element_length_m": h}, 1, steps, device))
+    statics = measure_statics(base, 8 if quick else 32)
+    if statics is not None:
+        progress(f"{'statics':12s} {statics['lines']} lines: in-process {statics['in_process_s']:.3g} s, "
+                 f"{statics['workers']} processes {statics['pool_s']:.3g} s ({statics['speedup']:.2f}x)")
     if baselines:
         if device != "cpu":
             add(measure_steps("engine cpu", base, 1, steps, "cpu"))
@@ -263,7 +301,7 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
     report = dict(
         device=device, device_name=dev.name, host=platform.processor() or platform.machine(),
         warp_version=wp.config.version, commit=_git_commit(), quick=quick, steps_timed=steps,
-        created=time.strftime("%Y-%m-%dT%H:%M:%S%z"), rows=[asdict(r) for r in rows],
+        created=time.strftime("%Y-%m-%dT%H:%M:%S%z"), rows=[asdict(r) for r in rows], statics=statics,
     )
     report["growth"] = growth_exponents(report)
     return report
@@ -307,6 +345,11 @@ def to_markdown(report: dict) -> str:
     if full:
         ph = full[0]["phases_s"]
         lines += ["", "full run phases [s]: " + ", ".join(f"{k[:-2]} {v:.3f}" for k, v in ph.items())]
+    st = report.get("statics")
+    if st:
+        lines += ["", f"statics of {st['lines']} distinct lines ({st['nodes']} nodes each): in this process "
+                      f"{st['in_process_s']:.3g} s, {st['workers']} worker processes {st['pool_s']:.3g} s "
+                      f"(**{st['speedup']:.2f}x**; their start {st['pool_start_s']:.2g} s)"]
     g = report.get("growth") or growth_exponents(report)
     expected = dict(full_run_vs_spans=2, full_run_vs_element=-2, step_vs_nodes=1)
     lines += ["", "cost growth (fitted exponent, expected): " + ", ".join(

@@ -10,7 +10,7 @@ from warpcat.errors import InputError
 # the arguments of run_sweep that its errors name (file "<api>"), as the flags of this command
 _FLAGS = {"out_dir": "--out", "resume": "--resume", "overwrite": "--overwrite",
           "resume/overwrite": "--resume/--overwrite", "device": "--device", "client": "--scheduler",
-          "workers": "--workers"}
+          "workers": "--workers", "statics_workers": "--statics-workers"}
 
 
 def cmd_sweep(args) -> int:
@@ -23,7 +23,7 @@ def cmd_sweep(args) -> int:
     with flags_for(**_FLAGS):
         summary = run_sweep(args.spec, args.out, device=args.device, resume=args.resume, overwrite=args.overwrite,
                             client=args.scheduler, timeseries=True if args.timeseries else None,
-                            progress=not args.quiet, workers=args.workers)
+                            progress=not args.quiet, workers=args.workers, statics_workers=args.statics_workers)
     if summary.empty or not (summary["status"] == "ok").any():
         print("error: no variant of the sweep succeeded (see the summary's status and message columns)",
               file=sys.stderr)
@@ -47,5 +47,8 @@ def add_parser(sub) -> None:
     p.add_argument("--timeseries", action="store_true",
                    help="keep the time series (DIR/timeseries/) even if the spec does not ask for them")
     p.add_argument("--workers", type=int, help="on the CPU: run a local cluster of N single-threaded processes")
+    p.add_argument("--statics-workers", type=int, metavar="N",
+                   help="processes that build the statics of a batch of many distinct lines (default: one per "
+                        "usable core; 1: in the sweep's own process); the results do not depend on it")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no end-of-sweep summary")
     p.set_defaults(func=cmd_sweep)

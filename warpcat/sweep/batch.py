@@ -19,9 +19,10 @@ from pathlib import Path
 from typing import Callable, Optional
 
 from warpcat.engine import Batch, LayoutOptions, check_device, init_warp, make_stepper, run_to_end
-from warpcat.errors import InputError, SimulationError
+from warpcat.errors import InputError
 from warpcat.io.atomic import write_parquet
-from warpcat.model.system import MAX_STEPS, build_system
+from warpcat.model.parallel import StaticsPool, build_one
+from warpcat.model.system import MAX_STEPS
 from warpcat.result import Result
 from warpcat.sweep.evaluate import evaluate_groups, summary_table, timeseries_table
 from warpcat.sweep.plan import BatchJob, variant_case
@@ -81,10 +82,12 @@ class PreparedBatch:
     statics_s: float
 
 
-def prepare_batch(job: BatchJob) -> PreparedBatch:
+def prepare_batch(job: BatchJob, pool: Optional[StaticsPool] = None) -> PreparedBatch:
     """Cases and engine systems (statics) of a batch's variants; a variant whose input or statics
     fail gets its status and message instead. Pure CPU work: the in-process runner does it for the
-    next batch while the device runs the current one."""
+    next batch while the device runs the current one. pool: a :class:`~warpcat.model.parallel.StaticsPool`
+    that builds the systems in worker processes when the batch has enough distinct lines (the same
+    systems, bit for bit)."""
     t_start = time.perf_counter()
     spec = job.spec
     status, message, cases, systems, n_panto = {}, {}, {}, {}, {}
@@ -92,18 +95,25 @@ def prepare_batch(job: BatchJob) -> PreparedBatch:
         vid = int(row["variant"])
         n_panto[vid] = spec.base_case.scenario.pantographs
         try:
-            case = variant_case(spec, row)
-            cases[vid] = case
-            n_panto[vid] = case.scenario.pantographs
-            system = build_system(case)
+            cases[vid] = variant_case(spec, row)
+            n_panto[vid] = cases[vid].scenario.pantographs
+        except InputError as e:
+            status[vid], message[vid] = "invalid_input", str(e)
+        except Exception as e:  # noqa: BLE001 -- any failure of one variant is reported, not raised
+            status[vid], message[vid] = "statics_failed", f"{type(e).__name__}: {e}"
+    if pool is not None and pool.worth_it(cases):
+        built = pool.build(cases)
+    else:
+        built = {vid: build_one(case) for vid, case in cases.items()}
+    for vid, (system, kind, text) in built.items():
+        if system is None:
+            status[vid], message[vid] = kind, text
+            continue
+        try:
             _check_steps(system)
             systems[vid] = system
         except InputError as e:
             status[vid], message[vid] = "invalid_input", str(e)
-        except SimulationError as e:
-            status[vid], message[vid] = "statics_failed", str(e)
-        except Exception as e:  # noqa: BLE001 -- any failure of one variant's statics is reported, not raised
-            status[vid], message[vid] = "statics_failed", f"{type(e).__name__}: {e}"
     return PreparedBatch(cases, systems, status, message, n_panto, time.perf_counter() - t_start)
 
 

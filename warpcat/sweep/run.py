@@ -15,6 +15,7 @@ arguments of :func:`run_sweep` name the argument (file ``<api>``).
 """
 from __future__ import annotations
 
+import contextlib
 import shlex
 import signal
 import sys
@@ -28,8 +29,10 @@ import pandas as pd
 
 import warpcat.sweep.store as store
 from warpcat.engine import check_device, init_warp
+from warpcat.engine.options import usable_cores
 from warpcat.errors import InputError, Interrupted, WarpcatError, terminate_as_interrupt
 from warpcat.io.atomic import write_parquet
+from warpcat.model.parallel import MIN_LINES, POOL_AVAILABLE, StaticsPool
 from warpcat.sweep.batch import finish_batch, prepare_batch, simulate_batch
 from warpcat.sweep.cluster import connect, local_cluster, require_dask, run_dask
 from warpcat.sweep.design import variants_table
@@ -134,7 +137,7 @@ def _check_arguments(device, client, workers) -> None:
 
 def run_sweep(spec_or_path, out_dir, device: str = "cpu", resume: bool = False, overwrite: bool = False,
               client=None, timeseries: Optional[bool] = None, progress: bool = True, workers: Optional[int] = None,
-              resources: Optional[dict] = None) -> pd.DataFrame:
+              resources: Optional[dict] = None, statics_workers: Optional[int] = None) -> pd.DataFrame:
     """Run a sweep and write its dataset to ``out_dir``; returns the summary (see :func:`read_summary`).
 
     spec_or_path: a :class:`SweepSpec`, a sweep file or a shipped sweep's name
@@ -145,6 +148,9 @@ def run_sweep(spec_or_path, out_dir, device: str = "cpu", resume: bool = False, 
         with ``resources`` (default {"GPU": 1} for a CUDA device, none on the CPU); None runs in-process
     timeseries: keep the time series (None: the spec's ``output.timeseries``)
     workers: on the CPU without a client, run a LocalCluster of this many single-threaded processes
+    statics_workers: in-process runs (no client, no workers): the processes that build the statics of a
+        batch with at least :data:`~warpcat.model.parallel.MIN_LINES` distinct lines (None: one per usable
+        core; 1: in this process). The results do not depend on it.
 
     Bad arguments raise :class:`~warpcat.errors.InputError` naming the argument (file ``<api>``); a
     bad sweep file, one naming the file and the field.
@@ -155,18 +161,22 @@ def run_sweep(spec_or_path, out_dir, device: str = "cpu", resume: bool = False, 
     ts = spec.output.timeseries if timeseries is None else bool(timeseries)
     check_output_size(spec, ts)
     _check_arguments(device, client, workers)
+    if statics_workers is not None and (isinstance(statics_workers, bool) or not isinstance(statics_workers, int)
+                                        or statics_workers < 1):
+        raise InputError("<api>", "statics_workers", statics_workers, "None (one per usable core) or an integer >= 1")
     own_client = None
     if isinstance(client, str):  # connect first: a wrong address must not leave a half-made DIR
         client = own_client = connect(client)
     try:
         return _run(spec, out_dir, device, resume, overwrite, client, ts, timeseries, progress, workers, resources,
-                    t_start)
+                    t_start, statics_workers)
     finally:
         if own_client is not None:
             own_client.close()
 
 
-def _run(spec, out_dir, device, resume, overwrite, client, ts, timeseries, progress, workers, resources, t_start):
+def _run(spec, out_dir, device, resume, overwrite, client, ts, timeseries, progress, workers, resources, t_start,
+         statics_workers=None):
     """Lock the output directory (a second sweep in it is refused), run, unlock."""
     out = Path(out_dir)
     if resume and overwrite:
@@ -178,7 +188,7 @@ def _run(spec, out_dir, device, resume, overwrite, client, ts, timeseries, progr
     try:
         lock = store.acquire_lock(out)
         return _run_locked(spec, out, device, resume, overwrite, client, ts, timeseries, progress, workers,
-                           resources, t_start)
+                           resources, t_start, statics_workers)
     finally:
         store.release_lock(lock)
         if created:  # refused before writing anything: leave no empty directory behind
@@ -254,7 +264,7 @@ def _design(spec, out: Path, device, old, meta, ts, timeseries):
 
 
 def _run_locked(spec, out, device, resume, overwrite, client, ts, timeseries, progress, workers, resources,
-                t_start):
+                t_start, statics_workers=None):
     own_cluster = own_client = None
     old = store.prepare_out_dir(out, resume, overwrite)
     meta = store.provenance(spec, device)
@@ -316,7 +326,7 @@ def _run_locked(spec, out, device, resume, overwrite, client, ts, timeseries, pr
     try:
         stop.__enter__()
         if client is None and (workers is None or workers <= 1):
-            _run_in_process(jobs, bar, finished, stop)
+            _run_in_process(jobs, bar, finished, stop, statics_workers)
         elif jobs:
             if client is None:
                 own_cluster, own_client = local_cluster(workers)
@@ -355,19 +365,27 @@ def _run_locked(spec, out, device, resume, overwrite, client, ts, timeseries, pr
     return summary
 
 
-def _run_in_process(jobs: list, bar, finished, stop: _StopRequest) -> None:
+def _run_in_process(jobs: list, bar, finished, stop: _StopRequest, statics_workers: Optional[int] = None) -> None:
     """The batches one after the other on this process's device: while the device runs a batch, one
-    thread prepares the next batch's statics and another evaluates and writes the last one (the engine
-    waits for the device in Warp calls that release the GIL); at most one batch waits for its evaluation."""
-    with ThreadPoolExecutor(max_workers=1) as prep_pool, ThreadPoolExecutor(max_workers=1) as finish_pool:
-        upcoming = prep_pool.submit(prepare_batch, jobs[0]) if jobs else None
+    thread prepares the next batch's statics (over ``statics_workers`` processes, see
+    :class:`~warpcat.model.parallel.StaticsPool`) and another evaluates and writes the last one (the
+    engine waits for the device in Warp calls that release the GIL); at most one batch waits for its
+    evaluation."""
+    n_statics = (usable_cores() if statics_workers is None else statics_workers) if POOL_AVAILABLE else 1
+    # forked before this function starts its threads (warpcat.model.parallel), and only for batches large
+    # enough to hold MIN_LINES lines: a CPU sweep's batches of a few variants never start a process
+    big = any(len(job.rows) >= MIN_LINES for job in jobs)
+    statics = StaticsPool(n_statics).start() if n_statics > 1 and big else None
+    with ThreadPoolExecutor(max_workers=1) as prep_pool, ThreadPoolExecutor(max_workers=1) as finish_pool, \
+            (statics or contextlib.nullcontext()):
+        upcoming = prep_pool.submit(prepare_batch, jobs[0], statics) if jobs else None
         finishing = None
         try:
             for i, job in enumerate(jobs):
                 if stop.requested:
                     break
                 prepared = upcoming.result()
-                upcoming = prep_pool.submit(prepare_batch, jobs[i + 1]) if i + 1 < len(jobs) else None
+                upcoming = prep_pool.submit(prepare_batch, jobs[i + 1], statics) if i + 1 < len(jobs) else None
                 credited = [0.0]
 
                 def tick(x, credited=credited, cap=len(job.rows) - 1e-6):
