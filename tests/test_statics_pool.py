@@ -133,3 +133,4 @@ def test_a_task_that_cannot_reach_the_workers_falls_back_without_hanging(monkeyp
     assert "statics worker processes failed" in capsys.readouterr().err
     for vid, case in cases.items():
         _equal(got[vid][0], build_one(case)[0])
+

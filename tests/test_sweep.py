@@ -503,3 +503,24 @@ def test_read_results_joins_summary_and_design(run_dir):
     import pyarrow.dataset as ds
 
     assert ds.dataset(out / "summary", format="parquet").count_rows() == len(summary)
+
+
+def test_the_manifest_says_where_the_wall_time_went(tmp_path, capsys):
+    """manifest["run"]: the sums of the batches' own timings and the engine's share of the wall time
+    (issue 20's device-idle measure), also printed at the end of the sweep."""
+    import json
+
+    from warpcat.sweep import run_sweep
+
+    spec = tmp_path / "two.toml"
+    spec.write_text(TINY_SWEEP + '[[axes]]\npath = "scenario.speed_kmh"\nvalues = [250.0, 300.0]\n'
+                    "[execution]\nmax_batch_size = 1\n")
+    run_sweep(spec, tmp_path / "o", progress=True)
+    m = json.loads((tmp_path / "o" / "manifest.json").read_text())
+    run = m["run"]
+    assert run["batches_run"] == 2 == len(m["batches"])
+    for k in ("statics_s", "dynamics_s", "evaluation_s"):
+        assert run[k] == pytest.approx(sum(b["timings"][k] for b in m["batches"]), abs=2e-3)
+    assert 0 < run["dynamics_s"] < run["wall_s"]
+    assert run["device_busy_fraction"] == pytest.approx(run["dynamics_s"] / run["wall_s"], abs=1e-3)
+    assert f"engine {run['dynamics_s']:.1f} s" in capsys.readouterr().err

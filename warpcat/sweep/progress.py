@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import sys
 import time
+from typing import Optional
 from pathlib import Path
 
 import pandas as pd
@@ -53,9 +54,24 @@ def progress_bar(total: int, initial: int, enabled: bool):
                 bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} variants [{elapsed}<{remaining}, {rate_fmt}{postfix}]")
 
 
+def time_budget(reports: list, wall_s: float) -> dict:
+    """Where the wall time of a run went, from the reports of the batches it ran (their ``timings``):
+    the sums of statics, dynamics (the engine: the device's busy time) and evaluation [s], the wall
+    time [s] and ``device_busy_fraction`` = dynamics / wall (with several workers the sum over them,
+    which may exceed 1). The manifest's ``run`` entry; issue 20's "device idle < 10 % of the wall"."""
+    sums = {k: 0.0 for k in ("statics_s", "dynamics_s", "evaluation_s")}
+    for r in reports:
+        for k in sums:
+            sums[k] += float(r.get("timings", {}).get(k, 0.0))
+    busy = sums["dynamics_s"] / wall_s if wall_s > 0 else None
+    return {"batches_run": len(reports), "wall_s": round(wall_s, 3), **{k: round(v, 3) for k, v in sums.items()},
+            "device_busy_fraction": None if busy is None else round(busy, 4)}
+
+
 def format_report(summary: pd.DataFrame, wall_s: float, n_run: int, n_skipped: int, out_dir,
-                  n_run_variants: int = 0) -> str:
-    """The end-of-sweep summary: counts by status, wall time, throughput, files."""
+                  n_run_variants: int = 0, budget: Optional[dict] = None) -> str:
+    """The end-of-sweep summary: counts by status, wall time, throughput, where the time went
+    (``budget``: :func:`time_budget`), files."""
     if summary.empty:
         return f"no results in {out_dir}"
     per_variant = summary.drop_duplicates("variant")
@@ -68,6 +84,11 @@ def format_report(summary: pd.DataFrame, wall_s: float, n_run: int, n_skipped: i
     ran = f"{n_run} batches run" + (f", {n_skipped} already complete (resumed)" if n_skipped else "")
     lines.append(f"{ran}; wall {wall_s:.1f} s" + (f" ({n_run_variants / wall_s:.2f} variants/s)"
                                                    if wall_s > 0 and n_run_variants else ""))
+    if budget and budget.get("device_busy_fraction") is not None and budget["batches_run"]:
+        lines.append(f"engine {budget['dynamics_s']:.1f} s ({100 * budget['device_busy_fraction']:.0f} % of the wall), "
+                     f"statics {budget['statics_s']:.1f} s, evaluation {budget['evaluation_s']:.1f} s "
+                     "(sums over the batches run; in-process, one batch's statics and evaluation may overlap "
+                     "another's engine)")
     if n > ok:
         bad = per_variant[per_variant["status"] != "ok"].head(5)
         for _, r in bad.iterrows():

@@ -38,7 +38,7 @@ from warpcat.sweep.cluster import connect, local_cluster, require_dask, run_dask
 from warpcat.sweep.design import variants_table
 from warpcat.sweep.evaluate import plain_value
 from warpcat.sweep.plan import BatchJob, device_kind, plan_batches
-from warpcat.sweep.progress import format_report, progress_bar
+from warpcat.sweep.progress import format_report, progress_bar, time_budget
 from warpcat.sweep.size import check_output_size
 from warpcat.sweep.spec import load_sweep
 
@@ -289,12 +289,14 @@ def _run_locked(spec, out, device, resume, overwrite, client, ts, timeseries, pr
     elif workers is not None and workers > 1:
         scheduler = f"LocalCluster({workers} processes)"
     write_state = {"last": 0.0}
+    ran: list = []  # the batches this run ran (not those read back on --resume), in finishing order
 
     def save(complete=False, force=False):
         now = time.perf_counter()
         if force or now - write_state["last"] > 2.0:
+            budget = time_budget([reports[b] for b in ran], now - t_start)
             store.write_manifest(out, store.manifest(spec, device, scheduler, ts, batches, done, reports, created,
-                                                     complete, meta))
+                                                     complete, meta, run=budget))
             write_state["last"] = now
 
     save(force=True)
@@ -309,6 +311,7 @@ def _run_locked(spec, out, device, resume, overwrite, client, ts, timeseries, pr
         and not finished yet (the in-process runner evaluates one batch while it runs the next)."""
         reports[report["batch"]] = report
         done.add(report["batch"])
+        ran.append(report["batch"])
         failures["n"] += sum(c for s, c in report["status_counts"].items() if s != "ok")
         if failures["n"]:
             bar.set_postfix_str(f"{failures['n']} failed", refresh=False)
@@ -358,7 +361,8 @@ def _run_locked(spec, out, device, resume, overwrite, client, ts, timeseries, pr
     wall = time.perf_counter() - t_start
     if progress:
         print(format_report(summary, wall, len(todo), len(batches) - len(todo), out,
-                            sum(len(j.rows) for j in jobs)), file=sys.stderr)
+                            sum(len(j.rows) for j in jobs), time_budget([reports[b] for b in ran], wall)),
+              file=sys.stderr)
     if errors:
         raise WarpcatError(f"{len(errors)} of {len(batches)} batches did not complete ({errors[0]}); "
                            f"rerun with --resume to retry them")

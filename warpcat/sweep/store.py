@@ -315,10 +315,11 @@ def _remove_entries(out: Path, entries) -> None:
             raise OutputError(p, "remove", err) from None
 
 
-def manifest(spec, device, scheduler, timeseries, batches, done, reports, created, complete, meta) -> dict:
+def manifest(spec, device, scheduler, timeseries, batches, done, reports, created, complete, meta,
+             run: Optional[dict] = None) -> dict:
     """The manifest of a sweep: the spec, its provenance (``meta``: :func:`provenance`), the settings of the
     run and the state of every batch of ``batches`` (``done``: the complete ones; ``reports``: their
-    reports, by batch)."""
+    reports, by batch); ``run``: the last run's time budget (:func:`warpcat.sweep.progress.time_budget`)."""
     counts: dict = {}
     for r in reports.values():
         for s, c in r["status_counts"].items():
@@ -332,6 +333,7 @@ def manifest(spec, device, scheduler, timeseries, batches, done, reports, create
         "n_variants": sum(len(b["variants"]) for b in batches), "n_batches": len(batches),
         "n_design_points": spec.n_design_points, "replicates": spec.replicates,
         "created": created, "updated": now(), "complete": complete, "status_counts": counts,
+        **({"run": run} if run is not None else {}),
         "batches": [
             {"batch": b["batch"], "group": b["group"], "n_variants": len(b["variants"]),
              "first_variant": b["variants"][0], "last_variant": b["variants"][-1],
