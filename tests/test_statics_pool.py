@@ -75,12 +75,15 @@ def _die(items):
 
 
 def test_a_dead_worker_gives_a_warning_and_the_same_systems_from_the_process(monkeypatch, capsys):
+    import multiprocessing
+
     monkeypatch.setattr(parallel, "_build_task", _die)  # the forked workers inherit it
     cases = _cases(MIN_LINES)
     with StaticsPool(2) as pool:
         got = pool.build(cases)
         assert not pool.worth_it(cases)  # given up for the rest of the sweep
     assert "statics worker process died" in capsys.readouterr().err
+    assert not multiprocessing.active_children()
     for vid, case in cases.items():
         _equal(got[vid][0], build_one(case)[0])
 
@@ -125,12 +128,24 @@ def test_cli_statics_workers_zero_exits_2_naming_the_flag(tmp_path, capsys):
     assert "--statics-workers = 0" in capsys.readouterr().err
 
 
-def test_a_task_that_cannot_reach_the_workers_falls_back_without_hanging(monkeypatch, capsys):
-    monkeypatch.setattr(parallel, "_build_task", lambda items: items)  # a lambda cannot be pickled
+def test_a_task_that_cannot_reach_the_workers_falls_back_and_leaves_no_process(monkeypatch, capsys):
+    """A task that cannot be pickled fails in the parent (never in the executor's thread, where it
+    would hang the interpreter's exit); the workers started before are ended."""
+    import multiprocessing
+
+    def unpicklable(obj, protocol=None):
+        raise TypeError("cannot pickle this")
+
     cases = _cases(MIN_LINES)
     with StaticsPool(2) as pool:
+        pool.start()
+        workers = list(pool._executor._processes.values())
+        monkeypatch.setattr(parallel.pickle, "dumps", unpicklable)
         got = pool.build(cases)
-    assert "statics worker processes failed" in capsys.readouterr().err
+        monkeypatch.undo()
+    assert "statics worker processes failed (TypeError)" in capsys.readouterr().err
+    assert workers and not any(w.is_alive() for w in workers)
+    assert not multiprocessing.active_children()
     for vid, case in cases.items():
         _equal(got[vid][0], build_one(case)[0])
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import pickle
 import sys
 import warnings
 from concurrent.futures import ProcessPoolExecutor
@@ -72,9 +73,11 @@ def _ready() -> bool:
     return True
 
 
-def _build_task(items: list) -> list:
-    """A worker's task: [(variant, case), ...] -> [(variant, build_one(case)), ...]."""
-    return [(vid, build_one(case)) for vid, case in items]
+def _build_task(payload: bytes) -> list:
+    """A worker's task: pickled [(variant, case), ...] -> [(variant, build_one(case)), ...]. The parent
+    pickles the task itself (:meth:`StaticsPool.build`), so that a task that cannot be pickled fails
+    there, at once, and never inside the executor's own thread (where CPython 3.11 then hangs at exit)."""
+    return [(vid, build_one(case)) for vid, case in pickle.loads(payload)]
 
 
 class StaticsPool:
@@ -114,6 +117,17 @@ class StaticsPool:
             self._executor.shutdown(wait=True, cancel_futures=True)
             self._executor = None
 
+    def _stop_workers(self) -> None:
+        """After a failure: end the workers that still live (a pending task would keep them, and the
+        interpreter's exit would wait for them), then shut the executor down."""
+        executor, self._executor = self._executor, None
+        if executor is None:
+            return
+        for proc in list(getattr(executor, "_processes", {}).values()):  # no public way before Python 3.14
+            if proc.is_alive():
+                proc.terminate()
+        executor.shutdown(wait=True, cancel_futures=True)
+
     def worth_it(self, cases: dict) -> bool:
         """True when ``cases`` hold at least :data:`MIN_LINES` distinct lines and the pool works."""
         return not self._broken and len({line_key(c) for c in cases.values()}) >= MIN_LINES
@@ -128,14 +142,13 @@ class StaticsPool:
         tasks = [[item for group in lines[i:i + per_task] for item in group] for i in range(0, len(lines), per_task)]
         out: dict = {}
         try:
+            payloads = [pickle.dumps(t, protocol=pickle.HIGHEST_PROTOCOL) for t in tasks]
             self.start()
-            for future in [self._executor.submit(_build_task, t) for t in tasks]:
+            for future in [self._executor.submit(_build_task, b) for b in payloads]:
                 out.update(future.result())
         except Exception as e:  # noqa: BLE001 -- a dead worker, a task that could not be sent: never lose the batch
             self._broken = True
-            executor, self._executor = self._executor, None
-            if executor is not None:  # without waiting: a task that could not be sent can block a waiting shutdown
-                executor.shutdown(wait=False, cancel_futures=True)
+            self._stop_workers()
             why = "a statics worker process died" if isinstance(e, BrokenProcessPool) else \
                 f"the statics worker processes failed ({type(e).__name__})"
             print(f"warning: {why} ({e}); building the statics in this process from now on", file=sys.stderr)
