@@ -163,7 +163,8 @@ def run_sweep(spec_or_path, out_dir, device: str = "cpu", resume: bool = False, 
     _check_arguments(device, client, workers)
     if statics_workers is not None and (isinstance(statics_workers, bool) or not isinstance(statics_workers, int)
                                         or statics_workers < 1):
-        raise InputError("<api>", "statics_workers", statics_workers, "None (one per usable core) or an integer >= 1")
+        raise InputError("<api>", "statics_workers", statics_workers,
+                         "an integer >= 1 (left out, or None: one process per usable core)")
     own_client = None
     if isinstance(client, str):  # connect first: a wrong address must not leave a half-made DIR
         client = own_client = connect(client)
