@@ -26,6 +26,7 @@ from typing import Optional
 import numpy as np
 import pandas as pd
 
+from warpcat.io.jsonsafe import json_safe
 from warpcat.sensitivity import _ELEMENT, tagged_parameters
 from warpcat.validate import STATS
 
@@ -330,16 +331,7 @@ def format_uncertainty(res: UncertaintyResult) -> str:
 
 def uncertainty_as_json(res: UncertaintyResult) -> dict:
     """A JSON-ready dict of the result (NaN written as null)."""
-    def clean(v):
-        if isinstance(v, float) and not np.isfinite(v):
-            return None
-        if isinstance(v, dict):
-            return {k: clean(x) for k, x in v.items()}
-        if isinstance(v, (list, tuple)):
-            return [clean(x) for x in v]
-        return v
-
-    return clean({
+    return json_safe({
         "case": res.case, "method": res.method, "importance_measure": res.measure, "samples": res.samples,
         "seed": res.seed, "quantiles": list(QUANTILES),
         "parameters": [asdict(p) for p in res.parameters],

@@ -5,11 +5,11 @@ elasticity at mid-span and at a support, and the stable time step. No simulation
 from __future__ import annotations
 
 import json
-import math
 
 from warpcat.advice import HIGH_SPEED_RATIO  # a speed above it: legal, but the contact degrades
 from warpcat.cli.common import add_case, add_overwrite, case_and_overrides, output_file
 from warpcat.io.atomic import atomic_write_text
+from warpcat.io.jsonsafe import json_safe
 
 
 def derived_quantities(case) -> dict:
@@ -72,16 +72,6 @@ def format_derived(d: dict) -> str:
     return "\n".join(lines)
 
 
-def _json_safe(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    return value
-
-
 def cmd_show(args) -> int:
     from warpcat.spec.resolved import resolved_toml, resolved_values
 
@@ -96,7 +86,7 @@ def cmd_show(args) -> int:
         doc = dict(case=case.name, source=case.source,
                    values={r.path: dict(value=r.value, origin=r.origin) for r in rows if r.section_used},
                    derived=derived)
-        atomic_write_text(json_path, json.dumps(_json_safe(doc), indent=1))
+        atomic_write_text(json_path, json.dumps(json_safe(doc), indent=1))
         print(f"wrote {args.json}")
     return 0
 
