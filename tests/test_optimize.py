@@ -223,32 +223,35 @@ def test_robust_evaluation_aggregates_realisations_and_the_pass_share():
     assert robust_evaluation(f[:1], v[:1], "median")[0].objective[0] == 2.5
     assert robust_evaluation(f[:1], v[:1], "mean")[0].objective[0] == 2.5
     assert robust_evaluation(f[:1], v[:1], "min")[0].objective[0] == 1.0
+    from warpcat.optimize.robust import quantile_of
+    assert (quantile_of("q05"), quantile_of("median"), quantile_of("max")) == (0.05, 0.5, None)
+    for bad in ("q100", "q00", "q5", "p95", "average"):
+        with pytest.raises(ValueError):
+            quantile_of(bad)
 
 
 def test_cma_with_a_robust_quantile_finds_the_sample_average_optimum_not_the_nominal_one():
-    """f(x, xi) = (x - 0.9)^2 + 0.4 x xi with 16 fixed draws xi_r (common random numbers): the mean
-    over the draws is minimal near x = 0.9 - 0.2 mean(xi), the 95 % quantile near 0.9 - 0.2 q95(xi)
-    (for x > 0 the quantile of 0.4 x xi is 0.4 x q95(xi)). CMA-ES on the aggregated values must find
-    the optimum that a fine grid search of the same aggregate finds."""
+    """f(x, xi) = (x - 0.9)^2 + 0.4 x xi with 16 fixed draws xi_r (common random numbers). For x > 0
+    every aggregate used here commutes with the positive affine map xi -> (x - 0.9)^2 + 0.4 x xi, so
+    the aggregate is (x - 0.9)^2 + 0.4 x A(xi), minimal at x* = 0.9 - 0.2 A(xi) (A: the mean, or the
+    95 % quantile of the draws): CMA-ES on the aggregated values must find each closed-form optimum,
+    and the robust one must lie far from the nominal one."""
     from warpcat.optimize.robust import robust_evaluation
 
     xi = np.random.default_rng(7).standard_normal(16)
-
-    def realisations(x):  # (designs,) -> (designs, 16)
-        return (x[:, None] - 0.9) ** 2 + 0.4 * x[:, None] * xi[None, :]
-
-    grid = np.linspace(0.0, 1.0, 100_001)
-    for aggregate in ("q95", "mean"):
+    found = {}
+    for aggregate, A in (("q95", np.quantile(xi, 0.95)), ("mean", xi.mean())):
         def ev(g, U, aggregate=aggregate):
-            f = realisations(U[:, 0])
+            f = (U[:, :1] - 0.9) ** 2 + 0.4 * U[:, :1] * xi[None, :]
             return robust_evaluation(f, np.zeros_like(f), aggregate)[0]
 
-        gens = cma_loop(ev, 1, 400, 8, seed=2)
-        _, u = _best(gens)
-        from warpcat.optimize.robust import aggregate_values
-        want = grid[np.argmin(aggregate_values(realisations(grid), aggregate))]
+        _, u = _best(cma_loop(ev, 1, 400, 8, seed=2))
+        want = 0.9 - 0.2 * A
+        assert 0 < want < 1
         assert abs(u[0] - want) < 2e-3, (aggregate, u, want)
-    assert 0.9 - 0.2 * np.quantile(xi, 0.95) < 0.9 - 0.2 * xi.mean()  # the two optima differ: robust is not nominal
+        found[aggregate] = u[0]
+    gap = 0.2 * (np.quantile(xi, 0.95) - xi.mean())  # 0.19 for these draws: 95 times the tolerance above
+    assert gap > 50 * 2e-3 and found["mean"] - found["q95"] == pytest.approx(gap, abs=4e-3)  # robust is not nominal
 
 
 @pytest.mark.parametrize("sampling, extra, field, words", [
@@ -300,6 +303,6 @@ def test_the_shipped_robust_optimize_sweep_parses():
     from warpcat.sweep import load_sweep
 
     opt = parse_optimize(load_sweep("optimize_tension_robust"))
-    assert opt.replicates == 16 and opt.aggregate == "q95" and opt.quantile == 0.95 and opt.pass_probability == 0.9
+    assert opt.replicates == 16 and opt.aggregate == "q95" and opt.pass_probability == 0.9
     assert opt.sweep.base_case.catenary.irregularity.dropper_length_std_m == 0.005
     assert opt.generations == 10 and opt.population * opt.replicates <= opt.sweep.execution.max_batch_size

@@ -48,8 +48,8 @@ def test_pool_builds_the_same_systems_and_errors_as_the_process():
     bad = small_benchmark(**{"scenario.element_length_m": 1.0, "scenario.time_step_s": 1.0})  # above the stable step
     cases = _cases(MIN_LINES, {99: bad})
     with StaticsPool(2) as pool:
-        assert pool.worth_it(cases)
         got = pool.build(cases)
+        assert pool._executor is not None  # MIN_LINES distinct lines: built by the workers
     assert list(got) == list(cases)  # in the order of the batch
     for vid, case in cases.items():
         want = build_one(case)
@@ -63,8 +63,12 @@ def test_pool_builds_the_same_systems_and_errors_as_the_process():
 
 
 def test_few_lines_are_built_in_the_process_and_bad_worker_counts_are_refused():
-    pool = StaticsPool(2)
-    assert not pool.worth_it(_cases(MIN_LINES - 1))
+    cases = _cases(MIN_LINES - 1)
+    with StaticsPool(2) as pool:
+        got = pool.build(cases)
+        assert pool._executor is None  # no process was started
+    for vid, case in cases.items():
+        _equal(got[vid][0], build_one(case)[0])
     for bad in (1, 0, True, 2.0):
         with pytest.raises(ValueError):
             StaticsPool(bad)
@@ -81,8 +85,9 @@ def test_a_dead_worker_gives_a_warning_and_the_same_systems_from_the_process(mon
     cases = _cases(MIN_LINES)
     with StaticsPool(2) as pool:
         got = pool.build(cases)
-        assert not pool.worth_it(cases)  # given up for the rest of the sweep
-    assert "statics worker process died" in capsys.readouterr().err
+        assert "statics worker process died" in capsys.readouterr().err
+        pool.build(cases)  # given up for the rest of the sweep: no process started again, no second warning
+        assert pool._executor is None and capsys.readouterr().err == ""
     assert not multiprocessing.active_children()
     for vid, case in cases.items():
         _equal(got[vid][0], build_one(case)[0])

@@ -2,5 +2,5 @@ import sys
 
 from warpcat.cli import main
 
-if __name__ == "__main__":  # not when a spawned worker process imports the main module (warpcat.model.parallel)
+if __name__ == "__main__":  # not when imported (multiprocessing's spawn imports the main module)
     sys.exit(main())

@@ -214,7 +214,7 @@ def measure_newmark(overrides: dict, quick: bool) -> Optional[Measurement]:
 def measure_statics(overrides: dict, lines: int) -> Optional[dict]:
     """The statics workload (see the module docstring); None where no worker processes are available
     (not Linux) or only one core is usable."""
-    from warpcat.model.parallel import POOL_AVAILABLE, StaticsPool, build_one
+    from warpcat.model.parallel import POOL_AVAILABLE, StaticsPool, build_here
 
     workers = usable_cores()
     if not POOL_AVAILABLE or workers < 2:
@@ -225,7 +225,7 @@ def measure_statics(overrides: dict, lines: int) -> Optional[dict]:
     sets = [{k: case.with_overrides({"catenary.contact_wire.tension_N": float(t)})
              for k, t in enumerate(tensions[i::2])} for i in (0, 1)]
     t0 = time.perf_counter()
-    one = {k: build_one(c) for k, c in sets[0].items()}
+    one = build_here(sets[0])
     in_process = time.perf_counter() - t0
     t0 = time.perf_counter()
     with StaticsPool(workers) as pool:

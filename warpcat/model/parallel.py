@@ -41,7 +41,7 @@ from typing import Optional
 from warpcat.errors import InputError, SimulationError
 from warpcat.model.system import System, build_system
 
-__all__ = ["StaticsPool", "build_one", "line_key", "MIN_LINES", "POOL_AVAILABLE"]
+__all__ = ["StaticsPool", "build_one", "build_here", "line_key", "MIN_LINES", "POOL_AVAILABLE"]
 
 #: worker processes are used only where ``fork`` exists (see the module docstring)
 POOL_AVAILABLE = sys.platform.startswith("linux")
@@ -67,6 +67,11 @@ def build_one(case) -> tuple[Optional[System], str, str]:
         return None, "statics_failed", str(e)
     except Exception as e:  # noqa: BLE001 -- any failure of one variant's statics is reported, not raised
         return None, "statics_failed", f"{type(e).__name__}: {e}"
+
+
+def build_here(cases: dict) -> dict:
+    """{variant: case} -> {variant: build_one(case)} in this process, in the order of ``cases``."""
+    return {vid: build_one(case) for vid, case in cases.items()}
 
 
 def _ready() -> bool:
@@ -128,15 +133,15 @@ class StaticsPool:
                 proc.terminate()
         executor.shutdown(wait=True, cancel_futures=True)
 
-    def worth_it(self, cases: dict) -> bool:
-        """True when ``cases`` hold at least :data:`MIN_LINES` distinct lines and the pool works."""
-        return not self._broken and len({line_key(c) for c in cases.values()}) >= MIN_LINES
-
     def build(self, cases: dict) -> dict:
-        """{variant: case} -> {variant: build_one(case)}: the variants of one line in one task."""
+        """{variant: case} -> {variant: build_one(case)}, in the order of ``cases``: the variants of one
+        line in one task; in this process when they hold fewer than :data:`MIN_LINES` distinct lines
+        (a pool would not pay) or after the pool failed."""
         groups: dict = {}
         for vid, case in cases.items():
             groups.setdefault(line_key(case), []).append((vid, case))
+        if self._broken or len(groups) < MIN_LINES:
+            return build_here(cases)
         lines = list(groups.values())
         per_task = max(1, math.ceil(len(lines) / (self.workers * _TASKS_PER_WORKER)))
         tasks = [[item for group in lines[i:i + per_task] for item in group] for i in range(0, len(lines), per_task)]
@@ -152,5 +157,5 @@ class StaticsPool:
             why = "a statics worker process died" if isinstance(e, BrokenProcessPool) else \
                 f"the statics worker processes failed ({type(e).__name__})"
             print(f"warning: {why} ({e}); building the statics in this process from now on", file=sys.stderr)
-            return {vid: build_one(case) for vid, case in cases.items()}
+            return build_here(cases)
         return {vid: out[vid] for vid in cases}

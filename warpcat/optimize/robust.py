@@ -14,28 +14,40 @@ one :class:`~warpcat.optimize.loop.Evaluation` per design, so analytic test func
 """
 from __future__ import annotations
 
+import re
+from typing import Optional
+
 import numpy as np
 
 from warpcat.optimize.loop import Evaluation
 
-__all__ = ["robust_evaluation", "aggregate_values"]
+__all__ = ["robust_evaluation", "aggregate_values", "quantile_of", "AGGREGATES"]
+
+#: the named aggregates; besides them "qNN", the NN % quantile (NN from 01 to 99)
+AGGREGATES = ("mean", "median", "min", "max")
+_QUANTILE = re.compile(r"^q(?P<pct>\d{2})$")
+
+
+def quantile_of(aggregate: str) -> Optional[float]:
+    """The quantile that ``aggregate`` is ("median": 0.5, "q95": 0.95), None for "mean", "min", "max";
+    ValueError for any other text."""
+    m = _QUANTILE.match(aggregate)
+    if m is not None and 1 <= int(m.group("pct")) <= 99:
+        return int(m.group("pct")) / 100.0
+    if aggregate not in AGGREGATES:
+        raise ValueError(f"aggregate = {aggregate!r}: " + ", ".join(f'"{a}"' for a in AGGREGATES)
+                         + ' or "qNN" with NN from 01 to 99 (the NN % quantile)')
+    return 0.5 if aggregate == "median" else None
 
 
 def aggregate_values(values: np.ndarray, aggregate: str) -> np.ndarray:
     """``aggregate`` of each row of ``values`` (designs, N): shape (designs,); NaN where a row holds a NaN."""
     v = np.asarray(values, float)
-    if aggregate == "mean":
-        out = v.mean(axis=1)
-    elif aggregate == "median":
-        out = np.median(v, axis=1)
-    elif aggregate == "min":
-        out = v.min(axis=1)
-    elif aggregate == "max":
-        out = v.max(axis=1)
-    elif aggregate.startswith("q") and aggregate[1:].isdigit():
-        out = np.quantile(v, int(aggregate[1:]) / 100.0, axis=1)
+    q = quantile_of(aggregate)
+    if q is not None:
+        out = np.quantile(v, q, axis=1)  # the median too: np.quantile(v, 0.5) equals np.median(v)
     else:
-        raise ValueError(f"aggregate = {aggregate!r}: mean, median, min, max or qNN")
+        out = {"mean": np.mean, "min": np.min, "max": np.max}[aggregate](v, axis=1)
     return np.where(np.isnan(v).any(axis=1), np.nan, out)
 
 

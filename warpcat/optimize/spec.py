@@ -36,19 +36,16 @@ from typing import Optional
 
 from warpcat.errors import InputError
 from warpcat.formula import FormulaError, compile_formula
+from warpcat.optimize.robust import AGGREGATES, quantile_of
 from warpcat.spec.load import parse_toml
 from warpcat.spec.schema import AT_LEAST_ONE, MISSING, NON_NEGATIVE, Check, Choice, Integer, Number, Text, check_keys
 from warpcat.sweep.sweepspec import SweepSpec
 
-__all__ = ["OptimizeSpec", "Constraint", "parse_optimize", "summary_columns", "OPTIMIZE_KEYS", "DIRECTIONS",
-           "AGGREGATES"]
+__all__ = ["OptimizeSpec", "Constraint", "parse_optimize", "summary_columns", "OPTIMIZE_KEYS", "DIRECTIONS"]
 
 OPTIMIZE_KEYS = ("objective", "direction", "constraints", "budget", "population", "seed", "sigma0", "aggregate",
                  "pass_probability")
 DIRECTIONS = ("minimize", "maximize")
-#: ``aggregate``: the statistics of a design's realisations that may be its objective (and "qNN")
-AGGREGATES = ("mean", "median", "min", "max")
-_QUANTILE = re.compile(r"^q(?P<pct>\d{2})$")
 _BOUND = re.compile(r"^(?P<expr>.+?)\s*(?P<op><=|>=|<|>)\s*(?P<num>[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*$")
 _COLUMN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -94,13 +91,6 @@ class OptimizeSpec:
     replicates: Optional[int] = None
     aggregate: Optional[str] = None
     pass_probability: float = 1.0
-
-    @property
-    def quantile(self) -> Optional[float]:
-        """The quantile (0..1) that ``aggregate`` names ("q95": 0.95, "median": 0.5), or None."""
-        if self.aggregate is None or self.aggregate in ("mean", "min", "max"):
-            return None
-        return 0.5 if self.aggregate == "median" else int(self.aggregate[1:]) / 100.0
 
     @property
     def variables(self) -> list:
@@ -224,11 +214,12 @@ def _robust(raw: dict, replicates: Optional[int], src: str) -> tuple:
                          "its objective: " + ", ".join(f'"{a}"' for a in AGGREGATES) + ' or "qNN" (the NN % '
                          'quantile, e.g. "q95")')
     aggregate = Text().parse(raw["aggregate"], "optimize.aggregate", src).strip()
-    m = _QUANTILE.match(aggregate)
-    if aggregate not in AGGREGATES and (m is None or not 1 <= int(m.group("pct")) <= 99):
+    try:
+        quantile_of(aggregate)
+    except ValueError:
         raise InputError(src, "optimize.aggregate", aggregate,
                          ", ".join(f'"{a}"' for a in AGGREGATES) + ' or "qNN" with NN from 01 to 99 (the NN % '
-                         'quantile over the realisations, e.g. "q95")')
+                         'quantile over the realisations, e.g. "q95")') from None
     pass_probability = Number(Check(lambda x: 0 < x <= 1, "must be > 0 and <= 1")).parse(
         raw.get("pass_probability", 1.0), "optimize.pass_probability", src)
     return aggregate, pass_probability

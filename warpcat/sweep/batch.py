@@ -21,7 +21,7 @@ from typing import Callable, Optional
 from warpcat.engine import Batch, LayoutOptions, check_device, init_warp, make_stepper, run_to_end
 from warpcat.errors import InputError
 from warpcat.io.atomic import write_parquet
-from warpcat.model.parallel import StaticsPool, build_one
+from warpcat.model.parallel import StaticsPool, build_here
 from warpcat.model.system import MAX_STEPS
 from warpcat.result import Result
 from warpcat.sweep.evaluate import evaluate_groups, summary_table, timeseries_table
@@ -87,7 +87,7 @@ def prepare_batch(job: BatchJob, pool: Optional[StaticsPool] = None) -> Prepared
     fail gets its status and message instead. Pure CPU work: the in-process runner does it for the
     next batch while the device runs the current one. pool: a :class:`~warpcat.model.parallel.StaticsPool`
     that builds the systems in worker processes when the batch has enough distinct lines (the same
-    systems, bit for bit)."""
+    systems, bit for bit); None: in this process."""
     t_start = time.perf_counter()
     spec = job.spec
     status, message, cases, systems, n_panto = {}, {}, {}, {}, {}
@@ -101,10 +101,7 @@ def prepare_batch(job: BatchJob, pool: Optional[StaticsPool] = None) -> Prepared
             status[vid], message[vid] = "invalid_input", str(e)
         except Exception as e:  # noqa: BLE001 -- any failure of one variant is reported, not raised
             status[vid], message[vid] = "statics_failed", f"{type(e).__name__}: {e}"
-    if pool is not None and pool.worth_it(cases):
-        built = pool.build(cases)
-    else:
-        built = {vid: build_one(case) for vid, case in cases.items()}
+    built = pool.build(cases) if pool is not None else build_here(cases)
     for vid, (system, kind, text) in built.items():
         if system is None:
             status[vid], message[vid] = kind, text

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Optional
 from pathlib import Path
+from typing import Optional
 
 import pandas as pd
 

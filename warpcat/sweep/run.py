@@ -92,7 +92,8 @@ def resume_command(spec, out_dir, device: str = "cpu") -> str:
     return " ".join(shlex.quote(c) for c in cmd)
 
 
-def _check_api(spec_or_path, out_dir, device, resume, overwrite, client, timeseries, progress, resources) -> None:
+def _check_api(spec_or_path, out_dir, device, resume, overwrite, client, timeseries, progress, resources,
+               statics_workers=None) -> None:
     """The types of :func:`run_sweep`'s arguments (:mod:`warpcat.api_checks`); ``workers`` and the device's
     existence are :func:`_check_arguments`'."""
     import warpcat.api_checks as chk
@@ -111,6 +112,8 @@ def _check_api(spec_or_path, out_dir, device, resume, overwrite, client, timeser
     chk.check_optional_flag(timeseries, "timeseries")
     chk.check_flag(progress, "progress")
     chk.check_mapping(resources, "resources")
+    if statics_workers is not None:  # None: one per usable core
+        chk.check_count(statics_workers, "statics_workers", allow_none=False)
     # a client is a scheduler address or anything that submits tasks (a dask.distributed.Client)
     address = isinstance(client, str) and client.strip()
     if client is not None and not address and not callable(getattr(client, "submit", None)):
@@ -156,15 +159,12 @@ def run_sweep(spec_or_path, out_dir, device: str = "cpu", resume: bool = False, 
     bad sweep file, one naming the file and the field.
     """
     t_start = time.perf_counter()
-    _check_api(spec_or_path, out_dir, device, resume, overwrite, client, timeseries, progress, resources)
+    _check_api(spec_or_path, out_dir, device, resume, overwrite, client, timeseries, progress, resources,
+               statics_workers)
     spec = load_sweep(spec_or_path)
     ts = spec.output.timeseries if timeseries is None else bool(timeseries)
     check_output_size(spec, ts)
     _check_arguments(device, client, workers)
-    if statics_workers is not None and (isinstance(statics_workers, bool) or not isinstance(statics_workers, int)
-                                        or statics_workers < 1):
-        raise InputError("<api>", "statics_workers", statics_workers,
-                         "an integer >= 1 (left out, or None: one process per usable core)")
     own_client = None
     if isinstance(client, str):  # connect first: a wrong address must not leave a half-made DIR
         client = own_client = connect(client)
