@@ -3,15 +3,7 @@
 # (../shared/device/README.md, call 2), the A/B of benchmarks/gpu_rate.py (the block layout,
 # BASE against this package, alternating; then tests/test_cuda.py), then as much of
 # benchmarks/gpu_layout_workloads.py as the time allows. Results under $OUT.
-set -u
-OUT=${OUT:-./gpu_out}
-DEADLINE=${DEADLINE:-570}
-mkdir -p "$OUT"
-left() { echo $(( DEADLINE - SECONDS > 5 ? DEADLINE - SECONDS : 5 )); }
-[ -d "$HOME/gpu-site/warp" ] || bash .gpu-warp/b/unpack.sh > /dev/null
-SITE=$HOME/gpu-site
-export PYTHONUNBUFFERED=1
-nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/card.txt"
+. "$(dirname "$0")/gpu_session_common.sh"
 for i in $(seq "${REPEATS:-2}"); do
   for v in base new; do
     path=$PWD; [ $v = base ] && path=${BASE:-.baseline}

@@ -5,14 +5,9 @@
 # sweeps/speed_tension_sobol.toml (512 variants of benchmark-55m) and its report's sobol.csv.
 # Results under $OUT: card.txt, <case>_uncertainty.json/.txt, sobol.csv, sobol_sweep.txt, manifest.json.
 # JOBS="en wg sobol" (default) chooses which to run, in that order.
-set -u
-OUT=${OUT:-./gpu_out}
 DEADLINE=${DEADLINE:-580}
-mkdir -p "$OUT"
-left() { echo $(( DEADLINE - SECONDS > 5 ? DEADLINE - SECONDS : 5 )); }
-[ -d "$HOME/gpu-site/warp" ] || bash .gpu-warp/b/unpack.sh > /dev/null
-export PYTHONPATH=$HOME/gpu-site:$PWD PYTHONUNBUFFERED=1
-nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/card.txt"
+. "$(dirname "$0")/gpu_session_common.sh"
+export PYTHONPATH=$SITE:$PWD
 for job in ${JOBS:-en wg sobol}; do
   start=$SECONDS
   case $job in
