@@ -14,6 +14,9 @@ pin, compensated wire ends keep their tension). Two ways, from the statics of
 The model's bars carry no bending stiffness (the wires' EI acts in the dynamics only), which the
 elasticity of a real line hardly feels (EI / (T L^2) ~ 1e-4). The classical estimate of a simple
 catenary at mid-span is L / (4 (T_contact + T_messenger)) (wires as strings, rigid droppers).
+
+With a twin contact wire the pantograph presses both wires: the force is shared equally by the two
+wires' nodes at the same x, and the uplift is their mean.
 """
 from __future__ import annotations
 
@@ -71,21 +74,34 @@ def _springs(case: Case, st: Statics) -> Optional[VerticalSprings]:
     return VerticalSprings(nodes, k, st.X_m[nodes, 2].copy())
 
 
+def _same_place(st: Statics, node: int) -> np.ndarray:
+    """``node`` of contact wire 0 and the node of every other contact wire at the same x (a twin contact
+    wire has the first wire's nodes at the same x): shape (W,)."""
+    mesh = st.mesh
+    if mesh.n_contact_wires == 1:
+        return np.array([node])
+    k = int(np.nonzero(mesh.contact_chains[0] == node)[0][0])
+    return np.array([c[k] for c in mesh.contact_chains])
+
+
 def _uplift_m(st: Statics, springs: Optional[VerticalSprings], node: int, force_N: float, method: str) -> float:
-    """Vertical displacement [m] of ``node`` under ``force_N`` upwards at it."""
+    """Vertical displacement [m] of ``node`` under ``force_N`` upwards at it (with a twin contact wire:
+    the mean of the wires' nodes at that x, the force shared equally)."""
+    nodes = _same_place(st, node)
+    share = force_N / len(nodes)
     fixed = st.fixed_dynamic
     if method == "linear":
         _, K = all_forces(st.X_m, st.bars, springs, tangent=True)
         free = ~fixed.reshape(-1)
         load = np.zeros(st.X_m.size)
-        load[3 * node + 2] = force_N
+        load[3 * nodes + 2] = share
         du = np.zeros(st.X_m.size)
         du[free] = spla.spsolve(K[free][:, free].tocsc(), load[free])
-        return float(du[3 * node + 2])
+        return float(np.mean(du[3 * nodes + 2]))
     f_ext = st.external_N.copy()
-    f_ext[node, 2] += force_N
+    f_ext[nodes, 2] += share
     X, _, _ = newton_equilibrium(st.X_m, st.bars, f_ext, fixed, springs=springs)
-    return float(X[node, 2] - st.X_m[node, 2])
+    return float(np.mean(X[nodes, 2] - st.X_m[nodes, 2]))
 
 
 def static_elasticity(case: Case, statics: Optional[Statics] = None, force_N: float = 100.0,

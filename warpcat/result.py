@@ -1,7 +1,8 @@
 """Recorded channels of a simulated batch, as arrays and as pandas DataFrames.
 
-Shapes lead with the variant axis V; P pantographs (0 = front), S stages (0 = head), N supports,
-D droppers, n samples at ``sample_rate_hz``. Numbering (docs/engine.md, "Numbering"): variants,
+Shapes lead with the variant axis V; P pantographs (0 = front), S stages (0 = head), W contact wires
+(0 = the case's first), N supports, U = W N uplift points (every support of every contact wire), D
+droppers, n samples at ``sample_rate_hz``. Numbering (docs/engine.md, "Numbering"): variants,
 pantographs, stages and supports from 0; spans and the droppers within a span from 1. Samples after
 a variant's run ended (variants of a batch with different speeds) and samples while a pantograph is
 off the line are NaN in head_x_m.
@@ -42,12 +43,18 @@ class Result:
         (0 in slack_droppers), and its slack totals cover its own run only
     sample_rate_hz: recording rate [Hz]
     head_x_m: head position along the line [m], (V, P, n), NaN when off the line
-    contact_force_N: contact force, mean over each sample interval [N], (V, P, n)
+    contact_force_N: contact force on each head (the sum over the contact wires), mean over each sample
+        interval [N], (V, P, n)
+    contact_force_wire_N: the part of it from each contact wire [N], (V, P, W, n); with one contact
+        wire, contact_force_N itself
     contact_loss_fraction: share of steps of each sample interval without contact [-], (V, P, n)
     head_z_m: head height [m], (V, P, n)
     stage_z_m: stage displacements from the static position [m], (V, P, S, n)
-    uplift_m: contact-wire vertical displacement at each support from its static position [m], (V, N, n)
-    support_x_m: support positions [m], (N,)
+    uplift_m: contact-wire vertical displacement at each support of each contact wire from its static
+        position [m], (V, U, n), wire after wire
+    support_x_m: support positions of the line [m], (N,)
+    uplift_x_m, uplift_wire: position [m] and contact wire of each uplift point, (U,); with one contact
+        wire uplift_x_m is support_x_m
     slack_droppers: number of slack droppers at each sample [-], (V, n)
     dropper_slack_time_s: time each dropper spent slack [s], (V, D)
     dropper_slack_events: number of times each dropper went slack [-], (V, D)
@@ -83,6 +90,21 @@ class Result:
     device: str = "cpu"
     failure_node: np.ndarray = None
     failure_where: list = field(default_factory=list)
+    contact_force_wire_N: np.ndarray = None
+    uplift_x_m: np.ndarray = None
+    uplift_wire: np.ndarray = None
+
+    def __post_init__(self):
+        # a result of one contact wire (every reference solver's): the wire's force is the total
+        if self.contact_force_wire_N is None:
+            self.contact_force_wire_N = np.asarray(self.contact_force_N)[:, :, None, :]
+        if self.uplift_x_m is None:
+            self.uplift_x_m = np.asarray(self.support_x_m)
+            self.uplift_wire = np.zeros(len(self.uplift_x_m), int)
+
+    @property
+    def n_contact_wires(self) -> int:
+        return self.contact_force_wire_N.shape[2]
 
     @classmethod
     def from_batch(cls, batch, timings: dict) -> "Result":
@@ -95,7 +117,7 @@ class Result:
         # in the variant's run alone, which has no such samples)
         own = batch.own_samples
         for v in np.nonzero(own < n)[0]:
-            for k in ("rec_force", "rec_loss", "rec_head_z", "rec_stage", "rec_uplift"):
+            for k in ("rec_force", "rec_loss", "rec_head_z", "rec_stage", "rec_uplift", "rec_force_wire"):
                 rec[k][v, ..., own[v]:] = np.nan
         t = (np.arange(n) + 1) * batch.sample_dt
         # head position at the middle of each sample interval (the force is its interval mean)
@@ -112,8 +134,14 @@ class Result:
         fail_node = np.where(status != 0, st["fail_node"], NO_NODE)
         where = [failure_place(s.statics.mesh, int(k), float(tf), s) if st_ != 0 else ""
                  for s, k, tf, st_ in zip(batch.systems, fail_node, fail, status)]
+        W = batch.n_wire
+        force_wire = rec["rec_force_wire"].reshape(V, P, W, n) if W > 1 else None
+        s0 = batch.systems[0]
+        sup = np.asarray(s0.topology.support_node)
         return cls(
-            time_s=t, sample_rate_hz=1.0 / batch.sample_dt, head_x_m=head_x,
+            time_s=t, sample_rate_hz=1.0 / batch.sample_dt, head_x_m=head_x, contact_force_wire_N=force_wire,
+            uplift_x_m=np.asarray(s0.statics.X_m[sup, 0]) if W > 1 else None,
+            uplift_wire=np.asarray(s0.topology.support_wire) if W > 1 else None,
             contact_force_N=rec["rec_force"], contact_loss_fraction=rec["rec_loss"],
             head_z_m=rec["rec_head_z"], stage_z_m=rec["rec_stage"], uplift_m=rec["rec_uplift"],
             support_x_m=np.asarray(batch.systems[0].statics.mesh.support_x_m),
@@ -131,7 +159,9 @@ class Result:
 
     def contact(self, filtered: bool = False) -> pd.DataFrame:
         """Long table per variant (from 0), pantograph (from 0, the front one) and sample: time_s, x_m,
-        contact_force_N, contact_loss_fraction, head_z_m and stage_<s>_z_m (only samples on the line).
+        contact_force_N (the total on the head), contact_force_wire_<k>_N (the part of contact wire k, from
+        0, in the case's order; with one wire, the total), contact_loss_fraction, head_z_m and
+        stage_<s>_z_m (only samples on the line).
 
         filtered: also ``contact_force_filtered_N``, beside the raw force, low-pass filtered with the
         case's ``evaluation.lowpass_hz`` and ``filter_order`` as the statistics are
@@ -149,6 +179,8 @@ class Result:
                 d = {"variant": self.variant_ids[v], "pantograph": p, "time_s": self.time_s[on],
                      "x_m": self.head_x_m[v, p, on], "contact_force_N": self.contact_force_N[v, p, on],
                      **({"contact_force_filtered_N": force_filtered[v, p, on]} if filtered else {}),
+                     **{f"contact_force_wire_{k}_N": self.contact_force_wire_N[v, p, k, on]
+                        for k in range(self.n_contact_wires)},
                      "contact_loss_fraction": self.contact_loss_fraction[v, p, on],
                      "head_z_m": self.head_z_m[v, p, on]}
                 for s in range(self.stage_z_m.shape[2]):
@@ -157,25 +189,31 @@ class Result:
         return pd.concat(frames, ignore_index=True)
 
     def uplift(self) -> pd.DataFrame:
-        """Long table per variant, support and sample: ``variant`` (from 0), ``support`` (from 0, support 0 at
-        x = 0), support_x_m, time_s, uplift_m."""
+        """Long table per variant, contact wire, support and sample: ``variant`` (from 0), ``wire`` (the
+        contact wire, from 0), ``support`` (from 0: the wire's supports along the line), support_x_m,
+        time_s, uplift_m."""
         V, N, n = self.uplift_m.shape
+        wire = np.asarray(self.uplift_wire)
+        support = np.concatenate([np.arange(np.sum(wire == w)) for w in np.unique(wire)])
         return pd.DataFrame({
             "variant": np.repeat(self.variant_ids, N * n),
-            "support": np.tile(np.repeat(np.arange(N), n), V),
-            "support_x_m": np.tile(np.repeat(self.support_x_m, n), V),
+            "wire": np.tile(np.repeat(wire, n), V),
+            "support": np.tile(np.repeat(support, n), V),
+            "support_x_m": np.tile(np.repeat(self.uplift_x_m, n), V),
             "time_s": np.tile(self.time_s, V * N),
             "uplift_m": self.uplift_m.reshape(-1),
         })
 
     def droppers(self) -> pd.DataFrame:
-        """Per variant and dropper: ``variant`` (from 0), ``span`` (from 1), ``dropper`` (its number within the
-        span, from 1), x_m, static length and force, slack time and events."""
+        """Per variant and dropper: ``variant`` (from 0), ``wire`` (the contact wire it holds, from 0),
+        ``span`` (from 1), ``dropper`` (its number within the span, from 1), x_m, static length and force,
+        slack time and events."""
         rows = []
         for v, st in enumerate(self.statics):
             m = st.mesh
             rows.append(pd.DataFrame({
-                "variant": self.variant_ids[v], "span": m.dropper_span + 1, "dropper": m.dropper_index + 1,
+                "variant": self.variant_ids[v], "wire": m.dropper_wire, "span": m.dropper_span + 1,
+                "dropper": m.dropper_index + 1,
                 "x_m": m.node_x_m[m.dropper_lower],
                 "static_length_m": st.dropper_lengths_m.reshape(-1),
                 "static_force_N": st.dropper_forces_N.reshape(-1),

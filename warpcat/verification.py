@@ -100,7 +100,8 @@ def string_system(L=100.0, T=20000.0, rho=1.35, EA=1.44e7, EI=0.0, h=0.25, speed
         bar_dropper=np.full(n - 1, -1, np.int32),
         bend_i=(i[:-1] if bend else i[:0]).astype(np.int32), bend_j=(i[1:] if bend else i[:0]).astype(np.int32),
         bend_k=(j[1:] if bend else i[:0]).astype(np.int32), spring_node=np.zeros(0, np.int32),
-        cw_node=np.arange(n, dtype=np.int32), support_node=rec, bar_kind=np.full(n - 1, BAR_WIRE),
+        cw_node=np.arange(n, dtype=np.int32), cw_start=np.array([0, n], np.int32), support_node=rec,
+        bar_kind=np.full(n - 1, BAR_WIRE),
         dropper_bar=np.zeros(0, np.int32),
     )
     line = LineArrays(
@@ -110,7 +111,7 @@ def string_system(L=100.0, T=20000.0, rho=1.35, EA=1.44e7, EI=0.0, h=0.25, speed
         bend_EIw=EI * (h1 + h2) / 2 if bend else np.zeros(0),
         spring_k=np.zeros(0), spring_c=np.zeros(0),
         inv_mass=np.where(fixed, 0.0, 1.0 / mass[:, None]), mass=mass, f_static=np.zeros((n, 3)),
-        cw_x=x, cw_z=np.zeros(n),
+        cw_x=x, cw_y=np.zeros(n), cw_z=np.zeros(n),
     )
     c_ax = math.sqrt(EA / rho)
     dt = 0.5 * h / c_ax
@@ -122,7 +123,7 @@ def string_system(L=100.0, T=20000.0, rho=1.35, EA=1.44e7, EI=0.0, h=0.25, speed
     variant = VariantParams(
         alpha=0.0, beta=0.0, dt=1 / fs / sps, speed=speed_kmh * KMH, spacing=0.0, kc=kc,
         head_z0=FORCE_N / kc, line_x0=0.0, line_x1=L, p_mass=np.array([0.01]), p_k=np.zeros(1),
-        p_c=np.zeros(1), p_mu=np.zeros(1), p_vreg=1e-3, p_uplift=FORCE_N,
+        p_c=np.zeros(1), p_mu=np.zeros(1), p_vreg=1e-3, p_uplift=FORCE_N, strip_half=0.6,
     )
     return System(case=case, statics=statics, topology=topo, line=line, variant=variant, dt_stable_s=dt,
                   dt_s=1 / fs / sps, steps_per_sample=sps, n_steps=n_samples * sps, topology_key=("string", n))

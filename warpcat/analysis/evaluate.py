@@ -104,6 +104,14 @@ def _array(result, name: str, ndim: int) -> np.ndarray:
     return a
 
 
+def _max_uplift_of_wires(uplift_m, x_m, wire, head_x_m, window_x_m, time_s) -> float:
+    """The largest uplift [m] of any contact wire's supports in the window while the head passes
+    (:func:`max_uplift_m` per wire; NaN where no support of any wire is in the window)."""
+    values = [max_uplift_m(uplift_m[wire == w], x_m[wire == w], head_x_m, window_x_m, time_s)
+              for w in np.unique(wire)]
+    return float(np.nanmax(values)) if np.any(np.isfinite(values)) else float("nan")
+
+
 def evaluate(
     result,
     window=None,
@@ -118,7 +126,9 @@ def evaluate(
     result : a warpcat Result with ``time_s`` (S,) [s], ``sample_rate_hz`` [Hz],
         ``head_x_m`` (V, P, S) [m] (NaN while off the line), ``contact_force_N``
         (V, P, S) [N], ``contact_loss_fraction`` (V, P, S) [-], ``head_z_m``
-        (V, P, S) [m], ``uplift_m`` (V, N, S) [m], ``support_x_m`` (N,) [m],
+        (V, P, S) [m], ``uplift_m`` (V, U, S) [m], ``support_x_m`` (N,) [m] (the line's supports),
+        optionally ``uplift_x_m`` and ``uplift_wire`` (U,) (the position and contact wire of each
+        uplift point; absent: U = N, the supports of one contact wire),
         ``speed_kmh`` (V,) [km/h], ``cases`` (V Case objects), ``variant_ids`` (V,)
     window : (first_span, last_span), 1-based inclusive; None = each variant's
         ``case.evaluation.analysis_spans``
@@ -161,8 +171,13 @@ def evaluate(
             raise ValueError(f"result.{name}: shape {a.shape} differs from head_x_m's {(V, P, S)}")
     sx = _array(result, "support_x_m", 1)
     up_all = _array(result, "uplift_m", 3)
-    if up_all.shape != (V, sx.size, S):
-        raise ValueError(f"result.uplift_m: expected shape {(V, sx.size, S)}, got {up_all.shape}")
+    # the uplift points: every support of every contact wire (a result of one wire: the supports)
+    ux = getattr(result, "uplift_x_m", None)
+    ux = sx if ux is None else np.asarray(ux, float)
+    uw = getattr(result, "uplift_wire", None)
+    uw = np.zeros(ux.size, int) if uw is None else np.asarray(uw)
+    if up_all.shape != (V, ux.size, S) or uw.shape != ux.shape:
+        raise ValueError(f"result.uplift_m: expected shape {(V, ux.size, S)}, got {up_all.shape}")
     speeds = _array(result, "speed_kmh", 1)
     if speeds.shape != (V,):
         raise ValueError(f"result.speed_kmh: expected shape ({V},), got {speeds.shape}")
@@ -201,7 +216,7 @@ def evaluate(
             f_filt = filter_on_line(force_all[v, p], hx, fs, fc, order, needed=mask)
             stats = contact_force_statistics(f_filt, mask)
             stats["loss_of_contact_percent"] = loss_of_contact_percent(loss_all[v, p], mask)
-            stats["max_uplift_mm"] = 1e3 * max_uplift_m(up_all[v], sx, hx, (x0, x1), time_s)
+            stats["max_uplift_mm"] = 1e3 * _max_uplift_of_wires(up_all[v], ux, uw, hx, (x0, x1), time_s)
             stats["vertical_range_mm"] = 1e3 * vertical_range_m(hz_all[v, p], mask)
             row = {
                 "variant": ids[v].item() if hasattr(ids[v], "item") else ids[v],

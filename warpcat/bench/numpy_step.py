@@ -17,6 +17,8 @@ class NumpyStepper:
     """State and one explicit step of one variant (SI units; u, vel: (n_nodes, 3) [m], [m/s])."""
 
     def __init__(self, system: System):
+        if system.topology.n_contact_wires > 1:
+            raise ValueError("the NumPy benchmark step models a line of one contact wire")
         self.s = system
         a, t, par = system.line, system.topology, system.variant
         self.a, self.t, self.par = a, t, par

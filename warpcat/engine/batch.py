@@ -80,6 +80,7 @@ class Batch:
         self.n_panto = s0.case.scenario.pantographs
         self.n_stage = s0.case.pantograph.stages
         self.n_nodes = s0.statics.mesh.n_nodes
+        self.n_wire = s0.topology.n_contact_wires
 
         self.topology = Topology(**{f.name: self._array(getattr(s0.topology, f.name), int)
                                     for f in device_fields(s0.topology)})
@@ -93,14 +94,15 @@ class Batch:
         self.variant = VariantParams(**{k: self._floats(a) for k, a in per_variant.items()})
         self.schedule = Schedule(line_of=self._array(line_of, int),
                                  end_step=self._array(self.own_samples * self.steps_per_sample, int))
-        P, S, n = self.n_panto, self.n_stage, self.n_nodes
+        P, S, n, W = self.n_panto, self.n_stage, self.n_nodes, self.n_wire
         N, D = len(s0.topology.support_node), s0.topology.n_droppers
         zeros = lambda shape, dtype=None: wp.zeros(shape, dtype=dtype or self.scalar, device=device)
         rows = lambda shape, dtype=None: own_cache_lines(shape, dtype or self.scalar, device)
         self.state = State(
             u=zeros((V, n), self.vec3), vel=zeros((V, n), self.vec3), force=zeros((V, n), self.vec3),
-            py=rows((V, P, S)), pv=rows((V, P, S)), p_elem=rows((V, P), int),
-            acc_f=rows((V, P)), acc_loss=rows((V, P)), slack_prev=rows((V, D), int),
+            py=rows((V, P, S)), pv=rows((V, P, S)), p_elem=rows((V, P * W), int),
+            acc_f=rows((V, P)), acc_loss=rows((V, P)), acc_fw=rows((V, P * W if W > 1 else 0)),
+            slack_prev=rows((V, D), int),
             status=zeros(V, int), fail_step=zeros(V, int),
             fail_node=wp.full(V, 2 ** 31 - 1, dtype=int, device=device),
         )
@@ -108,7 +110,8 @@ class Batch:
         self.records = Records(
             rec_force=zeros((V, P, m)), rec_loss=zeros((V, P, m)), rec_head_z=zeros((V, P, m)),
             rec_stage=zeros((V, P, S, m)), rec_uplift=zeros((V, N, m)), rec_slack=zeros((V, m), int),
-            slack_time=rows((V, D)), slack_events=rows((V, D), int),
+            rec_force_wire=zeros((V, P * W if W > 1 else 0, m)), slack_time=rows((V, D)),
+            slack_events=rows((V, D), int),
         )
 
     def _array(self, a, dtype):

@@ -73,6 +73,9 @@ class BlockStepper(Stepper):
 
     @classmethod
     def unfit(cls, systems, device, options) -> Optional[str]:
+        if systems[0].topology.n_contact_wires > 1:
+            return ('a line of one contact wire (its pantograph code holds one contact per head); use layout '
+                    '"gather"')
         scheme, reason, _ = block_scheme(systems, options)
         if reason is not None:
             return reason

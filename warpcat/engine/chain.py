@@ -233,10 +233,10 @@ class ChainWork:
     """The chain layout's scratch per variant: the extra bars' forces [N] and this step's contacts."""
 
     xfb: Any   #: force of each extra bar on its first node [N], (V, extra) vec3
-    c_na: Any  #: first contact-wire node under each head, -1 off the line, (V, P) int
-    c_nb: Any  #: second node, (V, P) int
-    c_fa: Any  #: the contact force on the first node [N], (V, P)
-    c_fb: Any  #: the contact force on the second node [N], (V, P)
+    c_na: Any  #: first contact-wire node under each head on each contact wire (p * W + w), -1 off it, (V, P W) int
+    c_nb: Any  #: second node, (V, P W) int
+    c_fa: Any  #: the contact force on the first node [N], (V, P W)
+    c_fb: Any  #: the contact force on the second node [N], (V, P W)
 
 
 class ChainStepper(Stepper):
@@ -279,10 +279,11 @@ class ChainStepper(Stepper):
         self.ctopo = ChainTopology(**{f.name: wp.array(ct[f.name], dtype=int, device=dev)
                                       for f in fields(ChainTopology)})
         self.lanes = self._lanes(ct)
-        V, P = len(batch.systems), batch.n_panto
+        V = len(batch.systems)
+        PW = batch.n_panto * batch.n_wire  # the contacts: every head with every contact wire
         rows = lambda shape, dtype=None: own_cache_lines(shape, dtype or batch.scalar, dev)  # no false sharing
-        self.work = ChainWork(xfb=rows((V, max(1, len(ct["xb_bar"]))), batch.vec3), c_na=rows((V, P), int),
-                              c_nb=rows((V, P), int), c_fa=rows((V, P)), c_fb=rows((V, P)))
+        self.work = ChainWork(xfb=rows((V, max(1, len(ct["xb_bar"]))), batch.vec3), c_na=rows((V, PW), int),
+                              c_nb=rows((V, PW), int), c_fa=rows((V, PW)), c_fb=rows((V, PW)))
 
     def _lanes(self, ct: dict) -> ChainLanes:
         """The lanes, with a padding row (of every field) before and after the variants' rows, holding

@@ -69,10 +69,10 @@ class GatherState:
     vel2: Any      #: the other buffer of vel [m/s], (V, n) vec3
     step_ctr: Any  #: steps done by each variant, (V,) int
     active: Any    #: 1 while the variant steps this launch, (V,) int
-    c_na: Any      #: first contact-wire node under each head, -1 off the line, (V, P) int
-    c_nb: Any      #: second node, (V, P) int
-    c_fa: Any      #: the contact force on the first node [N], (V, P)
-    c_fb: Any      #: the contact force on the second node [N], (V, P)
+    c_na: Any      #: first contact-wire node under each head on each contact wire (p * W + w), -1 off it, (V, P W) int
+    c_nb: Any      #: second node, (V, P W) int
+    c_fa: Any      #: the contact force on the first node [N], (V, P W)
+    c_fb: Any      #: the contact force on the second node [N], (V, P W)
 
 
 class GatherStepper(Stepper):
@@ -91,13 +91,14 @@ class GatherStepper(Stepper):
         super().__init__(batch, options)
         self.k_panto, self.k_node = make_gather_kernels(batch.precision)
         dev = batch.device
-        V, P, n = len(batch.systems), batch.n_panto, batch.n_nodes
+        V, n = len(batch.systems), batch.n_nodes
+        PW = batch.n_panto * batch.n_wire  # the contacts: every head with every contact wire
         self.gtopo = GatherTopology(**{k: wp.array(a, dtype=int, device=dev)
                                        for k, a in gather_topology(batch.systems[0].topology, n).items()})
         zeros = lambda shape, dtype=None: wp.zeros(shape, dtype=dtype or batch.scalar, device=dev)
         self.gstate = GatherState(u2=zeros((V, n), batch.vec3), vel2=zeros((V, n), batch.vec3),
-                                  step_ctr=zeros(V, int), active=zeros(V, int), c_na=zeros((V, P), int),
-                                  c_nb=zeros((V, P), int), c_fa=zeros((V, P)), c_fb=zeros((V, P)))
+                                  step_ctr=zeros(V, int), active=zeros(V, int), c_na=zeros((V, PW), int),
+                                  c_nb=zeros((V, PW), int), c_fa=zeros((V, PW)), c_fb=zeros((V, PW)))
         # the launches of a step from one buffer into the other, bound once: there and back (the
         # kernels count the steps themselves)
         self._pairs = [self._bound(self.launch_table(back=False)), self._bound(self.launch_table(back=True))]

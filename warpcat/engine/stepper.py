@@ -65,7 +65,7 @@ class Stepper:
     def launch_values(self, step0: int = 0, n_steps: int = 0, v0: int = 0) -> dict:
         """The scalar launch values every layout's kernels may take."""
         b = self.batch
-        return dict(n_panto=b.n_panto, n_stage=b.n_stage, step0=int(step0), n_steps=int(n_steps),
+        return dict(n_panto=b.n_panto, n_stage=b.n_stage, n_wire=b.n_wire, step0=int(step0), n_steps=int(n_steps),
                     steps_per_sample=b.steps_per_sample, v0=int(v0))
 
     def arguments(self, kernel, step0: int = 0, n_steps: int = 0, v0: int = 0) -> list:

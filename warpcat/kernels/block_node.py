@@ -75,25 +75,28 @@ def make_node_slot_kernel(n_nodes: int, n_panto: int, precision: str, block_dim:
         sb_int: wp.array(dtype=wp.vec4i), se_int: wp.array(dtype=wp.vec4i), node_int: wp.array(dtype=wp.vec2i),
         sb_c: wp.array2d(dtype=vec8), se_c: wp.array2d(dtype=vec4), node_c: wp.array2d(dtype=vec8),
         # Topology, line arrays, variant parameters, schedule:
-        cw_node: wp.array(dtype=int), spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
-        cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
+        cw_node: wp.array(dtype=int), cw_start: wp.array(dtype=int), spring_k: wp.array2d(dtype=scalar),
+        spring_c: wp.array2d(dtype=scalar), cw_x: wp.array2d(dtype=scalar), cw_y: wp.array2d(dtype=scalar),
+        cw_z: wp.array2d(dtype=scalar),
         alpha: wp.array(dtype=scalar), beta: wp.array(dtype=scalar), dt: wp.array(dtype=scalar),
         speed: wp.array(dtype=scalar), spacing: wp.array(dtype=scalar), kc: wp.array(dtype=scalar),
         head_z0: wp.array(dtype=scalar), line_x0: wp.array(dtype=scalar), line_x1: wp.array(dtype=scalar),
         p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
         p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
-        n_stage: int, step0: int, n_steps: int, steps_per_sample: int, line_of: wp.array(dtype=int),
+        strip_half: wp.array(dtype=scalar), n_stage: int, step0: int, n_steps: int, steps_per_sample: int,
+        line_of: wp.array(dtype=int),
         end_step: wp.array(dtype=int),
         # Data in/out (state):
         u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3),
         py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
-        acc_f: wp.array2d(dtype=scalar), acc_loss: wp.array2d(dtype=scalar),
+        acc_f: wp.array2d(dtype=scalar), acc_loss: wp.array2d(dtype=scalar), acc_fw: wp.array2d(dtype=scalar),
         slack_prev: wp.array2d(dtype=int), status: wp.array(dtype=int), fail_step: wp.array(dtype=int),
         fail_node: wp.array(dtype=int),
         # Data out (records, per sample):
         rec_force: wp.array3d(dtype=scalar), rec_loss: wp.array3d(dtype=scalar),
         rec_head_z: wp.array3d(dtype=scalar), rec_stage: wp.array4d(dtype=scalar),
         rec_uplift: wp.array3d(dtype=scalar), rec_slack: wp.array2d(dtype=int),
+        rec_force_wire: wp.array3d(dtype=scalar),
         slack_time: wp.array2d(dtype=scalar), slack_events: wp.array2d(dtype=int),
     ):
         v, lane = wp.tid()
@@ -128,13 +131,16 @@ def make_node_slot_kernel(n_nodes: int, n_panto: int, precision: str, block_dim:
                 c = vec4(-one, -one, zero, zero)
                 if lane == 0 and wp.static(PANTOGRAPH):
                     fc = zero
-                    e, na, nb, xi = pan.locate(v, p, t, cw_node, cw_x, line_x0, line_x1, speed, spacing, lv, p_elem)
+                    # a line of one contact wire (BlockStepper.unfit): its wire 0 of 1
+                    e, na, nb, xi = pan.locate(v, p, 0, 1, t, cw_node, cw_start, cw_x, cw_y, line_x0, line_x1, speed,
+                                               spacing, strip_half, lv, p_elem)
                     if e >= 0:
-                        fc = pan.advance(v, p, e, xi, wp.tile_extract(S, par, na)[2], wp.tile_extract(S, par, nb)[2],
-                                         h, n_stage, lv, cw_z, kc, head_z0, p_mass, p_k, p_c, p_mu, p_vreg,
-                                         p_uplift, py, pv)
+                        fc = pan.wire_force(v, p, e, xi, wp.tile_extract(S, par, na)[2],
+                                            wp.tile_extract(S, par, nb)[2], lv, cw_z, kc, head_z0, py)
                         fca, fcb = contact_on_nodes(xi, fc)
                         c = vec4(scalar(na), scalar(nb), fca, fcb)
+                    if pan.on_line(v, p, t, line_x0, line_x1, speed, spacing):
+                        pan.advance(v, p, fc, h, n_stage, p_mass, p_k, p_c, p_mu, p_vreg, p_uplift, py, pv)
                     acc_f[v, p] = acc_f[v, p] + fc
                     if fc <= zero:
                         acc_loss[v, p] = acc_loss[v, p] + one
@@ -235,8 +241,8 @@ def make_node_slot_kernel(n_nodes: int, n_panto: int, precision: str, block_dim:
             # head height is not finite stops the variant
             if record:  # the same for every lane: the barrier below is reached by all
                 if lane == 0 and smp < rec_force.shape[2]:
-                    if pan.record(v, smp, steps_per_sample, NP, n_stage, head_z0, acc_f, acc_loss, py, rec_force,
-                                  rec_loss, rec_head_z, rec_stage, fail_node) == 0:
+                    if pan.record(v, smp, steps_per_sample, NP, n_stage, 1, head_z0, acc_f, acc_loss, acc_fw, py,
+                                  rec_force, rec_loss, rec_head_z, rec_stage, rec_force_wire, fail_node) == 0:
                         bad = 1
                         fail_step[v] = step
                 wp.tile_scatter_masked(stop, 0, 1, bad != 0)

@@ -109,9 +109,9 @@ def make_chain_kernels(precision: str, width: int):
         return ok
 
     @wp.func
-    def is_contact_node(v: int, n: int, n_panto: int, c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int)):
+    def is_contact_node(v: int, n: int, n_contacts: int, c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int)):
         out = int(0)
-        for p in range(n_panto):
+        for p in range(n_contacts):
             if c_na[v, p] == n or c_nb[v, p] == n:
                 out = 1
         return out
@@ -125,7 +125,7 @@ def make_chain_kernels(precision: str, width: int):
         node_bend: wp.array(dtype=int), node_bend_col: wp.array(dtype=int), bend_pos: wp.array(dtype=int),
         bend_abc: wp.array2d(dtype=vec3), node_spring: wp.array(dtype=int), spring_k: wp.array2d(dtype=scalar),
         spring_c: wp.array2d(dtype=scalar), f_static: wp.array2d(dtype=vec3), mass: wp.array2d(dtype=scalar),
-        inv_mass: wp.array2d(dtype=vec3), n_panto: int, c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int),
+        inv_mass: wp.array2d(dtype=vec3), n_contacts: int, c_na: wp.array2d(dtype=int), c_nb: wp.array2d(dtype=int),
         c_fa: wp.array2d(dtype=scalar), c_fb: wp.array2d(dtype=scalar),
     ):
         """Force on node n from the stored bar forces and moments, in the variant-loop order, and its
@@ -156,7 +156,7 @@ def make_chain_kernels(precision: str, width: int):
         s = node_spring[n]
         if s >= 0:
             f = f + vec3(zero, zero, support_spring_force(spring_k[lv, s], spring_c[lv, s], un[2], vn[2]))
-        for pp in range(n_panto):
+        for pp in range(n_contacts):  # every head with every contact wire (p * n_wire + w)
             if c_na[v, pp] == n:
                 f = f + vec3(zero, zero, c_fa[v, pp])
             if c_nb[v, pp] == n:
@@ -173,7 +173,8 @@ def make_chain_kernels(precision: str, width: int):
     def advance(
         # Model (topology, shared by the batch):
         bar_i: wp.array(dtype=int), bar_j: wp.array(dtype=int), bar_tonly: wp.array(dtype=int),
-        bar_dropper: wp.array(dtype=int), cw_node: wp.array(dtype=int), support_node: wp.array(dtype=int),
+        bar_dropper: wp.array(dtype=int), cw_node: wp.array(dtype=int), cw_start: wp.array(dtype=int),
+        support_node: wp.array(dtype=int),
         # Chain layout (chain_topology):
         reg_blk0: wp.array(dtype=int), reg_blk1: wp.array(dtype=int), reg_bend: wp.array(dtype=int),
         node_pos: wp.array(dtype=int), pos_node: wp.array(dtype=int), pos_kind: wp.array(dtype=int),
@@ -187,18 +188,19 @@ def make_chain_kernels(precision: str, width: int):
         bar_k: wp.array2d(dtype=scalar), bar_ct: wp.array2d(dtype=scalar), bar_ca: wp.array2d(dtype=scalar),
         bend_abc: wp.array2d(dtype=vec3), spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
         inv_mass: wp.array2d(dtype=vec3), mass: wp.array2d(dtype=scalar), f_static: wp.array2d(dtype=vec3),
-        cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
+        cw_x: wp.array2d(dtype=scalar), cw_y: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
         alpha: wp.array(dtype=scalar), beta: wp.array(dtype=scalar), dt: wp.array(dtype=scalar),
         speed: wp.array(dtype=scalar), spacing: wp.array(dtype=scalar), kc: wp.array(dtype=scalar),
         head_z0: wp.array(dtype=scalar), line_x0: wp.array(dtype=scalar), line_x1: wp.array(dtype=scalar),
         p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar), p_c: wp.array2d(dtype=scalar),
         p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar), p_uplift: wp.array(dtype=scalar),
-        n_panto: int, n_stage: int, step0: int, n_steps: int, steps_per_sample: int, v0: int, lag: int,
+        strip_half: wp.array(dtype=scalar),
+        n_panto: int, n_stage: int, n_wire: int, step0: int, n_steps: int, steps_per_sample: int, v0: int, lag: int,
         line_of: wp.array(dtype=int), end_step: wp.array(dtype=int),
         # Data in/out (state, as in Batch.state; u and vel are read at the start and written at the end):
         u: wp.array2d(dtype=vec3), vel: wp.array2d(dtype=vec3),
         py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar), p_elem: wp.array2d(dtype=int),
-        acc_f: wp.array2d(dtype=scalar), acc_loss: wp.array2d(dtype=scalar),
+        acc_f: wp.array2d(dtype=scalar), acc_loss: wp.array2d(dtype=scalar), acc_fw: wp.array2d(dtype=scalar),
         slack_prev: wp.array2d(dtype=int), status: wp.array(dtype=int), fail_step: wp.array(dtype=int),
         fail_node: wp.array(dtype=int),
         # The lanes (state buffers, model, scratch) as blocks, blocks shifted by -1 and +1 position, positions:
@@ -209,6 +211,7 @@ def make_chain_kernels(precision: str, width: int):
         rec_force: wp.array3d(dtype=scalar), rec_loss: wp.array3d(dtype=scalar),
         rec_head_z: wp.array3d(dtype=scalar), rec_stage: wp.array4d(dtype=scalar),
         rec_uplift: wp.array3d(dtype=scalar), rec_slack: wp.array2d(dtype=int),
+        rec_force_wire: wp.array3d(dtype=scalar),
         slack_time: wp.array2d(dtype=scalar), slack_events: wp.array2d(dtype=int),
     ):
         v = wp.tid() + v0
@@ -252,18 +255,26 @@ def make_chain_kernels(precision: str, width: int):
                 d = bar_dropper[b]
                 if d >= 0:
                     n_slack += dropper_slack(v, d, T, h, slack_prev, slack_time, slack_events)
-            # --- pantographs and penalty contact (from u_n)
+            # --- pantographs and penalty contact with every contact wire on the head's strip (from u_n)
             for p in range(n_panto):
-                e, na, nb, xi = pan.locate(v, p, t, cw_node, cw_x, line_x0, line_x1, speed, spacing, lv, p_elem)
                 fc = zero
-                if e >= 0:
-                    fc = pan.advance(v, p, e, xi, S[v, fu + 2, node_pos[na]], S[v, fu + 2, node_pos[nb]], h, n_stage,
-                                     lv, cw_z, kc, head_z0, p_mass, p_k, p_c, p_mu, p_vreg, p_uplift, py, pv)
-                c_na[v, p] = na
-                c_nb[v, p] = nb
-                fca, fcb = contact_on_nodes(xi, fc)
-                c_fa[v, p] = fca
-                c_fb[v, p] = fcb
+                for w in range(n_wire):
+                    e, na, nb, xi = pan.locate(v, p, w, n_wire, t, cw_node, cw_start, cw_x, cw_y, line_x0, line_x1,
+                                               speed, spacing, strip_half, lv, p_elem)
+                    fw = zero
+                    if e >= 0:
+                        fw = pan.wire_force(v, p, e, xi, S[v, fu + 2, node_pos[na]], S[v, fu + 2, node_pos[nb]], lv,
+                                            cw_z, kc, head_z0, py)
+                    slot = p * n_wire + w
+                    c_na[v, slot] = na
+                    c_nb[v, slot] = nb
+                    fca, fcb = contact_on_nodes(xi, fw)
+                    c_fa[v, slot] = fca
+                    c_fb[v, slot] = fcb
+                    pan.add_wire_force(v, p, w, n_wire, fw, acc_fw)
+                    fc = fc + fw
+                if pan.on_line(v, p, t, line_x0, line_x1, speed, spacing):
+                    pan.advance(v, p, fc, h, n_stage, p_mass, p_k, p_c, p_mu, p_vreg, p_uplift, py, pv)
                 acc_f[v, p] = acc_f[v, p] + fc
                 if fc <= zero:
                     acc_loss[v, p] = acc_loss[v, p] + one
@@ -351,24 +362,24 @@ def make_chain_kernels(precision: str, width: int):
                             for k in range(W):
                                 pk = Bq * W + k
                                 if pos_kind[pk] == KIND_PLAIN and runaway_squared(r2[k]):
-                                    if is_contact_node(v, pos_node[pk], n_panto, c_na, c_nb) == 0:
+                                    if is_contact_node(v, pos_node[pk], n_panto * n_wire, c_na, c_nb) == 0:
                                         bad = wp.min(bad, pos_node[pk])
             # --- special nodes and the contact nodes, one by one
             for k in range(spec_node.shape[0]):
                 bad = special_node(v, lv, spec_node[k], fu, fud, h, al, bad, S, xfb, node_pos, node_bar_ptr, node_bar,
                                    node_bar_end, bar_src, node_bend_ptr, node_bend, node_bend_col, bend_pos, bend_abc,
-                                   node_spring, spring_k, spring_c, f_static, mass, inv_mass, n_panto, c_na, c_nb,
-                                   c_fa, c_fb)
-            for p in range(n_panto):
+                                   node_spring, spring_k, spring_c, f_static, mass, inv_mass, n_panto * n_wire, c_na,
+                                   c_nb, c_fa, c_fb)
+            for p in range(n_panto * n_wire):  # every head's contact with every contact wire
                 if c_na[v, p] >= 0:
                     bad = special_node(v, lv, c_na[v, p], fu, fud, h, al, bad, S, xfb, node_pos, node_bar_ptr, node_bar,
                                        node_bar_end, bar_src, node_bend_ptr, node_bend, node_bend_col, bend_pos,
-                                       bend_abc, node_spring, spring_k, spring_c, f_static, mass, inv_mass, n_panto,
-                                       c_na, c_nb, c_fa, c_fb)
+                                       bend_abc, node_spring, spring_k, spring_c, f_static, mass, inv_mass,
+                                       n_panto * n_wire, c_na, c_nb, c_fa, c_fb)
                     bad = special_node(v, lv, c_nb[v, p], fu, fud, h, al, bad, S, xfb, node_pos, node_bar_ptr, node_bar,
                                        node_bar_end, bar_src, node_bend_ptr, node_bend, node_bend_col, bend_pos,
-                                       bend_abc, node_spring, spring_k, spring_c, f_static, mass, inv_mass, n_panto,
-                                       c_na, c_nb, c_fa, c_fb)
+                                       bend_abc, node_spring, spring_k, spring_c, f_static, mass, inv_mass,
+                                       n_panto * n_wire, c_na, c_nb, c_fa, c_fb)
             # --- ghost positions (a node's other chains) take the node's new state
             for g in range(ghost_pos.shape[0]):
                 set3(S, v, fud, ghost_pos[g], get3(S, v, fud, ghost_home[g]))
@@ -384,8 +395,9 @@ def make_chain_kernels(precision: str, width: int):
             if (step + 1) % steps_per_sample == 0:
                 smp = (step + 1) // steps_per_sample - 1
                 if smp < rec_force.shape[2]:
-                    ok = pan.record(v, smp, steps_per_sample, n_panto, n_stage, head_z0, acc_f, acc_loss,
-                                            py, rec_force, rec_loss, rec_head_z, rec_stage, fail_node)
+                    ok = pan.record(v, smp, steps_per_sample, n_panto, n_stage, n_wire, head_z0, acc_f, acc_loss,
+                                    acc_fw, py, rec_force, rec_loss, rec_head_z, rec_stage, rec_force_wire,
+                                    fail_node)
                     for s in range(support_node.shape[0]):
                         rec_uplift[v, s, smp] = S[v, fud + 2, node_pos[support_node[s]]]
                     rec_slack[v, smp] = n_slack

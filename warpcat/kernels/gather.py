@@ -32,23 +32,26 @@ def make_gather_kernels(precision: str):
     @wp.kernel(enable_backward=False, module="unique")
     def pantograph_step(
         # Topology, line, variant parameters, schedule:
-        cw_node: wp.array(dtype=int), cw_x: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar),
-        dt: wp.array(dtype=scalar), line_x0: wp.array(dtype=scalar), line_x1: wp.array(dtype=scalar),
+        cw_node: wp.array(dtype=int), cw_start: wp.array(dtype=int), cw_x: wp.array2d(dtype=scalar),
+        cw_y: wp.array2d(dtype=scalar), cw_z: wp.array2d(dtype=scalar), dt: wp.array(dtype=scalar),
+        line_x0: wp.array(dtype=scalar), line_x1: wp.array(dtype=scalar),
         speed: wp.array(dtype=scalar), spacing: wp.array(dtype=scalar), kc: wp.array(dtype=scalar),
         head_z0: wp.array(dtype=scalar), p_mass: wp.array2d(dtype=scalar), p_k: wp.array2d(dtype=scalar),
         p_c: wp.array2d(dtype=scalar), p_mu: wp.array2d(dtype=scalar), p_vreg: wp.array(dtype=scalar),
-        p_uplift: wp.array(dtype=scalar), line_of: wp.array(dtype=int), end_step: wp.array(dtype=int),
-        n_panto: int, n_stage: int, steps_per_sample: int,
+        p_uplift: wp.array(dtype=scalar), strip_half: wp.array(dtype=scalar), line_of: wp.array(dtype=int),
+        end_step: wp.array(dtype=int), n_panto: int, n_stage: int, n_wire: int, steps_per_sample: int,
         # State (u_n from the buffer this step reads):
         u_in: wp.array2d(dtype=vec3), py: wp.array3d(dtype=scalar), pv: wp.array3d(dtype=scalar),
         p_elem: wp.array2d(dtype=int), acc_f: wp.array2d(dtype=scalar), acc_loss: wp.array2d(dtype=scalar),
-        status: wp.array(dtype=int), fail_step: wp.array(dtype=int), fail_node: wp.array(dtype=int),
+        acc_fw: wp.array2d(dtype=scalar), status: wp.array(dtype=int), fail_step: wp.array(dtype=int),
+        fail_node: wp.array(dtype=int),
         # The gather layout's own state (GatherState):
         step_ctr: wp.array(dtype=int), active: wp.array(dtype=int), c_na: wp.array2d(dtype=int),
         c_nb: wp.array2d(dtype=int), c_fa: wp.array2d(dtype=scalar), c_fb: wp.array2d(dtype=scalar),
         # Records:
         rec_force: wp.array3d(dtype=scalar), rec_loss: wp.array3d(dtype=scalar),
         rec_head_z: wp.array3d(dtype=scalar), rec_stage: wp.array4d(dtype=scalar),
+        rec_force_wire: wp.array3d(dtype=scalar),
     ):
         v = wp.tid()
         step = step_ctr[v]
@@ -62,24 +65,31 @@ def make_gather_kernels(precision: str):
         h = dt[v]
         t = scalar(step) * h
         for p in range(n_panto):
-            e, na, nb, xi = pan.locate(v, p, t, cw_node, cw_x, line_x0, line_x1, speed, spacing, lv, p_elem)
             fc = zero
-            if e >= 0:
-                fc = pan.advance(v, p, e, xi, u_in[v, na][2], u_in[v, nb][2], h, n_stage, lv, cw_z, kc, head_z0,
-                                 p_mass, p_k, p_c, p_mu, p_vreg, p_uplift, py, pv)
-            c_na[v, p] = na
-            c_nb[v, p] = nb
-            fca, fcb = contact_on_nodes(xi, fc)  # once per step, for every node kernel thread
-            c_fa[v, p] = fca
-            c_fb[v, p] = fcb
+            for w in range(n_wire):  # every contact wire on the head's strip
+                e, na, nb, xi = pan.locate(v, p, w, n_wire, t, cw_node, cw_start, cw_x, cw_y, line_x0, line_x1, speed,
+                                           spacing, strip_half, lv, p_elem)
+                fw = zero
+                if e >= 0:
+                    fw = pan.wire_force(v, p, e, xi, u_in[v, na][2], u_in[v, nb][2], lv, cw_z, kc, head_z0, py)
+                slot = p * n_wire + w
+                c_na[v, slot] = na
+                c_nb[v, slot] = nb
+                fca, fcb = contact_on_nodes(xi, fw)  # once per step, for every node kernel thread
+                c_fa[v, slot] = fca
+                c_fb[v, slot] = fcb
+                pan.add_wire_force(v, p, w, n_wire, fw, acc_fw)
+                fc = fc + fw
+            if pan.on_line(v, p, t, line_x0, line_x1, speed, spacing):
+                pan.advance(v, p, fc, h, n_stage, p_mass, p_k, p_c, p_mu, p_vreg, p_uplift, py, pv)
             acc_f[v, p] = acc_f[v, p] + fc
             if fc <= zero:
                 acc_loss[v, p] = acc_loss[v, p] + one
         if (step + 1) % steps_per_sample == 0:
             smp = (step + 1) // steps_per_sample - 1
             if smp < rec_force.shape[2]:
-                if pan.record(v, smp, steps_per_sample, n_panto, n_stage, head_z0, acc_f, acc_loss, py,
-                              rec_force, rec_loss, rec_head_z, rec_stage, fail_node) == 0:
+                if pan.record(v, smp, steps_per_sample, n_panto, n_stage, n_wire, head_z0, acc_f, acc_loss, acc_fw,
+                              py, rec_force, rec_loss, rec_head_z, rec_stage, rec_force_wire, fail_node) == 0:
                     status[v] = 1
                     fail_step[v] = step
         step_ctr[v] = step + 1
@@ -100,7 +110,7 @@ def make_gather_kernels(precision: str):
         spring_k: wp.array2d(dtype=scalar), spring_c: wp.array2d(dtype=scalar),
         inv_mass: wp.array2d(dtype=vec3), mass: wp.array2d(dtype=scalar), f_static: wp.array2d(dtype=vec3),
         alpha: wp.array(dtype=scalar), beta: wp.array(dtype=scalar), dt: wp.array(dtype=scalar),
-        line_of: wp.array(dtype=int), n_panto: int, steps_per_sample: int,
+        line_of: wp.array(dtype=int), n_panto: int, n_wire: int, steps_per_sample: int,
         # State: u_n, v_n from one buffer into the other
         u_in: wp.array2d(dtype=vec3), vel_in: wp.array2d(dtype=vec3), u_out: wp.array2d(dtype=vec3),
         vel_out: wp.array2d(dtype=vec3), status: wp.array(dtype=int), fail_step: wp.array(dtype=int),
@@ -154,11 +164,11 @@ def make_gather_kernels(precision: str):
         s = node_spring[n]
         if s >= 0:
             f = f + vec3(zero, zero, support_spring_force(spring_k[lv, s], spring_c[lv, s], un[2], vn[2]))
-        for p in range(n_panto):
-            if c_na[v, p] == n:
-                f = f + vec3(zero, zero, c_fa[v, p])
-            if c_nb[v, p] == n:
-                f = f + vec3(zero, zero, c_fb[v, p])
+        for c in range(n_panto * n_wire):  # every contact of every head (pantograph p, wire w at p * n_wire + w)
+            if c_na[v, c] == n:
+                f = f + vec3(zero, zero, c_fa[v, c])
+            if c_nb[v, c] == n:
+                f = f + vec3(zero, zero, c_fb[v, c])
         u_new, v_new = node_update(un, vn, f, inv_mass[lv, n], h)
         vel_out[v, n] = v_new
         u_out[v, n] = u_new

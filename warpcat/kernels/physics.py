@@ -257,28 +257,40 @@ def head_on_line(x: Any, x0: Any, x1: Any):
 
 
 @wp.func
-def head_past(e: int, x: Any, x_end: Any, n_cw: int):
-    """True when a head at x [m] has passed the end x_end [m] of contact-wire element e (of the n_cw - 1
-    elements; the last one holds the head to the line's end): the walk goes on to e + 1."""
-    return e < n_cw - 2 and x_end <= x
+def head_past(e: int, x: Any, x_end: Any, last: int):
+    """True when a head at x [m] has passed the end x_end [m] of contact-wire element e (a wire whose
+    nodes end at index ``last`` - 1; its last element holds the head to the wire's end): the walk goes
+    on to e + 1."""
+    return e < last - 2 and x_end <= x
 
 
 @wp.func
-def contact_locate(e_walk: int, x: Any, x0: Any, x1: Any, cw_x: wp.array2d(dtype=Any), line: int):
-    """Where a head at x [m] is on the contact wire (``cw_x[line]``: its node positions [m],
-    ascending, from x0 to x1): (the element under it, -1 while it is off the line; the element the
-    next step's walk starts from). The walk goes forward from ``e_walk``, this step's start: the
-    head moves forward; before the line it starts again at 0, past the line it stays."""
+def contact_locate(e_walk: int, x: Any, x0: Any, x1: Any, cw_x: wp.array2d(dtype=Any), line: int, first: int,
+                   last: int):
+    """Where a head at x [m] is on one contact wire: its nodes are ``cw_x[line, first:last]`` (their
+    positions [m], ascending); the head runs on the line from x0 to x1 [m]. Returns (the element
+    under the head, -1 while it is off this wire; the element the next step's walk starts from).
+    The walk goes forward from ``e_walk``, this step's start: the head moves forward; before the
+    wire it starts again at its first element, past the wire it stays."""
     e = int(-1)
     walk = e_walk
-    if head_on_line(x, x0, x1):
-        e = e_walk
-        while head_past(e, x, cw_x[line, e + 1], cw_x.shape[1]):
+    wx0 = wp.max(x0, cw_x[line, first])
+    wx1 = wp.min(x1, cw_x[line, last - 1])
+    if head_on_line(x, wx0, wx1):
+        e = wp.max(e_walk, first)  # a walk not yet on this wire starts at its first element
+        while head_past(e, x, cw_x[line, e + 1], last):
             e += 1
         walk = e
-    elif x < x0:
-        walk = 0
+    elif x < wx0:
+        walk = first
     return e, walk
+
+
+@wp.func
+def on_strip(y_wire: Any, strip_half: Any):
+    """True when a contact wire at lateral position y_wire [m] (from the track centre, where the head
+    runs) lies on the contact strip of half length strip_half [m]."""
+    return wp.abs(y_wire) <= strip_half
 
 
 @wp.func

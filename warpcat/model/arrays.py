@@ -9,7 +9,8 @@ line); a :class:`Topology` is shared by the whole batch. The field names are the
 names (:func:`warpcat.engine.bind.kernel_arguments` binds them by name).
 
 Sizes: n nodes, B bars (wire elements, droppers, locators), Q bending triplets, K support springs,
-C contact-wire nodes, N supports, D droppers, S pantograph stages.
+W contact wires, C contact-wire nodes (of all W wires), N supports (of all W wires), D droppers,
+S pantograph stages.
 """
 from __future__ import annotations
 
@@ -40,10 +41,16 @@ class Topology:
     bend_j: Any       #: middle node of each bending triplet, (Q,)
     bend_k: Any       #: last node of each bending triplet, (Q,)
     spring_node: Any  #: the node of each vertical support spring, (K,)
-    cw_node: Any      #: the contact-wire nodes in order along the line, (C,)
-    support_node: Any  #: the contact-wire node at each support, (N,)
+    cw_node: Any      #: the contact-wire nodes, wire after wire, each wire's in order along the line, (C,)
+    cw_start: Any     #: where each contact wire's nodes start in cw_node, and C at the end, (W + 1,)
+    support_node: Any  #: the contact-wire node at each support, wire after wire, (N,)
     bar_kind: Any = host_only("BAR_WIRE, BAR_DROPPER or BAR_LOCATOR (model.statics) of each bar, (B,)")
     dropper_bar: Any = host_only("the bar of each dropper, (D,)")
+    support_wire: Any = host_only("the contact wire of each support point (support_node), (N,)")
+
+    @property
+    def n_contact_wires(self) -> int:
+        return len(self.cw_start) - 1
 
     @property
     def n_bars(self) -> int:
@@ -77,6 +84,7 @@ class LineArrays:
     mass: Any        #: mass of each node [kg], (n,)
     f_static: Any    #: static loads minus static bar forces (the statics residual) [N], (n, 3)
     cw_x: Any        #: position of each contact-wire node along the line [m], (C,)
+    cw_y: Any        #: static lateral position of each contact-wire node from the track centre [m], (C,)
     cw_z: Any        #: static height of each contact-wire node [m], (C,)
 
 
@@ -89,7 +97,7 @@ class VariantParams:
     dt: Any          #: time step [s], () (a Batch: the batch's one step for every variant)
     speed: Any       #: train speed [m/s], ()
     spacing: Any     #: distance between successive pantographs [m], ()
-    kc: Any          #: contact stiffness [N/m], ()
+    kc: Any          #: contact stiffness of each contact (a head on one contact wire) [N/m], ()
     head_z0: Any     #: static height of the heads [m], ()
     line_x0: Any     #: position of the first contact-wire node [m], ()
     line_x1: Any     #: position of the last contact-wire node [m], ()
@@ -99,4 +107,5 @@ class VariantParams:
     p_mu: Any        #: stage Coulomb friction forces [N], (S,)
     p_vreg: Any      #: friction regularisation speed [m/s], ()
     p_uplift: Any    #: uplift force (static + aerodynamic) [N], ()
+    strip_half: Any  #: half the head's contact-strip length: a wire farther from the track centre is off it [m], ()
 

@@ -12,10 +12,13 @@ reactions. The calculation, in the vertical plane:
 
 1. contact wire: held at its design height (the pre-sag profile) at every dropper and at the line
    ends; between the last dropper of one span and the first of the next it hangs freely (the steady
-   arm carries no static vertical load, the benchmark's convention) -> dropper forces;
+   arm carries no static vertical load, the benchmark's convention) -> dropper forces; a twin contact
+   wire is a second such cable, with its own weight and tension, held at the same design heights at its
+   own droppers;
 2. stitch wires (stitched catenary): held at their clamps on the messenger, loaded by their droppers;
-3. messenger wire: held at the supports at the encumbrance height, loaded by the droppers and the
-   stitch-wire clamps -> messenger height at every dropper;
+3. messenger wire: held at the supports at the encumbrance height, loaded by the droppers (of both
+   contact wires, which hang from the same nodes) and the stitch-wire clamps -> messenger height at
+   every dropper;
 4. dropper length = upper wire height - contact wire height at the dropper. Dropper masses depend
    on the lengths and the stitch-wire clamp loads on the messenger heights, so 2-4 are iterated.
 
@@ -30,6 +33,7 @@ import numpy as np
 
 from warpcat.model.mesh import Mesh
 from warpcat.spec.case import CatenarySpec
+from warpcat.spec.sections import rise_at
 
 G = 9.81  # gravitational acceleration [m/s^2]
 
@@ -130,36 +134,52 @@ def presag_at_droppers(cat: CatenarySpec) -> np.ndarray:
 
 
 def classical_statics(cat: CatenarySpec, mesh: Mesh, iterations: int = 8) -> ClassicalStatics:
-    """Closed-form dropper lengths and design geometry of ``cat`` on ``mesh`` (module docstring)."""
+    """Closed-form dropper lengths and design geometry of ``cat`` on ``mesh`` (module docstring).
+
+    With a twin contact wire each contact wire is held at the design heights at its own droppers (its
+    own weight, tension and steady-arm masses), and the messenger (or stitch wire) is loaded at each
+    shared upper node by the droppers of both wires that hang there."""
     x = mesh.node_x_m
     z = np.zeros(mesh.n_nodes)
     dr = cat.droppers
     d_lower_x = x[mesh.dropper_lower]
     n_d = len(d_lower_x)
-    design = -np.tile(presag_at_droppers(cat), cat.spans)
-    line_end = mesh.support_x_m[-1]
+    n_wires = mesh.n_contact_wires
+    design = -np.tile(presag_at_droppers(cat), cat.spans * n_wires)
+    sx = mesh.support_x_m
+    line_start, line_end = sx[0], sx[-1]
+    # a tension section of a longer line rises out of the running height towards its anchors: the
+    # contact wire's design heights, its ends and the messenger's supports rise together
+    end_z = [0.0, 0.0]
+    messenger_z = np.full(len(sx), cat.encumbrance_m)
+    if cat.rise_points_m:
+        design = design + rise_at(cat, d_lower_x)
+        end_z = list(rise_at(cat, [line_start, line_end]))
+        messenger_z = messenger_z + rise_at(cat, sx)
 
-    # 1. contact wire: held at the droppers and the line ends
-    cw = mesh.chains[0]
-    held_x = np.concatenate([[0.0], d_lower_x, [line_end]])
-    held_z = np.concatenate([[0.0], design, [0.0]])
+    # 1. contact wires: each held at its droppers and the line ends
     arm_x, arm_P = [], []
     if cat.supports.steady_arm == "spring" and cat.supports.steady_arm_mass_kg > 0:
         arm_x = mesh.support_x_m[1:-1]
         arm_P = np.full(len(arm_x), cat.supports.steady_arm_mass_kg * G)
-    wc, Hc = cat.contact_wire.mass_per_length_kg_per_m * G, cat.contact_wire.tension_N
-    z[cw], on_held = cable(held_x, held_z, wc, Hc, arm_x, arm_P, x[cw])
+    F_low_wire = np.zeros(n_d)
+    wire_of = mesh.dropper_wire if mesh.dropper_wire is not None else np.zeros(n_d, int)
+    for w, (cw, spec) in enumerate(zip(mesh.contact_chains, cat.contact_wires)):
+        mine = wire_of == w
+        held_x = np.concatenate([[line_start], d_lower_x[mine], [line_end]])
+        held_z = np.concatenate([end_z[:1], design[mine], end_z[1:]])
+        wc, Hc = spec.mass_per_length_kg_per_m * G, spec.tension_N
+        z[cw], on_held = cable(held_x, held_z, wc, Hc, arm_x, arm_P, x[cw])
+        F_low_wire[mine] = on_held[1:-1]
     clamp_c = dr.clamp_mass_contact_kg * G
     clamp_m = dr.clamp_mass_messenger_kg * G
-    F_low_wire = on_held[1:-1]
 
     length = np.full(n_d, cat.encumbrance_m)
     wm, Hm = cat.messenger_wire.mass_per_length_kg_per_m * G, cat.messenger_wire.tension_N
     mw = mesh.chains[1]
-    stitch_chains = list(zip(mesh.chains[2:], mesh.stitch_support))
+    stitch_chains = list(zip(mesh.chains[2:2 + len(mesh.stitch_support)], mesh.stitch_support))
     stitch_end_load = {s: (0.0, 0.0) for s in mesh.stitch_support}
     half = cat.stitch_wire.length_m / 2 if cat.stitch_wire is not None else 0.0
-    sx = mesh.support_x_m
     dH_m = messenger_tension_changes(cat, mesh)
     for _ in range(iterations):
         m_d = dr.mass_per_length_kg_per_m * length
@@ -171,7 +191,7 @@ def classical_statics(cat: CatenarySpec, mesh: Mesh, iterations: int = 8) -> Cla
         for s in mesh.stitch_support:
             lx += [sx[s] - half, sx[s] + half]
             lP += list(stitch_end_load[s])
-        z[mw], _ = cable(sx, np.full(len(sx), cat.encumbrance_m), wm, Hm, lx, lP, x[mw], *dH_m)
+        z[mw], _ = cable(sx, messenger_z, wm, Hm, lx, lP, x[mw], *dH_m)
         # 2. stitch wires, held at their clamps on the messenger
         for c, s in stitch_chains:
             mine = mesh.dropper_on_stitch & np.isin(mesh.dropper_upper, c)

@@ -40,8 +40,10 @@ class Realisation:
     """The imperfections of one line as built.
 
     dropper_dL0_m: error of each dropper's unstretched length [m], shape (n_droppers,), mesh order
-    support_dz_m: registration height error at each interior steady arm [m], shape (spans - 1,)
-    support_dy_m: lateral (stagger) error at each interior steady arm [m], shape (spans - 1,)
+        (with a twin contact wire: one error per dropper of each wire)
+    support_dz_m: registration height error at each interior steady arm [m], shape (W * (spans - 1),),
+        W the number of contact wires (each contact wire has its own steady arms), wire-major
+    support_dy_m: lateral (stagger) error at each interior steady arm [m], same shape
     profile_dz_at_droppers_m: imposed height profile at the droppers [m], shape (n_droppers,)
     element_area_ratio: remaining cross-section of each wire element [-], shape (n_elements,)
         (1 for the messenger and stitch wires and for unworn contact wire)
@@ -142,10 +144,11 @@ def worn_bending_ratio(wear) -> np.ndarray:
 def realise(irr: IrregularitySpec, mesh: Mesh) -> Realisation:
     """Every imperfection of the line of ``mesh`` for the seed of ``irr`` (module docstring)."""
     n_dropper = len(mesh.dropper_lower)
-    n_arm = max(0, len(mesh.support_x_m) - 2)
+    n_arm = max(0, len(mesh.support_x_m) - 2) * mesh.n_contact_wires
     x = mesh.node_x_m
     contact = np.zeros(mesh.n_nodes, bool)
-    contact[mesh.contact_nodes] = True
+    for c in mesh.contact_chains:  # wear: every contact wire
+        contact[c] = True
     node_wear = np.where(contact, wear_at(irr, x), 0.0) if irr.has_wear else np.zeros(mesh.n_nodes)
     ratio = np.ones(len(mesh.elem_i))
     if irr.has_wear:

@@ -16,7 +16,12 @@ Layout choices (documented in docs/engine.md):
   end nodes are messenger nodes (the clamps), the droppers inside it hang from it;
 - droppers are single two-node bars (no interior nodes), their mass lumped on their end nodes;
 - a hinged steady arm (locator) is a bar from a fixed pin node to the contact wire node at the
-  support; a spring steady arm is a vertical spring on that node.
+  support; a spring steady arm is a vertical spring on that node;
+- a twin contact wire ([catenary.twin_contact_wire]) is a second contact-wire chain with the nodes of
+  the first at the same x, laterally offset: wire k at y = zig-zag(x) + (k - 1/2) spacing; its chain
+  comes last (chains: [contact 0, messenger, stitch..., contact 1]) and its nodes after all the others
+  (then its locator pins), so that a single-wire line's numbering is unchanged; every dropper position
+  has one dropper per contact wire, both hanging from the same messenger (or stitch) node.
 """
 from __future__ import annotations
 
@@ -26,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from warpcat.spec.case import CatenarySpec
+from warpcat.spec.sections import offset_at
 
 CONTACT, MESSENGER, STITCH, PIN = 0, 1, 2, 3
 WIRE_NAMES = ("contact_wire", "messenger_wire", "stitch_wire")
@@ -37,19 +43,30 @@ class Mesh:
 
     node_x_m, node_y_m: plan position of every node [m], shape (n_nodes,)
     node_kind: CONTACT, MESSENGER, STITCH or PIN per node, shape (n_nodes,)
-    chains: node indices of every wire in order along x: [contact, messenger, stitch...]
+    chains: node indices of every wire in order along x: [contact, messenger, stitch...], and with a
+        twin contact wire its chain last: [contact 0, messenger, stitch..., contact 1]
     chain_kind: CONTACT / MESSENGER / STITCH of every chain
-    elem_i, elem_j: end nodes of every wire element, shape (n_elem,)
-    elem_kind: CONTACT / MESSENGER / STITCH of every element
+    elem_i, elem_j: end nodes of every wire element, shape (n_elem,), chain by chain
+    elem_kind: CONTACT / MESSENGER / STITCH of every element (CONTACT for both contact wires)
+    elem_wire: the chain index (into ``chains``) of every element, shape (n_elem,)
     dropper_upper, dropper_lower: node on the messenger (or stitch) wire and on the contact wire,
-        shape (n_droppers,), ordered span by span
+        shape (n_droppers,) = (W * spans * per_span,), contact wire by contact wire (wire-major), each
+        span by span
     dropper_span, dropper_index: span (0-based) and position index within the span of each dropper
     dropper_on_stitch: whether the dropper hangs from a stitch wire
+    dropper_wire: the contact wire (0 or 1) each dropper holds, shape (n_droppers,)
     support_x_m: support positions [m], shape (spans + 1,)
-    support_contact_node, support_messenger_node: node of each wire at each support
+    support_contact_node, support_messenger_node: node of contact wire 0 / the messenger at each support
+    support_contact_nodes: node of every contact wire at each support, shape (W, spans + 1)
     stagger_sign: +1 / -1 lateral side of the wires at each support
-    locator_pin, locator_tip: pin node and contact-wire node of each hinged steady arm (interior supports)
-    stitch_support: support index of each stitch wire (chains[2:])
+    locator_pin, locator_tip: pin node and contact-wire node of each hinged steady arm (interior
+        supports), shape (W * (spans - 1),), wire-major
+    stitch_support: support index of each stitch wire (chains[2:2 + len(stitch_support)])
+    node_contact_wire: the contact wire (0 or 1) of every contact-wire node and of its locator pin,
+        -1 for other nodes, shape (n_nodes,)
+    contact_offset_m: lateral offset of each contact wire from the zig-zag [m], shape (W,)
+    uplift_nodes, uplift_wire: a line of tension sections only (None otherwise): see :meth:`support_points`
+    W = n_contact_wires (1, or 2 with a twin contact wire; a line of tension sections: all its sections').
     """
 
     node_x_m: np.ndarray
@@ -73,10 +90,48 @@ class Mesh:
     locator_tip: np.ndarray
     stitch_support: list
     element_length_m: float
+    elem_wire: np.ndarray = None
+    dropper_wire: np.ndarray = None
+    support_contact_nodes: np.ndarray = None
+    node_contact_wire: np.ndarray = None
+    contact_offset_m: np.ndarray = None
+    uplift_nodes: np.ndarray = None
+    uplift_wire: np.ndarray = None
 
     @property
     def n_nodes(self) -> int:
         return len(self.node_x_m)
+
+    def support_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every support of every contact wire, wire after wire: (its contact-wire node, shape (U,);
+        the wire, shape (U,)). A line of tension sections (:mod:`warpcat.model.line`) lists them;
+        one section has them in ``support_contact_nodes``."""
+        if self.uplift_nodes is not None:
+            return self.uplift_nodes, self.uplift_wire
+        nodes = self.support_contact_nodes
+        return nodes.reshape(-1), np.repeat(np.arange(nodes.shape[0]), nodes.shape[1])
+
+    @property
+    def contact_chain_index(self) -> list:
+        """Index into ``chains`` of every contact wire, in wire order: [0] or [0, len(chains) - 1]."""
+        return [i for i, kind in enumerate(self.chain_kind) if kind == CONTACT]
+
+    @property
+    def contact_chains(self) -> list:
+        """Node indices of every contact wire in order along x, one array per wire, wire 0 first."""
+        return [self.chains[i] for i in self.contact_chain_index]
+
+    @property
+    def n_contact_wires(self) -> int:
+        """Number of contact wires W (1, or 2 with a twin contact wire)."""
+        return len(self.contact_chain_index)
+
+    def chain_wire_index(self) -> np.ndarray:
+        """For every chain its contact-wire number (0, 1), -1 for the messenger and stitch wires."""
+        out = np.full(len(self.chains), -1)
+        for w, i in enumerate(self.contact_chain_index):
+            out[i] = w
+        return out
 
     @property
     def contact_nodes(self) -> np.ndarray:
@@ -104,10 +159,18 @@ def _unique_sorted(values, tol: float = 1e-6) -> np.ndarray:
     return v[keep]
 
 
-def _zigzag_y(x: np.ndarray, support_x: np.ndarray, stagger: float) -> np.ndarray:
-    """Plan offset of contact and messenger wire: linear between +-stagger at alternate supports [m]."""
+def _zigzag_y(x: np.ndarray, cat: CatenarySpec) -> np.ndarray:
+    """Plan offset of contact and messenger wire [m]: linear between +-stagger at alternate supports
+    (the first on the side ``stagger_first_sign``), plus a tension section's lateral offset profile
+    (:mod:`warpcat.spec.sections`)."""
+    support_x = np.asarray(cat.support_x_m)
     sign = np.where(np.arange(len(support_x)) % 2 == 0, 1.0, -1.0)
-    return np.interp(x, support_x, stagger * sign)
+    if cat.stagger_first_sign < 0:
+        sign = -sign
+    y = np.interp(x, support_x, cat.stagger_m * sign)
+    if cat.offset_points_m:
+        y = y + offset_at(cat, x)
+    return y
 
 
 def dropper_layout(cat: CatenarySpec):
@@ -184,7 +247,7 @@ def build_mesh(cat: CatenarySpec, element_length_m: float = 0.25) -> Mesh:
     node_kind = np.concatenate(node_kind)
 
     # plan offsets: zig-zag for contact and messenger; stitch straight between its clamps
-    node_y = _zigzag_y(node_x, sx, cat.stagger_m)
+    node_y = _zigzag_y(node_x, cat)
     for c, kind in zip(chains, chain_kind):
         if kind == STITCH:
             ya, yb = node_y[c[0]], node_y[c[-1]]
@@ -213,15 +276,50 @@ def build_mesh(cat: CatenarySpec, element_length_m: float = 0.25) -> Mesh:
     # --- supports and steady arms
     sup_cw = np.array([find(cw_x, x, 0) for x in sx], dtype=int)
     sup_mw = np.array([find(mw_x, x, n_cw) for x in sx], dtype=int)
-    stagger_sign = np.where(np.arange(len(sx)) % 2 == 0, 1.0, -1.0)
+    stagger_sign = np.where(np.arange(len(sx)) % 2 == 0, 1.0, -1.0) * cat.stagger_first_sign
+    offsets = np.asarray(cat.contact_wire_offsets_m, float)
+    if len(offsets) > 1:
+        node_y[cw_nodes] += offsets[0]
+    node_cw = np.where(node_kind == CONTACT, 0, -1)
     pins, tips = [], []
-    if cat.supports.steady_arm == "hinged":
-        for s in range(1, cat.spans):
-            pins.append(len(node_x))
-            tips.append(sup_cw[s])
-            node_x = np.append(node_x, sx[s])  # the pin's position is set by the statics
-            node_y = np.append(node_y, node_y[sup_cw[s]])
-            node_kind = np.append(node_kind, PIN)
+
+    def add_pins(sup):
+        nonlocal node_x, node_y, node_kind, node_cw
+        if cat.supports.steady_arm == "hinged":
+            for s in range(1, cat.spans):
+                pins.append(len(node_x))
+                tips.append(sup[s])
+                node_x = np.append(node_x, sx[s])  # the pin's position is set by the statics
+                node_y = np.append(node_y, node_y[sup[s]])
+                node_kind = np.append(node_kind, PIN)
+                node_cw = np.append(node_cw, node_cw[sup[s]])
+
+    add_pins(sup_cw)
+    sup_all = [sup_cw]
+    elem_wire = np.repeat(np.arange(len(chains)), [len(c) - 1 for c in chains])
+    dropper_wire = np.zeros(len(lower), dtype=int)
+    # --- twin contact wire: the first wire's nodes at the same x, after every other node
+    for w in range(1, len(offsets)):
+        base = len(node_x)
+        tw_nodes = base + np.arange(n_cw)
+        chains.append(tw_nodes)
+        chain_kind.append(CONTACT)
+        node_x = np.concatenate([node_x, cw_x])
+        node_y = np.concatenate([node_y, _zigzag_y(cw_x, cat) + offsets[w]])
+        node_kind = np.concatenate([node_kind, np.full(n_cw, CONTACT)])
+        node_cw = np.concatenate([node_cw, np.full(n_cw, w)])
+        elem_i = np.concatenate([elem_i, tw_nodes[:-1]])
+        elem_j = np.concatenate([elem_j, tw_nodes[1:]])
+        elem_kind = np.concatenate([elem_kind, np.full(n_cw - 1, CONTACT)])
+        elem_wire = np.concatenate([elem_wire, np.full(n_cw - 1, len(chains) - 1)])
+        n_d = len(dx)
+        upper = np.concatenate([upper, upper[:n_d]])
+        lower = np.concatenate([lower, base + lower[:n_d]])
+        dspan, didx = np.concatenate([dspan, dspan[:n_d]]), np.concatenate([didx, didx[:n_d]])
+        don_stitch = np.concatenate([don_stitch, don_stitch[:n_d]])
+        dropper_wire = np.concatenate([dropper_wire, np.full(n_d, w)])
+        sup_all.append(base + sup_cw)
+        add_pins(sup_all[-1])
 
     return Mesh(
         node_x_m=node_x, node_y_m=node_y, node_kind=node_kind, chains=chains, chain_kind=chain_kind,
@@ -231,4 +329,6 @@ def build_mesh(cat: CatenarySpec, element_length_m: float = 0.25) -> Mesh:
         support_messenger_node=sup_mw, stagger_sign=stagger_sign,
         locator_pin=np.asarray(pins, dtype=int), locator_tip=np.asarray(tips, dtype=int),
         stitch_support=stitch_supports, element_length_m=h,
+        elem_wire=elem_wire, dropper_wire=dropper_wire, support_contact_nodes=np.stack(sup_all),
+        node_contact_wire=node_cw, contact_offset_m=offsets,
     )

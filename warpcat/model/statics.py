@@ -66,7 +66,10 @@ class Statics:
     external_N: constant external loads in the dynamics (gravity, compensation, spring preloads) [N]
     fixed_static, fixed_dynamic: fixed degrees of freedom, shape (n_nodes, 3)
     bars: the bars, with tension_N their static tension [N]
-    dropper_lengths_m: static dropper length (clamp to clamp) [m], shape (spans, droppers per span)
+    dropper_lengths_m: static dropper length (clamp to clamp) [m], shape (spans, droppers per span);
+        with W > 1 contact wires (a twin contact wire) shape (W * spans, droppers per span), wire-major
+        (rows w * spans + s: contact wire w, span s), so that ``reshape(-1)`` is the mesh's dropper order;
+        the same for the other per-dropper arrays below
     dropper_unstretched_m: unstretched dropper length [m], same shape
     dropper_forces_N: static dropper tension [N], same shape
     contact_height_at_droppers_m: achieved height [m]
@@ -76,8 +79,11 @@ class Statics:
     classical: the closed-form result the statics started from
     residual_N: largest out-of-balance force at the free degrees of freedom [N]
     realisation: the imperfections of a line as built, None for the design line
+    sections: the statics of every tension section of a line of several (:mod:`warpcat.model.line`),
+        whose union this is; None for a line of one section
     steady_arm_load_N: static vertical force of each interior spring steady arm on the contact wire
-        [N], shape (spans - 1,); zero for the design line (the arm is installed where the wire hangs)
+        [N], shape (W * (spans - 1),), wire-major; zero for the design line (the arm is installed where
+        the wire hangs)
     """
 
     mesh: Mesh
@@ -101,13 +107,18 @@ class Statics:
     newton_iterations: int
     realisation: Realisation | None = None
     steady_arm_load_N: np.ndarray | None = None
+    sections: list | None = None
 
     @property
     def static_heights_m(self) -> dict:
-        """Static height z [m] along x [m] of each wire: {"contact_wire": (x, z), ...}."""
+        """Static height z [m] along x [m] of each wire: {"contact_wire": (x, z), ...}; a twin contact
+        wire is "contact_wire_1" (the first contact wire stays "contact_wire")."""
         out = {}
-        for c, kind in zip(self.mesh.chains, self.mesh.chain_kind):
+        wire_of = self.mesh.chain_wire_index()
+        for c, kind, w in zip(self.mesh.chains, self.mesh.chain_kind, wire_of):
             name = {CONTACT: "contact_wire", MESSENGER: "messenger_wire", STITCH: "stitch_wire"}[kind]
+            if kind == CONTACT and w > 0:
+                name = f"contact_wire_{w}"
             if kind == STITCH:
                 out.setdefault(name, []).append((self.X_m[c, 0], self.X_m[c, 2]))
             else:
@@ -201,44 +212,49 @@ def newton_equilibrium(X, bars, f_ext, fixed, tol_N=1e-4, max_iter=50, springs: 
 
 def solve_statics(case_or_catenary, element_length_m: float | None = None,
                   height_tol_m: float = 1e-5, max_corrections: int = 20) -> Statics:
-    """Static state of a case's catenary (module docstring). Units SI."""
+    """Static state of a case's catenary (module docstring). Units SI. A line of several tension
+    sections is solved section by section (they are independent) and merged (:mod:`warpcat.model.line`)."""
     if isinstance(case_or_catenary, Case):
         cat = case_or_catenary.catenary
         h = element_length_m or case_or_catenary.scenario.element_length_m
     else:
         cat = case_or_catenary
         h = element_length_m or 0.25
+    if cat.sections is not None:
+        from warpcat.model.line import merge_statics  # (line.py builds on this module)
+
+        return merge_statics([solve_statics(c, h, height_tol_m, max_corrections) for c in cat.tension_sections], cat)
     mesh = build_mesh(cat, h)
     cls = classical_statics(cat, mesh)
     n = mesh.n_nodes
     X = np.stack([mesh.node_x_m, mesh.node_y_m, cls.node_z_m], axis=1)
     dr = cat.droppers
-    wires = {CONTACT: cat.contact_wire, MESSENGER: cat.messenger_wire, STITCH: cat.stitch_wire}
+    chain_wire = _chain_wires(cat, mesh)  # the WireSpec of every chain (each contact wire its own)
 
     # --- masses and gravity
     mass = np.zeros(n)
     grav_mass = np.zeros(n)  # mass whose weight acts on the node in the statics
     d = X[mesh.elem_j] - X[mesh.elem_i]
     l_el = np.linalg.norm(d, axis=1)
-    rho = np.array([wires[k].mass_per_length_kg_per_m for k in mesh.elem_kind])
+    rho = np.array([chain_wire[c].mass_per_length_kg_per_m for c in mesh.elem_wire])
     np.add.at(mass, mesh.elem_i, rho * l_el / 2)
     np.add.at(mass, mesh.elem_j, rho * l_el / 2)
     L_d = np.linalg.norm(X[mesh.dropper_upper] - X[mesh.dropper_lower], axis=1)
     np.add.at(mass, mesh.dropper_lower, dr.mass_per_length_kg_per_m * L_d / 2 + dr.clamp_mass_contact_kg)
     np.add.at(mass, mesh.dropper_upper, dr.mass_per_length_kg_per_m * L_d / 2 + dr.clamp_mass_messenger_kg)
     grav_mass[:] = mass
-    interior = mesh.support_contact_node[1:-1]
+    interior = mesh.support_contact_nodes[:, 1:-1].reshape(-1)  # every contact wire's, wire-major
     if cat.supports.steady_arm == "spring":
         mass[interior] += cat.supports.steady_arm_mass_kg
         grav_mass[interior] += cat.supports.steady_arm_mass_kg
 
     # --- bars: wire elements
-    H = np.array([wires[k].tension_N for k in mesh.elem_kind])
+    H = np.array([chain_wire[c].tension_N for c in mesh.elem_wire])
     xs_change, dH = messenger_tension_changes(cat, mesh)
     x_mid = (X[mesh.elem_i, 0] + X[mesh.elem_j, 0]) / 2
     for (a, b), change in zip(xs_change, dH):
         H[(mesh.elem_kind == MESSENGER) & (x_mid > a) & (x_mid < b)] += change
-    EA = np.array([wires[k].EA_N for k in mesh.elem_kind])
+    EA = np.array([chain_wire[c].EA_N for c in mesh.elem_wire])
     l_plan = np.linalg.norm(d[:, :2], axis=1)
     T_ax = H * l_el / l_plan
     L0_w = l_el / (1.0 + T_ax / EA)
@@ -262,16 +278,17 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
     f_ext[:, 2] = -grav_mass * G
     fixed = np.zeros((n, 3), bool)
     ends = []
-    for c in mesh.chains[:2]:
-        ends += [(c[0], c[1]), (c[-1], c[-2])]
+    for ci, (c, k) in enumerate(zip(mesh.chains, mesh.chain_kind)):
+        if k != STITCH:  # every contact wire and the messenger: their own tensioning
+            ends += [(c[0], c[1], ci), (c[-1], c[-2], ci)]
     comp = np.zeros((n, 3))
-    for node, nb in ends:
+    for node, nb, ci in ends:
         fixed[node, 1:] = True
         if cat.wire_ends == "anchored":
             fixed[node, 0] = True
         else:
             dvec = X[nb] - X[node]
-            Hw = wires[mesh.node_kind[node]].tension_N
+            Hw = chain_wire[ci].tension_N
             comp[node, 0] = -Hw * dvec[0] / np.linalg.norm(dvec[:2])  # pulls the end away from the line
     fixed[mesh.support_messenger_node] = True
     if cat.supports.steady_arm == "spring":
@@ -354,7 +371,7 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
     if cat.supports.messenger_support == "spring":
         fixed_dyn[sup_m, 2] = False
         external[sup_m, 2] += reaction[sup_m, 2]
-    shape = (cat.spans, len(dr.positions_m))
+    shape = (mesh.n_contact_wires * cat.spans, len(dr.positions_m))
     lengths = np.linalg.norm(X[mesh.dropper_upper] - X[mesh.dropper_lower], axis=1)
     return Statics(
         mesh=mesh, X_m=X, mass_kg=mass, gravity_N=f_ext, external_N=external,
@@ -369,6 +386,14 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
         classical=cls, residual_N=float(np.max(np.abs((f_static + f_bar)[~fixed]))),
         newton_iterations=iters, realisation=real, steady_arm_load_N=arm_load,
     )
+
+
+def _chain_wires(cat, mesh: Mesh) -> list:
+    """The :class:`~warpcat.spec.parts.WireSpec` of every chain of ``mesh``: contact wire w its own
+    (``cat.contact_wires[w]``), the messenger and the stitch wires theirs."""
+    wire_of = mesh.chain_wire_index()
+    other = {MESSENGER: cat.messenger_wire, STITCH: cat.stitch_wire}
+    return [cat.contact_wires[w] if k == CONTACT else other[k] for k, w in zip(mesh.chain_kind, wire_of)]
 
 
 #: largest height error [m] at a dropper that form-finding may leave (it reaches 1e-5 on real lines)
@@ -387,10 +412,13 @@ def _check_form_found(err: np.ndarray, mesh: Mesh, X: np.ndarray, bars: Bars, pr
     hint = ("the imposed height profile ([catenary.irregularity]) asks for more curvature than the wire's "
             "tension allows between droppers: use longer wavelengths or a smaller amplitude" if profiled else
             "check the pre-sag and the dropper positions")
+    wire = ""
+    if mesh.n_contact_wires > 1:
+        wire = f" of contact wire {int(mesh.dropper_wire[worst]) + 1}"
     raise SimulationError(
         f"static equilibrium: form-finding cannot hang the contact wire through its target heights: dropper "
         f"{mesh.dropper_index[worst] + 1}"
-        f" of span {mesh.dropper_span[worst] + 1} stays {err[worst] * 1e3:+.2f} mm off its target "
+        f" of span {mesh.dropper_span[worst] + 1}{wire} stays {err[worst] * 1e3:+.2f} mm off its target "
         f"({slack} dropper(s) slack: a dropper cannot push); {hint}")
 
 
@@ -412,5 +440,5 @@ def _apply_as_built(real: Realisation, cat, mesh: Mesh, bars: Bars, X: np.ndarra
         X[mesh.locator_pin, 1] += real.support_dy_m
         X[mesh.locator_pin, 2] += real.support_dz_m
     else:
-        X[mesh.support_contact_node[1:-1], 1] += real.support_dy_m
+        X[mesh.support_contact_nodes[:, 1:-1].reshape(-1), 1] += real.support_dy_m
     return element_half_mass_kg * (1.0 - real.element_area_ratio)

@@ -11,6 +11,7 @@ dynamics that the data's damping describes is the transverse one (docs/engine.md
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -25,6 +26,9 @@ from warpcat.spec.case import Case
 
 KMH = 1.0 / 3.6  # m/s per km/h
 MAX_STEPS = 100_000_000  # a run longer than this is a wrong input (days of computing), not a study
+#: contact wires whose first nodes are this close [m] start together (the statics moves the ends of
+#: equal wires by different roundings)
+START_TOLERANCE_M = 1e-6
 
 
 @dataclass
@@ -56,6 +60,7 @@ def _bending(statics: Statics, case: Case):
     Linearised curvature at node j of a chain: kappa = a u_i + b u_j + c u_k with
     a = 2/((h1+h2) h1), c = 2/((h1+h2) h2), b = -(a+c); energy EI/2 kappa^2 w, w = (h1+h2)/2.
     A worn contact wire's EI follows the wear at the triplet's middle node (model/irregularity.py).
+    Each contact wire (a twin contact wire too) has its own EI.
     """
     cat = case.catenary
     EI = {CONTACT: cat.contact_wire.EI_N_m2, MESSENGER: cat.messenger_wire.EI_N_m2,
@@ -63,8 +68,10 @@ def _bending(statics: Statics, case: Case):
     X = statics.X_m
     real = statics.realisation
     I, J, K, abc, EIw = [], [], [], [], []
-    for c, kind in zip(statics.mesh.chains, statics.mesh.chain_kind):
-        if EI[kind] <= 0 or len(c) < 3:
+    mesh = statics.mesh
+    for c, kind, w in zip(mesh.chains, mesh.chain_kind, mesh.chain_wire_index()):
+        EI_c = cat.contact_wires[w].EI_N_m2 if kind == CONTACT else EI[kind]
+        if EI_c <= 0 or len(c) < 3:
             continue
         h1 = np.linalg.norm(X[c[1:-1]] - X[c[:-2]], axis=1)
         h2 = np.linalg.norm(X[c[2:]] - X[c[1:-1]], axis=1)
@@ -72,7 +79,7 @@ def _bending(statics: Statics, case: Case):
         cc = 2 / ((h1 + h2) * h2)
         I.append(c[:-2]); J.append(c[1:-1]); K.append(c[2:])
         abc.append(np.stack([a, -(a + cc), cc], axis=1))
-        EIw.append(EI[kind] * (h1 + h2) / 2)
+        EIw.append(EI_c * (h1 + h2) / 2)
         if kind == CONTACT and real is not None and np.any(real.node_wear):
             EIw[-1] = EIw[-1] * worn_bending_ratio(real.node_wear[c[1:-1]])
     if not I:
@@ -106,7 +113,8 @@ def stable_time_step(statics: Statics, line: LineArrays, topo: Topology, case: C
             np.add.at(row_d, ends, abc[:, col] * s)
     np.add.at(row, topo.spring_node, line.spring_k)
     np.add.at(row_d, topo.spring_node, line.spring_k)
-    row[topo.cw_node] += 2 * case.scenario.contact_stiffness_N_per_m
+    for cw in statics.mesh.contact_chains:  # the head can touch every contact wire
+        row[cw] += 2 * case.scenario.contact_stiffness_N_per_m
     free = ~np.all(statics.fixed_dynamic, axis=1)
     m = statics.mass_kg[free]
     omega = np.sqrt(row[free] / m)
@@ -149,19 +157,28 @@ def line_statics(case: Case) -> Statics:
 
 def support_springs(case: Case, mesh) -> tuple[np.ndarray, np.ndarray]:
     """The vertical support springs of the dynamics (they act about the static position): spring
-    messenger supports and interior spring steady arms. Returns (node, shape (n,); k [N/m], shape (n,))."""
+    messenger supports and interior spring steady arms (one per contact wire at every interior support,
+    wire-major). Returns (node, shape (n,); k [N/m], shape (n,))."""
     nodes, k = [], []
     sup = case.catenary.supports
     if sup.messenger_support == "spring":
         nodes.append(mesh.support_messenger_node)
         k.append(np.full(len(mesh.support_messenger_node), sup.messenger_support_stiffness_N_per_m))
     if sup.steady_arm == "spring" and sup.steady_arm_stiffness_N_per_m > 0:
-        inner = mesh.support_contact_node[1:-1]
+        inner = mesh.support_contact_nodes[:, 1:-1].reshape(-1)
         nodes.append(inner)
         k.append(np.full(len(inner), sup.steady_arm_stiffness_N_per_m))
     if not nodes:
         return np.zeros(0, int), np.zeros(0)
     return np.concatenate(nodes).astype(int), np.concatenate(k)
+
+
+def contact_wire_nodes(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """The contact-wire nodes of every contact wire, wire after wire (each in order along the line),
+    and where each wire starts among them: (nodes, shape (C,); starts, shape (W + 1,), int32)."""
+    chains = mesh.contact_chains
+    start = np.concatenate([[0], np.cumsum([len(c) for c in chains])]).astype(np.int32)
+    return np.concatenate(chains).astype(np.int32), start
 
 
 _LINE_PARTS: dict = {}  # (catenary repr, element length) -> (statics, line arrays, topology)
@@ -175,6 +192,58 @@ def _line_part(st: Statics, case: Case) -> tuple[LineArrays, Topology]:
     hit = _LINE_PARTS.get(key)
     if hit is not None and hit[0] is st:
         return hit[1], hit[2]
+    if st.sections is not None:  # a line of tension sections: each section's arrays, side by side
+        line, topo = merge_line_parts([_line_part(s, section_case(case, c))
+                                       for s, c in zip(st.sections, case.catenary.tension_sections)],
+                                      [s.mesh for s in st.sections])
+    else:
+        line, topo = _section_part(st, case)
+    for a in list(vars(line).values()) + list(vars(topo).values()):
+        a.flags.writeable = False  # shared by the variants of the line
+    if len(_LINE_PARTS) >= 32:
+        _LINE_PARTS.pop(next(iter(_LINE_PARTS)))
+    _LINE_PARTS[key] = (st, line, topo)
+    return line, topo
+
+
+def section_case(case: Case, catenary) -> Case:
+    """``case`` with one tension section's catenary (for the arrays of that section; not re-validated:
+    the section's catenary was checked when the case was built)."""
+    return dataclasses.replace(case, catenary=catenary)
+
+
+def merge_line_parts(parts: list[tuple[LineArrays, Topology]], meshes: list) -> tuple[LineArrays, Topology]:
+    """The arrays of a line of tension sections from its sections' (``parts``, in order; ``meshes``:
+    the sections' meshes): every float array one section after the other, every index shifted by the
+    nodes, bars, droppers, contact-wire nodes and contact wires of the sections before."""
+    lines, topos = [p[0] for p in parts], [p[1] for p in parts]
+    node = np.cumsum([0] + [m.n_nodes for m in meshes[:-1]])
+    bar = np.cumsum([0] + [t.n_bars for t in topos[:-1]])
+    dropper = np.cumsum([0] + [t.n_droppers for t in topos[:-1]])
+    cw = np.cumsum([0] + [len(t.cw_node) for t in topos[:-1]])
+    wire = np.cumsum([0] + [t.n_contact_wires for t in topos[:-1]])
+
+    def shifted(name, offsets):
+        return np.concatenate([getattr(t, name) + o for t, o in zip(topos, offsets)]).astype(np.int32)
+
+    topo = Topology(
+        bar_i=shifted("bar_i", node), bar_j=shifted("bar_j", node),
+        bar_tonly=np.concatenate([t.bar_tonly for t in topos]),
+        bar_dropper=np.concatenate([np.where(t.bar_dropper >= 0, t.bar_dropper + o, -1)
+                                    for t, o in zip(topos, dropper)]).astype(np.int32),
+        bend_i=shifted("bend_i", node), bend_j=shifted("bend_j", node), bend_k=shifted("bend_k", node),
+        spring_node=shifted("spring_node", node), cw_node=shifted("cw_node", node),
+        cw_start=np.concatenate([[0]] + [t.cw_start[1:] + o for t, o in zip(topos, cw)]).astype(np.int32),
+        support_node=shifted("support_node", node), bar_kind=np.concatenate([t.bar_kind for t in topos]),
+        dropper_bar=shifted("dropper_bar", bar), support_wire=shifted("support_wire", wire),
+    )
+    line = LineArrays(**{f.name: np.concatenate([getattr(a, f.name) for a in lines])
+                         for f in dataclasses.fields(LineArrays)})
+    return line, topo
+
+
+def _section_part(st: Statics, case: Case) -> tuple[LineArrays, Topology]:
+    """:func:`_line_part` of one tension section."""
     mesh = st.mesh
     bars = st.bars
     X = st.X_m
@@ -196,25 +265,22 @@ def _line_part(st: Statics, case: Case) -> tuple[LineArrays, Topology]:
     spring_node, spring_k = support_springs(case, mesh)
 
     inv_mass = np.where(st.fixed_dynamic, 0.0, 1.0 / st.mass_kg[:, None])
-    cw = mesh.contact_nodes
+    cw, cw_start = contact_wire_nodes(mesh)
+    support_node, support_wire = mesh.support_points()
     dropper_bar = np.nonzero(bars.kind == BAR_DROPPER)[0].astype(np.int32)
     topo = Topology(
         bar_i=bars.i.astype(np.int32), bar_j=bars.j.astype(np.int32),
         bar_tonly=bars.tension_only.astype(np.int32), bar_dropper=dropper_index_of_bars(dropper_bar, len(bars.i)),
         bend_i=bi.astype(np.int32), bend_j=bj.astype(np.int32), bend_k=bk.astype(np.int32),
-        spring_node=spring_node.astype(np.int32), cw_node=cw.astype(np.int32),
-        support_node=mesh.support_contact_node.astype(np.int32), bar_kind=bars.kind, dropper_bar=dropper_bar,
+        spring_node=spring_node.astype(np.int32), cw_node=cw.astype(np.int32), cw_start=cw_start,
+        support_node=support_node.astype(np.int32), bar_kind=bars.kind, dropper_bar=dropper_bar,
+        support_wire=support_wire.astype(np.int32),
     )
     line = LineArrays(
         bar_dX=dX, bar_L=L, bar_T0=T0, bar_k=bars.k_N_per_m, bar_ct=ct, bar_ca=ca,
         bend_abc=abc, bend_EIw=EIw, spring_k=spring_k, spring_c=beta * spring_k,
-        inv_mass=inv_mass, mass=st.mass_kg, f_static=f_static, cw_x=X[cw, 0], cw_z=X[cw, 2],
+        inv_mass=inv_mass, mass=st.mass_kg, f_static=f_static, cw_x=X[cw, 0], cw_y=X[cw, 1], cw_z=X[cw, 2],
     )
-    for a in list(vars(line).values()) + list(vars(topo).values()):
-        a.flags.writeable = False  # shared by the variants of the line
-    if len(_LINE_PARTS) >= 32:
-        _LINE_PARTS.pop(next(iter(_LINE_PARTS)))
-    _LINE_PARTS[key] = (st, line, topo)
     return line, topo
 
 
@@ -236,15 +302,23 @@ def build_system(case: Case, statics: Statics | None = None) -> System:
     mesh = st.mesh
     X = st.X_m
     line, topo = _line_part(st, case)
-    cw = mesh.contact_nodes
+    chains = mesh.contact_chains
     pan = case.pantograph
     uplift = pan.uplift_force_N(sc.speed_kmh)
     kc = sc.contact_stiffness_N_per_m
-    line_x0, line_x1 = float(X[cw[0], 0]), float(X[cw[-1], 0])
-    # the head starts on the line's first contact-wire node, in static contact (penetration F/kc)
-    head_z0 = float(X[cw[0], 2]) + uplift / kc
-
-    dt_stable = stable_time_step(st, line, topo, case)
+    # the head starts where the line starts, on the first node of the contact wires that start there (the
+    # last of them, so that it is on all), in static contact with them: penetration F / (their number kc)
+    # below the lowest of them
+    starts = np.array([X[c[0], 0] for c in chains])
+    first = [c[0] for c, x in zip(chains, starts) if x <= starts.min() + START_TOLERANCE_M]
+    line_x0 = float(max(X[n, 0] for n in first))
+    line_x1 = float(max(X[c[-1], 0] for c in chains))
+    head_z0 = float(min(X[n, 2] for n in first)) + uplift / (len(first) * kc)
+    if st.sections is None:
+        dt_stable = stable_time_step(st, line, topo, case)
+    else:  # the smallest of the sections' (each section's arrays are cached by _line_part)
+        dt_stable = min(stable_time_step(s, *_line_part(s, section_case(case, c)), section_case(case, c))
+                        for s, c in zip(st.sections, case.catenary.tension_sections))
     sample_dt = 1.0 / sc.sample_rate_hz
     if sc.time_step_s > 0:
         if sc.time_step_s > dt_stable:
@@ -263,7 +337,7 @@ def build_system(case: Case, statics: Statics | None = None) -> System:
         line_x0=line_x0, line_x1=line_x1,
         p_mass=np.asarray(pan.masses_kg, float), p_k=np.asarray(pan.stiffness_N_per_m, float),
         p_c=np.asarray(pan.damping_N_s_per_m, float), p_mu=np.asarray(fr, float),
-        p_vreg=pan.friction_velocity_m_per_s, p_uplift=uplift,
+        p_vreg=pan.friction_velocity_m_per_s, p_uplift=uplift, strip_half=pan.contact_strip_length_m / 2,
     )
     # run until the last pantograph leaves the line
     duration = (line_x1 - line_x0 + (sc.pantographs - 1) * sc.pantograph_spacing_m) / (sc.speed_kmh * KMH)

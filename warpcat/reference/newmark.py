@@ -97,6 +97,9 @@ class NewmarkModel:
                  nonlinear_bars: bool = False, max_outer: int = 50, nl_tol_N: float = 1e-4):
         if int(steps_per_sample) != steps_per_sample or steps_per_sample < 1:
             raise InputError("<api>", "steps_per_sample", steps_per_sample, "a positive integer")
+        if system.topology.n_contact_wires > 1:
+            raise InputError(system.case.source, "catenary", f"{system.topology.n_contact_wires} contact wires",
+                             'a line of one contact wire for the Newmark reference (solver "explicit" runs any line)')
         self.system = system
         a, t, par = system.line, system.topology, system.variant
         sc = system.case.scenario

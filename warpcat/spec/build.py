@@ -10,11 +10,13 @@ and finally runs the physical checks of :mod:`warpcat.spec.checks`. Every proble
 """
 from __future__ import annotations
 
+import copy
+import dataclasses
 from typing import Optional
 
 from warpcat.errors import InputError
-from warpcat.spec.case_schema import MAX_WEAR_FRACTION, SCHEMA
-from warpcat.spec.checks import check_size, check_speeds, check_wires
+from warpcat.spec.case_schema import MAX_WEAR_FRACTION, SCHEMA, SECTION_OVERRIDE_KEYS
+from warpcat.spec.checks import check_size, check_speeds, check_twin_contact_wire, check_wires
 from warpcat.spec.parts import (
     CatenarySpec,
     DampingSpec,
@@ -25,10 +27,13 @@ from warpcat.spec.parts import (
     PantographSpec,
     PresagSpec,
     ScenarioSpec,
+    SectionsSpec,
     SupportSpec,
+    TwinContactWireSpec,
     WireSpec,
 )
-from warpcat.spec.schema import MISSING, read_section
+from warpcat.spec.schema import MISSING, check_keys, read_section
+from warpcat.spec.sections import section_catenaries
 from warpcat.spec.tables import read_table
 
 __all__ = ["case_fields", "MIN_DROPPER_GAP_M"]
@@ -53,6 +58,15 @@ def _build_wire(w: dict) -> WireSpec:
         EI_N_m2=w["EI_N_m2"],
         length_m=w.get("length_m") or 0.0,
     )
+
+
+def _build_twin(t: Optional[dict], contact: WireSpec) -> Optional[TwinContactWireSpec]:
+    """The second contact wire: every wire key left out takes the first contact wire's value."""
+    if t is None:
+        return None
+    keys = ("mass_per_length_kg_per_m", "tension_N", "EA_N", "EI_N_m2")
+    wire = WireSpec(**{k: t[k] if t[k] is not None else getattr(contact, k) for k in keys})
+    return TwinContactWireSpec(spacing_m=t["spacing_m"], wire=wire)
 
 
 def _span_lengths(c: dict, src: str) -> tuple[float, ...]:
@@ -297,12 +311,13 @@ def _build_catenary(c: dict, src: str) -> CatenarySpec:
     stitch = _build_stitch(c, lengths, droppers.positions_m, src)
     supports, locator = _build_supports(c, src)
     damping = c["damping"]
+    contact = _build_wire(c["contact_wire"])
     return CatenarySpec(
         type=c["type"],
         spans=c["spans"],
         span_lengths_m=lengths,
         encumbrance_m=c["encumbrance_m"],
-        contact_wire=_build_wire(c["contact_wire"]),
+        contact_wire=contact,
         messenger_wire=_build_wire(c["messenger_wire"]),
         droppers=droppers,
         supports=supports,
@@ -313,7 +328,55 @@ def _build_catenary(c: dict, src: str) -> CatenarySpec:
         stagger_m=c["stagger_m"],
         wire_ends=c["wire_ends"],
         irregularity=_build_irregularity(c["irregularity"], supports, src),
+        twin_contact_wire=_build_twin(c["twin_contact_wire"], contact),
     )
+
+
+def _merged(base: dict, changes: dict) -> dict:
+    """``base`` with the tables and keys of ``changes`` put in (nested tables merged, a copy)."""
+    out = copy.deepcopy(base)
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merged(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def _build_sections(raw: dict, c: dict, line: CatenarySpec, src: str) -> CatenarySpec:
+    """The line ``line`` with its tension sections ([catenary.sections]; ``raw``: the file's [catenary]
+    table, ``c``: its parsed values). Each section's own data is the line's [catenary] table with the
+    section's overrides, parsed and checked as the line's; a bad value is named by its override's path."""
+    sec = c["sections"]
+    n_sections = len(sec["overlap_first_spans"]) + 1
+    overrides = sec["overrides"] or {}
+    path = "catenary.sections.overrides"
+    allowed = [str(k + 1) for k in range(n_sections)]
+    check_keys(overrides, allowed, path, src, noun="section")
+    base = {k: v for k, v in raw.items() if k != "sections"}
+    per_section = []
+    for k in range(n_sections):
+        own = overrides.get(str(k + 1), {})
+        here = f"{path}.{k + 1}"
+        if not isinstance(own, dict):
+            raise InputError(src, here, own, "a table of the section's own [catenary] values")
+        check_keys(own, SECTION_OVERRIDE_KEYS, here, src)
+        try:
+            values = read_section(_merged(base, own), SCHEMA.entries["catenary"], "catenary", src)
+            cat_k = _build_catenary(values, src)
+            check_twin_contact_wire(cat_k, src)
+            check_wires(cat_k, src)
+        except InputError as e:
+            if not own:
+                raise
+            raise InputError(src, f"{here} (section {k + 1}: {e.field})", e.value, e.allowed) from None
+        per_section.append(cat_k)
+    spec = SectionsSpec(overlap_first_spans=tuple(sec["overlap_first_spans"]), overlap_spans=sec["overlap_spans"],
+                        overlap_offset_m=sec["overlap_offset_m"], raise_inner_m=sec["raise_inner_m"],
+                        raise_outer_m=sec["raise_outer_m"], anchor_height_m=sec["anchor_height_m"],
+                        anchor_offset_m=sec["anchor_offset_m"])
+    catenaries = section_catenaries(line, spec, per_section, src)
+    return dataclasses.replace(line, sections=dataclasses.replace(spec, catenaries=catenaries))
 
 
 def _build_pantograph(p: dict, src: str) -> PantographSpec:
@@ -341,6 +404,7 @@ def _build_pantograph(p: dict, src: str) -> PantographSpec:
         aero_b_N_per_kmh=p["aero_b_N_per_kmh"],
         aero_c_N=p["aero_c_N"],
         friction_velocity_m_per_s=p["friction_velocity_m_per_s"],
+        contact_strip_length_m=p["contact_strip_length_m"],
         name=p["name"],
     )
 
@@ -382,6 +446,8 @@ def case_fields(data: dict, src: str) -> dict:
     problem found."""
     values = read_section(data, SCHEMA, "", src)
     catenary = _build_catenary(values["catenary"], src)
+    if values["catenary"]["sections"] is not None:
+        catenary = _build_sections(data["catenary"], values["catenary"], catenary, src)
     speeds = values["case"]["speeds_kmh"]
     scenario = _build_scenario(values["scenario"], speeds, src)
     out = dict(
@@ -394,8 +460,10 @@ def case_fields(data: dict, src: str) -> dict:
         description=values["case"]["description"],
         reference=values["reference"] if values["reference"] is not None else {},
     )
+    check_twin_contact_wire(catenary, src)
     check_wires(catenary, src)
     speed_given = values["scenario"] is not None and values["scenario"]["speed_kmh"] is not None
-    check_speeds(catenary, scenario, speeds, src, speed_given)
+    for cat in catenary.tension_sections:  # every section's wires against the speeds
+        check_speeds(cat, scenario, speeds, src, speed_given)
     check_size(catenary, scenario, src)
     return out

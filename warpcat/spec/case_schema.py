@@ -62,6 +62,8 @@ ARM_MASS = Check(lambda x: 0 <= x <= 100.0, "must be >= 0 and <= 100 kg (real st
 # are beyond what the statics resolves.
 DROPPER_STIFFNESS = Check(lambda x: 1e3 <= x <= 1e9, "must be >= 1000 and <= 1e9 (real droppers: about 1e5-2e5)")
 STAGGER = Check(lambda x: 0 <= x <= 2.0, "must be >= 0 and <= 2 m (real lines: 0.2-0.4 m)")
+# Twin contact wires run side by side, centimetres apart; beyond a metre they would be two lines.
+TWIN_SPACING = Check(lambda x: 0 <= x <= 1.0, "must be >= 0 and <= 1 m (0: both wires at the same place)")
 # Lines as built: installation tolerances of millimetres to centimetres; beyond these bounds an error
 # is a different line (a dropper 15 cm short), not a tolerance.
 SEED = Check(lambda n: 0 <= n < 2**63, "must be >= 0 and < 2**63")
@@ -108,6 +110,70 @@ def _wire(name: str, required: bool = False) -> Section:
                                    "and reaching at least one dropper on each side")
     return Section(keys, required=required, doc=_WIRE_DOC[name])
 
+
+_SAME_AS_CONTACT = "catenary.contact_wire's value"
+
+TWIN_CONTACT_WIRE = Section(
+    {
+        "spacing_m": Key(Number(TWIN_SPACING), required=True,
+                         doc="lateral distance between the two contact wires: contact wire k (0: "
+                             "[catenary.contact_wire], 1: this one) runs at y = zig-zag + (k - 1/2) spacing_m"),
+        "mass_per_length_kg_per_m": Key(Number(POSITIVE), doc="mass per unit length of the second contact wire",
+                                        default_doc=_SAME_AS_CONTACT),
+        "tension_N": Key(Number(POSITIVE), doc="horizontal tension of the second contact wire in the static state",
+                         default_doc=_SAME_AS_CONTACT),
+        "EA_N": Key(Number(WIRE_EA), doc="axial stiffness of the second contact wire", default_doc=_SAME_AS_CONTACT),
+        "EI_N_m2": Key(Number(WIRE_EI), doc="bending stiffness of the second contact wire",
+                       default_doc=_SAME_AS_CONTACT),
+    },
+    doc="A second contact wire in the same tension section (twin contact wire, as on DC and heavy-current AC "
+        "lines), side by side with [catenary.contact_wire] over the whole line. Both wires have the same design "
+        "heights (pre-sag) and their own droppers at every dropper position, hung from the same messenger (or "
+        "stitch-wire) node, each with the [catenary.droppers] data; their own steady arm at every interior "
+        "support (the [catenary.supports] spring or one [catenary.locator] each) and their own tensioning "
+        "(catenary.wire_ends). Every wire key left out takes the first contact wire's value. Without the "
+        "section the line has one contact wire.",
+)
+
+#: the [catenary] tables and keys a tension section may give its own values of
+SECTION_OVERRIDE_KEYS = ("contact_wire", "twin_contact_wire", "messenger_wire", "stitch_wire", "wire_ends")
+
+# Overlap geometry: heights of decimetres (a wire raised by 2 m would not be an overlap).
+OVERLAP_HEIGHT = Check(lambda x: 0 <= x <= 2.0, "must be >= 0 and <= 2 m (real overlaps: 0.05-0.5 m, anchors to 1.5 m)")
+OVERLAP_OFFSET = Check(lambda x: 0 <= x <= 2.0, "must be >= 0 and <= 2 m (real overlaps: 0.1-0.2 m between the wires)")
+
+SECTIONS = Section(
+    {
+        "overlap_first_spans": Key(IntegerList(AT_LEAST_ONE, min_len=1), required=True,
+                                   doc="the first span (from 1, on the line) of each overlap; the line has one "
+                                       "tension section more than overlaps"),
+        "overlap_spans": Key(Integer(Check(lambda n: n in (3, 5), "must be 3 or 5")), default=3,
+                             doc="spans of every overlap (3 or 5); the head hands over in the middle one"),
+        "overlap_offset_m": Key(Number(OVERLAP_OFFSET), required=True,
+                                doc="lateral distance between the two sections' contact wires over an overlap"),
+        "raise_inner_m": Key(Number(OVERLAP_HEIGHT), required=True,
+                             doc="design height of the out-of-running contact wire above the running height at the "
+                                 "overlap's inner supports (beside the middle span)"),
+        "raise_outer_m": Key(Number(OVERLAP_HEIGHT), required=True,
+                             doc="the same at the overlap's outer supports"),
+        "anchor_height_m": Key(Number(OVERLAP_HEIGHT), required=True,
+                               doc="height of the contact wire's anchor above the running height, at the support "
+                                   "beyond the overlap (the messenger's anchor: encumbrance_m higher)"),
+        "anchor_offset_m": Key(Number(OVERLAP_OFFSET), required=True,
+                               doc="lateral offset of a section's wires at their anchor from the zig-zag, outwards "
+                                   "(the outgoing section to one side, the incoming one to the other)"),
+        "overrides": Section(free=True, doc=(
+            "the tension sections' own data: a table per section, named by its number from 1 "
+            "([catenary.sections.overrides.2]), holding any of " + ", ".join(SECTION_OVERRIDE_KEYS) +
+            " with the keys to change from the line's ([catenary])")),
+    },
+    doc="A line of several tension sections joined by overlaps (absent: the line is one tension section). "
+        "Section k runs from the anchor beyond overlap k - 1 to the anchor beyond overlap k (the line's ends "
+        "for the first and last), with the line's data where [catenary.sections.overrides] does not give its "
+        "own. Over an overlap the outgoing contact wire runs at the running height up to the middle of the "
+        "middle span and then rises through raise_inner_m and raise_outer_m to its anchor; the incoming one "
+        "mirrors it; both move aside by half of overlap_offset_m (docs/engine.md, \"Tension sections\").",
+)
 
 _ONE_STIFFNESS = "exactly one of EA_N and stiffness_N_per_m"
 _CLAMPS = "clamp_mass_kg sets both clamp masses; not allowed with clamp_mass_messenger_kg or clamp_mass_contact_kg"
@@ -161,6 +227,8 @@ SCHEMA = Section(
                         "the shortest span.",
                 ),
                 "contact_wire": _wire("contact_wire", required=True),
+                "twin_contact_wire": TWIN_CONTACT_WIRE,
+                "sections": SECTIONS,
                 "messenger_wire": _wire("messenger_wire", required=True),
                 "stitch_wire": _wire("stitch_wire"),
                 "droppers": Section(
@@ -311,6 +379,12 @@ SCHEMA = Section(
                 "friction_velocity_m_per_s": Key(
                     Number(POSITIVE), default=_default(PantographSpec, "friction_velocity_m_per_s"),
                     doc="regularisation velocity of the Coulomb friction"
+                ),
+                "contact_strip_length_m": Key(
+                    Number(POSITIVE), default=_default(PantographSpec, "contact_strip_length_m"),
+                    doc="length of the head's contact strip across the track; a contact wire touches the head only "
+                        "where it lies within half of it of the track centre (default 1.2 m: A, the working length "
+                        "of a 1600 mm head is about 1.0-1.3 m)"
                 ),
             },
             required=True,

@@ -11,7 +11,8 @@ import math
 from warpcat.errors import InputError
 from warpcat.spec.parts import CatenarySpec, ScenarioSpec, WireSpec
 
-__all__ = ["wave_speed_kmh", "check_speeds", "check_reference_speeds", "check_wires", "check_size", "MAX_STRAIN",
+__all__ = ["wave_speed_kmh", "check_speeds", "check_reference_speeds", "check_wires", "check_twin_contact_wire",
+           "check_size", "MAX_STRAIN",
            "MAX_PRESAG_PER_SPAN", "MAX_ELEMENTS_PER_WIRE", "MAX_LINE_LENGTH_M"]
 
 #: Largest pre-sag as a fraction of the shortest span (real lines: up to 1/1000; beyond about 1/100
@@ -32,11 +33,16 @@ def wave_speed_kmh(wire: WireSpec) -> float:
 
 
 def _speed_rule(catenary: CatenarySpec) -> tuple[float, str]:
-    """The contact wire's wave speed [km/h] and the text of the rule a speed must satisfy."""
+    """The contact wire's wave speed [km/h] and the text of the rule a speed must satisfy (with a twin
+    contact wire: the lower of the two wires' wave speeds)."""
     c_kmh = wave_speed_kmh(catenary.contact_wire)
+    name = "contact_wire"
+    twin = catenary.twin_contact_wire
+    if twin is not None and wave_speed_kmh(twin.wire) < c_kmh:
+        c_kmh, name = wave_speed_kmh(twin.wire), "twin_contact_wire"
     return c_kmh, (
         f"must be below the contact wire wave speed 3.6*sqrt(T/rho) = {c_kmh:.1f} km/h "
-        "(catenary.contact_wire.tension_N / mass_per_length_kg_per_m)"
+        f"(catenary.{name}.tension_N / mass_per_length_kg_per_m)"
     )
 
 
@@ -73,8 +79,9 @@ def check_wires(cat: CatenarySpec, src: str) -> None:
     :data:`MAX_PRESAG_PER_SPAN` of the shortest span; the messenger able to carry the line within the
     encumbrance (else the droppers would need a negative length and the statics has no solution). The
     sag is the uniform-load estimate w L^2 / (8 T), about 10 % above the exact one."""
-    for name in ("contact_wire", "messenger_wire", "stitch_wire"):
-        wire = getattr(cat, name)
+    twin = cat.twin_contact_wire.wire if cat.twin_contact_wire is not None else None
+    for name, wire in (("contact_wire", cat.contact_wire), ("twin_contact_wire", twin),
+                       ("messenger_wire", cat.messenger_wire), ("stitch_wire", cat.stitch_wire)):
         if wire is None:
             continue
         strain = wire.tension_N / wire.EA_N
@@ -101,9 +108,14 @@ def check_wires(cat: CatenarySpec, src: str) -> None:
     stitch = 0.0  # the stitch wires' weight hangs on the messenger too (one stitch wire per span)
     if cat.stitch_wire is not None:
         stitch = cat.stitch_wire.mass_per_length_kg_per_m * cat.stitch_wire.length_m * G
+    contact = cat.contact_wire.mass_per_length_kg_per_m
+    n_droppers = len(d.positions_m)
+    if twin is not None:  # the messenger carries both contact wires and a dropper for each at every position
+        contact = contact + twin.mass_per_length_kg_per_m
+        n_droppers = 2 * n_droppers
     for length in sorted(set(cat.span_lengths_m)):
-        w = (cat.contact_wire.mass_per_length_kg_per_m + cat.messenger_wire.mass_per_length_kg_per_m) * G \
-            + (len(d.positions_m) * per_dropper * G + stitch) / length
+        w = (contact + cat.messenger_wire.mass_per_length_kg_per_m) * G \
+            + (n_droppers * per_dropper * G + stitch) / length
         sag = w * length ** 2 / (8.0 * cat.messenger_wire.tension_N)
         if sag >= cat.encumbrance_m + presag:  # the mid-span dropper: encumbrance - sag + pre-sag
             raise InputError(
@@ -113,6 +125,26 @@ def check_wires(cat: CatenarySpec, src: str) -> None:
                 f"more than catenary.encumbrance_m = {cat.encumbrance_m:g} m plus the contact wire's pre-sag "
                 f"({presag:g} m): the droppers would need a negative length",
             )
+
+
+def check_twin_contact_wire(cat: CatenarySpec, src: str) -> None:
+    """A twin contact wire's spacing finite and >= 0, and its wire data positive (EI >= 0). The case file's
+    schema checks the same per key; this catches a :class:`~warpcat.spec.parts.CatenarySpec` built in code."""
+    twin = cat.twin_contact_wire
+    if twin is None:
+        return
+    base = "catenary.twin_contact_wire"
+    if not (math.isfinite(twin.spacing_m) and twin.spacing_m >= 0.0):
+        raise InputError(src, f"{base}.spacing_m", twin.spacing_m,
+                         "must be a finite number >= 0 (the lateral distance between the two contact wires [m]; "
+                         "0: both at the same place)")
+    w = twin.wire
+    for key in ("mass_per_length_kg_per_m", "tension_N", "EA_N"):
+        value = getattr(w, key)
+        if not (math.isfinite(value) and value > 0.0):
+            raise InputError(src, f"{base}.{key}", value, "must be a finite number > 0")
+    if not (math.isfinite(w.EI_N_m2) and w.EI_N_m2 >= 0.0):
+        raise InputError(src, f"{base}.EI_N_m2", w.EI_N_m2, "must be a finite number >= 0")
 
 
 def check_size(cat: CatenarySpec, sc: ScenarioSpec, src: str) -> None:

@@ -11,7 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Optional
 
-__all__ = ["WireSpec", "DropperSpec", "SupportSpec", "LocatorSpec", "DampingSpec", "PresagSpec", "IrregularitySpec",
+__all__ = ["WireSpec", "TwinContactWireSpec", "SectionsSpec", "DropperSpec",
+           "SupportSpec", "LocatorSpec", "DampingSpec", "PresagSpec", "IrregularitySpec",
            "CatenarySpec", "PantographSpec", "ScenarioSpec", "EvaluationSpec"]
 
 
@@ -31,6 +32,23 @@ class WireSpec:
     EA_N: float
     EI_N_m2: float = 0.0
     length_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class TwinContactWireSpec:
+    """A second contact wire in the same tension section ([catenary.twin_contact_wire]), as DC and
+    heavy-current AC lines have.
+
+    spacing_m: lateral distance between the two contact wires [m] (>= 0; 0: both at the same place).
+        Contact wire k (0: [catenary.contact_wire], 1: this one) runs at y = zig-zag(x) + (k - 1/2) spacing_m.
+    wire: the second wire's data, each field the first contact wire's where the case does not give it.
+        Both wires have the same design heights (pre-sag), their own droppers at the same dropper positions
+        (hung from the same messenger nodes, with the [catenary.droppers] data each), their own steady arms
+        (the [catenary.supports] / [catenary.locator] data each) and their own tensioning.
+    """
+
+    spacing_m: float
+    wire: WireSpec
 
 
 @dataclass(frozen=True)
@@ -181,6 +199,33 @@ class IrregularitySpec:
 
 
 @dataclass(frozen=True)
+class SectionsSpec:
+    """A line of several tension sections joined by overlaps ([catenary.sections]).
+
+    overlap_first_spans: the first span (from 1, on the line) of each overlap; sections = overlaps + 1
+    overlap_spans: spans of each overlap (3 or 5)
+    overlap_offset_m: lateral distance between the two sections' wires over an overlap [m]
+    raise_inner_m, raise_outer_m: design height of the out-of-running contact wire above the running
+        height at the overlap's inner supports (next to the middle span) and at its outer supports [m]
+    anchor_height_m: height of the contact wire's anchor above the running height [m] (the messenger's
+        anchor: encumbrance_m higher); the anchor is at the support beyond the overlap
+    anchor_offset_m: lateral offset of the wires at their anchor from the zig-zag, outwards [m]
+    catenaries: the catenary of every section (its supports from its anchor, or the line's end, to the
+        next; its rise and lateral-offset profiles; the section's own wire data), built from the line's
+        with the section's overrides
+    """
+
+    overlap_first_spans: tuple[int, ...]
+    overlap_spans: int
+    overlap_offset_m: float
+    raise_inner_m: float
+    raise_outer_m: float
+    anchor_height_m: float
+    anchor_offset_m: float
+    catenaries: tuple = ()
+
+
+@dataclass(frozen=True)
 class CatenarySpec:
     """The overhead contact line.
 
@@ -191,6 +236,18 @@ class CatenarySpec:
     stagger_m: zig-zag amplitude of the wires at the supports, alternating sign [m]
     wire_ends: "compensated" (constant tension, ends free along the line) or "anchored"
     irregularity: the line as built (None: as designed), see :class:`IrregularitySpec`
+    twin_contact_wire: a second contact wire (None: one contact wire), see :class:`TwinContactWireSpec`
+    sections: the line's tension sections and overlaps (None: the line is one tension section), see
+        :class:`SectionsSpec`
+    The geometry of one tension section of a longer line (:func:`warpcat.model.sections.section_catenaries`
+    sets it; a one-section line keeps the defaults):
+    x0_m: position of the first support [m]
+    stagger_first_sign: side (+1, -1) of the zig-zag at the first support
+    rise_points_m: the contact wire's design height above the running height, as (x [m], dz [m]) points,
+        interpolated linearly (empty: 0, the running height everywhere); the messenger's supports and the
+        wire ends rise with it
+    offset_points_m: lateral offset of the section's wires from the zig-zag, as (x [m], dy [m]) points,
+        interpolated linearly (empty: none)
     """
 
     type: str
@@ -208,11 +265,37 @@ class CatenarySpec:
     stagger_m: float = 0.0
     wire_ends: str = "compensated"
     irregularity: Optional[IrregularitySpec] = None
+    twin_contact_wire: Optional[TwinContactWireSpec] = None
+    sections: Optional[SectionsSpec] = None
+    x0_m: float = 0.0
+    stagger_first_sign: float = 1.0
+    rise_points_m: tuple = ()
+    offset_points_m: tuple = ()
+
+    @property
+    def tension_sections(self) -> tuple:
+        """The catenary of every tension section: (self,) for a line of one section."""
+        return self.sections.catenaries if self.sections is not None else (self,)
+
+    @property
+    def contact_wires(self) -> tuple[WireSpec, ...]:
+        """The contact wires in wire order: (contact_wire,) or (contact_wire, twin_contact_wire.wire)."""
+        if self.twin_contact_wire is None:
+            return (self.contact_wire,)
+        return (self.contact_wire, self.twin_contact_wire.wire)
+
+    @property
+    def contact_wire_offsets_m(self) -> tuple[float, ...]:
+        """Lateral offset of each contact wire from the zig-zag line [m]: (0,) or (-spacing/2, +spacing/2)."""
+        if self.twin_contact_wire is None:
+            return (0.0,)
+        half = 0.5 * self.twin_contact_wire.spacing_m
+        return (-half, half)
 
     @property
     def support_x_m(self) -> tuple[float, ...]:
         """Positions of the supports along the line [m], shape (spans + 1,)."""
-        x = [0.0]
+        x = [self.x0_m]
         for length in self.span_lengths_m:
             x.append(x[-1] + length)
         return tuple(x)
@@ -234,6 +317,8 @@ class PantographSpec:
     static_force_N: static uplift force on the lowest stage [N]
     aero_a_N_per_kmh2, aero_b_N_per_kmh, aero_c_N: aerodynamic uplift a v^2 + b v + c with v in km/h [N]
     friction_velocity_m_per_s: regularisation velocity of the Coulomb friction [m/s]
+    contact_strip_length_m: length of the head's contact strip across the track [m]; a contact wire is
+        in contact with the head only where it lies on the strip (within half of it of the track centre)
     """
 
     masses_kg: tuple[float, ...]
@@ -245,6 +330,7 @@ class PantographSpec:
     aero_b_N_per_kmh: float = 0.0
     aero_c_N: float = 0.0
     friction_velocity_m_per_s: float = 1.0e-3
+    contact_strip_length_m: float = 1.2
     name: str = ""
 
     @property

@@ -80,6 +80,7 @@ def _sliced(result, idx: list[int], ids: list[int]):
         time_s=result.time_s, sample_rate_hz=result.sample_rate_hz, head_x_m=result.head_x_m[idx],
         contact_force_N=result.contact_force_N[idx], contact_loss_fraction=result.contact_loss_fraction[idx],
         head_z_m=result.head_z_m[idx], uplift_m=result.uplift_m[idx], support_x_m=result.support_x_m,
+        uplift_x_m=result.uplift_x_m, uplift_wire=result.uplift_wire,
         speed_kmh=result.speed_kmh[idx], cases=[result.cases[i] for i in idx], variant_ids=np.asarray(ids),
     )
 

@@ -58,7 +58,8 @@ def _geometry(case) -> tuple:
     cat, sc = case.catenary, case.scenario
     return (cat.type, cat.spans, cat.span_lengths_m, cat.droppers.positions_m,
             cat.stitch_wire.length_m if cat.stitch_wire is not None else None,
-            cat.supports.steady_arm, cat.locator is not None, sc.element_length_m)
+            cat.supports.steady_arm, cat.locator is not None, sc.element_length_m,
+            cat.twin_contact_wire is not None)
 
 
 def _layout(case) -> tuple:
@@ -68,6 +69,7 @@ def _layout(case) -> tuple:
     return (sup.messenger_support, sup.steady_arm, sup.steady_arm_stiffness_N_per_m > 0, cat.wire_ends,
             cat.contact_wire.EI_N_m2 > 0, cat.messenger_wire.EI_N_m2 > 0,
             cat.stitch_wire.EI_N_m2 > 0 if cat.stitch_wire is not None else None,
+            cat.twin_contact_wire.wire.EI_N_m2 > 0 if cat.twin_contact_wire is not None else None,
             sc.pantographs, case.pantograph.stages, sc.precision, sc.sample_rate_hz)
 
 

@@ -1,0 +1,137 @@
+"""The tension sections of a line with overlaps: which supports each section spans, and how its wires
+rise to their anchors and move aside over the overlaps ([catenary.sections]).
+
+Supports are numbered on the line from 0 (x = 0) to N, spans from 0; the case file numbers spans from
+1. Overlap j takes the spans o_j .. o_j + O - 1 (supports o_j .. o_j + O), O = 3 or 5; its middle
+span is m_j = o_j + (O - 1) / 2. Section k runs from the anchor at support o_{k-1} - 1 (the line's
+start for the first) to the anchor at support o_k + O + 1 (the line's end for the last), so that the
+two sections of an overlap each have one anchor span beyond it.
+
+Design height above the running height (the rise), interpolated linearly between its points (the
+pre-sag comes on top, in every span):
+- the outgoing section's contact wire runs at the running height up to the middle of the middle
+  span, rises along a parabola (level there) to ``raise_inner_m`` at the next support, then linearly
+  to ``raise_outer_m`` at the overlap's last support and to ``anchor_height_m`` at its anchor;
+- the incoming section's wire mirrors it: from its anchor down to the running height at the middle
+  of the middle span.
+Both wires are at the running height at the middle of the middle span, where the head hands over.
+
+Lateral offset from the zig-zag: the outgoing wire moves to -overlap_offset_m / 2 over the span
+before the overlap, stays there over the overlap and goes out to -anchor_offset_m at its anchor; the
+incoming wire mirrors it on the + side. The messenger (and stitch wires) of a section follow its
+contact wire's rise and offset (constant encumbrance at the supports).
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from warpcat.errors import InputError
+
+
+def overlap_layout(n_spans: int, first_spans, overlap_spans: int, src: str, field: str) -> list[tuple[int, int]]:
+    """The (first, last) support of every section from the overlaps' first spans (from 1); an
+    InputError when the overlaps do not fit the line with an anchor span beyond each and at least one
+    ordinary span between them."""
+    o = [int(s) - 1 for s in first_spans]
+    O = int(overlap_spans)
+    if O not in (3, 5):
+        raise InputError(src, "catenary.sections.overlap_spans", overlap_spans, "3 or 5")
+    allowed = (f"overlaps whose anchor spans lie inside the line (the first overlap from span 3, the last "
+               f"ending by span {n_spans - 2} of {n_spans}), in increasing order with at least one span between "
+               f"one overlap's anchor span and the next's ({O + 2} spans from one overlap's start to the next)")
+    if not o:
+        raise InputError(src, field, list(first_spans), "at least one overlap (without overlaps, leave out "
+                                                         "[catenary.sections])")
+    if o[0] < 2 or o[-1] + O + 1 > n_spans - 1 or any(b < a + O + 2 for a, b in zip(o[:-1], o[1:])):
+        raise InputError(src, field, list(first_spans), allowed)
+    starts = [0] + [a - 1 for a in o]
+    ends = [a + O + 1 for a in o] + [n_spans]
+    return list(zip(starts, ends))
+
+
+#: points of the parabolic rise over half the middle span (linear between them: 0.2 % of the rise off)
+TRANSITION_POINTS = 12
+
+
+def _transition(x_mid: float, half: float, rise: float) -> list:
+    """The rise from the running height at the middle of the middle span (x_mid [m]) to ``rise`` [m]
+    at its support, ``half`` [m] away (negative: before x_mid): a parabola, level at x_mid. A linear
+    rise would put its whole change of slope at x_mid, a kink that the contact wire, hung from
+    droppers that cannot push, cannot follow (form-finding refuses it)."""
+    s = np.linspace(0.0, 1.0, TRANSITION_POINTS + 1)
+    return [(x_mid + half * t, rise * t * t) for t in s]
+
+
+def section_profiles(support_x, span_lengths, first_spans, overlap_spans: int, sections) -> list[tuple]:
+    """(rise points, offset points) of every section: ((x [m], dz [m]), ...), ((x [m], dy [m]), ...)."""
+    S = np.asarray(support_x, float)
+    L = np.asarray(span_lengths, float)
+    O = int(overlap_spans)
+    o = [int(s) - 1 for s in first_spans]
+    half_d, a = sections.overlap_offset_m / 2, sections.anchor_offset_m
+    out = []
+    for k in range(len(o) + 1):
+        rise, offset = [], []
+        if k > 0:  # incoming at overlap k - 1
+            j = o[k - 1]
+            m = j + (O - 1) // 2
+            rise += [(S[j - 1], sections.anchor_height_m), (S[j], sections.raise_outer_m)]
+            rise += _transition(S[m] + L[m] / 2, -L[m] / 2, sections.raise_inner_m)[::-1]
+            offset += [(S[j - 1], a), (S[j], half_d), (S[j + O], half_d), (S[j + O + 1], 0.0)]
+        if k < len(o):  # outgoing at overlap k
+            j = o[k]
+            m = j + (O - 1) // 2
+            rise += _transition(S[m] + L[m] / 2, L[m] / 2, sections.raise_inner_m)
+            rise += [(S[j + O], sections.raise_outer_m), (S[j + O + 1], sections.anchor_height_m)]
+            offset += [(S[j - 1], 0.0), (S[j], -half_d), (S[j + O], -half_d), (S[j + O + 1], -a)]
+        out.append((tuple((float(x), float(z)) for x, z in rise), tuple((float(x), float(y)) for x, y in offset)))
+    return out
+
+
+def section_seed(seed: int, k: int) -> int:
+    """The seed of section k's imperfections from the line's (section 0 keeps it): independent streams."""
+    if k == 0:
+        return int(seed)
+    return int(np.random.SeedSequence([int(seed), int(k)]).generate_state(1, dtype=np.uint64)[0] % (2 ** 63))
+
+
+def section_catenaries(line, sections, per_section: list, src: str) -> tuple:
+    """The catenary of every tension section of ``line`` (a CatenarySpec without sections).
+
+    per_section: for each section, the line's catenary with the section's own data (wires, tensioning;
+    [catenary.sections.overrides]); its spans, supports, rise and offset are set here."""
+    field = "catenary.sections.overlap_first_spans"
+    bounds = overlap_layout(line.spans, sections.overlap_first_spans, sections.overlap_spans, src, field)
+    S = line.support_x_m
+    profiles = section_profiles(S, line.span_lengths_m, sections.overlap_first_spans, sections.overlap_spans,
+                                sections)
+    out = []
+    for k, ((first, last), (rise, offset), own) in enumerate(zip(bounds, profiles, per_section)):
+        irr = own.irregularity
+        if irr is not None:
+            irr = dataclasses.replace(irr, seed=section_seed(irr.seed, k))
+        out.append(dataclasses.replace(
+            own, spans=last - first, span_lengths_m=tuple(line.span_lengths_m[first:last]), x0_m=float(S[first]),
+            stagger_first_sign=1.0 if first % 2 == 0 else -1.0, rise_points_m=rise, offset_points_m=offset,
+            sections=None, irregularity=irr))
+    return tuple(out)
+
+
+def rise_at(cat, x) -> np.ndarray:
+    """The design height of ``cat``'s contact wire above the running height at x [m] (0 without a rise)."""
+    x = np.asarray(x, float)
+    if not cat.rise_points_m:
+        return np.zeros(x.shape)
+    px, pz = np.asarray(cat.rise_points_m, float).T
+    return np.interp(x, px, pz)
+
+
+def offset_at(cat, x) -> np.ndarray:
+    """The lateral offset of ``cat``'s wires from the zig-zag at x [m] (0 without an offset)."""
+    x = np.asarray(x, float)
+    if not cat.offset_points_m:
+        return np.zeros(x.shape)
+    px, py = np.asarray(cat.offset_points_m, float).T
+    return np.interp(x, px, py)
