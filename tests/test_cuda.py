@@ -50,6 +50,28 @@ def test_lines_as_built_agree_between_cpu_and_cuda(small_case):
     assert not np.allclose(gpu.contact_force_N[0, :, on], gpu.contact_force_N[1, :, on])
 
 
+@pytest.mark.skipif(not HAS_CUDA, reason="no CUDA device")
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_a_line_of_sections_and_a_twin_line_agree_between_cpu_and_cuda(precision):
+    """Several contact wires (the small line of three tension sections of tests/test_sections.py, and
+    the twin of the small benchmark): the default GPU layout (gather: the block layout holds one contact
+    wire, and says so) against the CPU's, to rounding."""
+    from tests.conftest import small_benchmark
+    from tests.test_sections import small_sections
+
+    for case in (small_sections(**{"scenario.precision": precision}),
+                 small_benchmark(**{"scenario.precision": precision, "catenary.twin_contact_wire.spacing_m": 0.1})):
+        cpu = warpcat.simulate(case, 300.0, device="cpu")
+        gpu = warpcat.simulate(case, 300.0, device="cuda:0")
+        assert gpu.layout == "gather"
+        if precision == "float32":  # the block layout's float32 would be the default: the note says why not
+            assert "one contact wire" in gpu.layout_note
+        on = np.isfinite(cpu.head_x_m[0, 0])
+        tol = 1e-2 if precision == "float32" else 1e-8
+        assert np.max(np.abs(cpu.contact_force_wire_N[0, 0][:, on] - gpu.contact_force_wire_N[0, 0][:, on])) < tol
+        assert np.max(np.abs(cpu.uplift_m - gpu.uplift_m)) < tol * 1e-3
+
+
 @pytest.mark.parametrize("precision", ["float32", "float64"])
 def test_kernel_compiles_for_cuda(tmp_path, precision):
     """The engine kernel compiles to CUDA (sm_90) through NVRTC, also on a machine without a GPU."""

@@ -13,7 +13,7 @@ from warpcat.errors import InputError
 from warpcat.spec.case import Case
 from warpcat.spec.load import apply_overrides, case_from_dict, load_case, shipped_cases
 
-SHIPPED = ["benchmark-55m", "benchmark-55m-twin", "en50318-2002", "wuguang"]
+SHIPPED = ["benchmark-55m", "benchmark-55m-sections", "benchmark-55m-twin", "en50318-2002", "wuguang"]
 
 
 def shipped_text(name: str) -> str:

@@ -93,6 +93,7 @@ AXIS = '[[axes]]\npath = "scenario.speed_kmh"\nvalues = [300.0]\n'
     (AXIS + '[evaluation]\nwindow = [2, 5]\n', "evaluation.window", ["catenary.spans = 3"]),
     (AXIS + '[evaluation]\nstatistics = ["mean_N", "mean_kN"]\n', "evaluation.statistics[1]", ["mean_N"]),
     (AXIS + '[evaluation]\ncriteria = "no-such-criteria.toml"\n', "evaluation.criteria", ["criteria"]),
+    (AXIS + '[evaluation]\ncriteria = ""\n', "evaluation.criteria", ["criteria TOML file"]),  # the directory
     (AXIS + '[evaluation]\nlowpass_hz = 1500.0\n', "evaluation.lowpass_hz", ["half the sample rate"]),
     (AXIS + '[execution]\nmax_batch_size = 0\n', "execution.max_batch_size", [">= 1"]),
     (AXIS + '[execution]\nlayout = "fast"\n', "execution.layout", ["chain", "variant", "gather", "block"]),

@@ -50,11 +50,13 @@ def simulate(cases_or_case, speed_kmh=None, device="cpu", progress=None, solver=
                      threads=threads, layout=layout, options=options)
 
 
-def evaluate(result, window=None, lowpass_hz=None, filter_order=None, criteria=None):
+def evaluate(result, window=None, lowpass_hz=None, filter_order=None, criteria=None, per_wire=False):
     """EN 50317/50318 statistics per variant and pantograph; see :func:`warpcat.analysis.evaluate`.
 
     result: a Result of :func:`simulate`; window: None or (first, last) spans, 1-based; lowpass_hz: None or
-    a number > 0 [Hz]; filter_order: None or an integer >= 1; criteria: None, a dict or a TOML path."""
+    a number > 0 [Hz]; filter_order: None or an integer >= 1; criteria: None, a dict or a TOML path;
+    per_wire: True or False, also the statistics of each contact wire's force (rows with a ``wire`` column;
+    the criteria judge the total only)."""
     import warpcat.api_checks as chk
     from warpcat.analysis import evaluate as _evaluate
 
@@ -63,8 +65,10 @@ def evaluate(result, window=None, lowpass_hz=None, filter_order=None, criteria=N
     chk.check_positive(lowpass_hz, "lowpass_hz")
     chk.check_count(filter_order, "filter_order")
     chk.check_mapping(criteria, "criteria", allow_path=True)
+    per_wire = chk.check_flag(per_wire, "per_wire")
 
-    return _evaluate(result, window=window, lowpass_hz=lowpass_hz, filter_order=filter_order, criteria=criteria)
+    return _evaluate(result, window=window, lowpass_hz=lowpass_hz, filter_order=filter_order, criteria=criteria,
+                     per_wire=per_wire)
 
 
 def read_results(sweep_dir):

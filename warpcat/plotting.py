@@ -10,14 +10,18 @@ Three PNG files per run (matplotlib, Agg canvas, no display; each written atomic
 * ``uplift.png``: uplift of the contact wire at one support against time, the passages of the
   pantographs marked and the maximum annotated (the paper's Figure 15);
 * ``head_trajectory.png``: head height relative to its static height against position, with the
-  vertical range Delta z over the window annotated.
+  vertical range Delta z over the window annotated;
+* ``static_heights.png``, only for a line of several contact wires (a twin contact wire, tension
+  sections with overlaps): the static height of every contact wire and messenger along the line, the
+  overlaps shaded (:mod:`warpcat.wires`). On such a line ``contact_force.png`` also draws the force of
+  each contact wire (filtered as the total), thin, beside the total.
 
-The data drawn come from :func:`contact_force_data`, :func:`uplift_data` and
-:func:`head_trajectory_data` (NumPy, no matplotlib), so they can be checked; the figures from
-:func:`contact_force_figure`, :func:`uplift_figure` and :func:`head_trajectory_figure`;
-:func:`plot_result` writes all three for a simulated :class:`warpcat.result.Result` and
-:func:`plot_case` simulates a case first. Supports are numbered from 0, as in ``uplift.parquet``;
-pantographs from 0 (the front one), as in ``statistics.parquet``.
+The data drawn come from :func:`contact_force_data`, :func:`uplift_data`,
+:func:`head_trajectory_data` and :func:`static_heights_data` (NumPy, no matplotlib), so they can be
+checked; the figures from :func:`contact_force_figure`, :func:`uplift_figure`,
+:func:`head_trajectory_figure` and :func:`static_heights_figure`; :func:`plot_result` writes them for a
+simulated :class:`warpcat.result.Result` and :func:`plot_case` simulates a case first. Supports are
+numbered from 0, as in ``uplift.parquet``; pantographs from 0 (the front one), as in ``statistics.parquet``.
 """
 from __future__ import annotations
 
@@ -31,19 +35,28 @@ import numpy as np
 from warpcat.errors import InputError, SimulationError
 
 __all__ = [
-    "FIGSIZE_IN", "DPI", "FILE_NAMES", "result_figures", "save_figures",
-    "ContactForceData", "UpliftData", "HeadTrajectoryData",
-    "contact_force_data", "uplift_data", "head_trajectory_data", "default_support",
-    "contact_force_figure", "uplift_figure", "head_trajectory_figure",
+    "FIGSIZE_IN", "DPI", "FILE_NAMES", "WIRE_FILE_NAMES", "OWN_FILE_NAMES", "result_figures", "save_figures",
+    "ContactForceData", "UpliftData", "HeadTrajectoryData", "StaticHeightsData",
+    "contact_force_data", "uplift_data", "head_trajectory_data", "static_heights_data", "default_support",
+    "contact_force_figure", "uplift_figure", "head_trajectory_figure", "static_heights_figure",
     "plot_result", "plot_case",
 ]
 
 #: figure size [in] and resolution [dots per inch]: every PNG is 1200 x 540 pixels
 FIGSIZE_IN = (10.0, 4.5)
 DPI = 120
+#: the figures of every result
 FILE_NAMES = ("contact_force.png", "uplift.png", "head_trajectory.png")
+#: the figures of a result of several contact wires only, after those of FILE_NAMES
+WIRE_FILE_NAMES = ("static_heights.png",)
+#: every file a plot directory may hold (a plot of one wire replaces one of several as a whole)
+OWN_FILE_NAMES = FILE_NAMES + WIRE_FILE_NAMES
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:cyan")
+#: the contact wires' own forces (contact_force.png) and heights (static_heights.png): a colour per wire,
+#: a line style per pantograph
+_WIRE_COLOURS = ("tab:green", "tab:purple", "tab:brown", "tab:olive", "tab:pink", "tab:cyan")
+_PANTOGRAPH_STYLES = ("-", (0, (4, 1.5)), (0, (1, 1)), (0, (6, 2, 1, 2)))
 
 
 # ------------------------------------------------------------------ data
@@ -56,7 +69,9 @@ class PantographForce:
     x_m: head position [m]; raw_N: recorded force (mean over each sample interval) [N];
     filtered_N: the low-passed force, as used for the statistics [N];
     in_window: bool, the samples of the analysis window; stats: the row of
-    :func:`warpcat.evaluate` (mean_N, std_N, stat_max_N, stat_min_N, ...)
+    :func:`warpcat.evaluate` (mean_N, std_N, stat_max_N, stat_min_N, ...);
+    wires_filtered_N: with several contact wires, (W, samples) the force of each contact wire
+    (``contact_force_wire_N``) low-passed as the total; empty (0, samples) for one wire
     """
 
     pantograph: int
@@ -65,6 +80,7 @@ class PantographForce:
     filtered_N: np.ndarray
     in_window: np.ndarray
     stats: dict
+    wires_filtered_N: np.ndarray = None
 
 
 @dataclass(frozen=True)
@@ -151,7 +167,7 @@ def _one_variant(result, variant: int):
     names = ("head_x_m", "contact_force_N", "contact_loss_fraction", "head_z_m", "stage_z_m", "uplift_m",
              "slack_droppers", "dropper_slack_time_s", "dropper_slack_events", "speed_kmh", "status",
              "failure_time_s", "variant_ids")
-    changes = {k: np.asarray(getattr(result, k))[sl] for k in names}
+    changes = {k: np.asarray(getattr(result, k))[sl] for k in names + ("contact_force_wire_N",)}
     changes["cases"] = list(result.cases[sl])
     changes["statics"] = list(result.statics[sl])
     return dataclasses.replace(result, **changes)
@@ -223,8 +239,12 @@ def contact_force_data(result, variant: int = 0, window=None, lowpass_hz=None) -
         with np.errstate(invalid="ignore"):
             win = (hx >= wx[0]) & (hx <= wx[1])
         filt = filter_on_line(f, hx, fs, fc, order, needed=win)
+        fw = np.asarray(r.contact_force_wire_N[0, p], float)
+        wires = [filter_on_line(fw[k], hx, fs, fc, order, needed=win)[on]
+                 for k in range(fw.shape[0])] if fw.shape[0] > 1 else []
         traces.append(PantographForce(pantograph=p, x_m=hx[on], raw_N=f[on], filtered_N=filt[on],
-                                      in_window=win[on], stats=row))
+                                      in_window=win[on], stats=row,
+                                      wires_filtered_N=np.reshape(wires, (len(wires), int(on.sum())))))
     crit = load_criteria()
     return ContactForceData(
         case_name=r.cases[0].name, speed_kmh=float(r.speed_kmh[0]), window_spans=spans, window_x_m=wx,
@@ -306,6 +326,52 @@ def head_trajectory_data(result, variant: int = 0, window=None) -> HeadTrajector
                               window_x_m=wx, support_x_m=np.asarray(r.support_x_m, float), pantographs=heads)
 
 
+@dataclass(frozen=True)
+class WireHeight:
+    """One wire's static height along the line: ``kind`` "contact" or "messenger", ``wire`` (the contact
+    wire, from 0; -1 for a messenger), ``section`` (from 1), x_m [m], z_m [m]."""
+
+    kind: str
+    wire: int
+    section: int
+    x_m: np.ndarray
+    z_m: np.ndarray
+
+
+@dataclass(frozen=True)
+class StaticHeightsData:
+    """What ``static_heights.png`` shows: the static height of every contact wire and messenger
+    (:func:`warpcat.wires.contact_wire_heights`, :func:`warpcat.wires.messenger_heights`), the supports,
+    the overlaps ((x0, x1) [m] of their spans, (x0, x1) of the hand-over span) and their clearances
+    (:func:`warpcat.wires.overlap_clearances`)."""
+
+    case_name: str
+    support_x_m: np.ndarray
+    wires: list
+    overlaps_x_m: list
+    hand_overs_x_m: list
+    clearances: list
+
+
+def static_heights_data(result, variant: int = 0) -> StaticHeightsData:
+    """The static heights of one variant's wires, from its statics, as drawn in ``static_heights.png``."""
+    from warpcat.wires import contact_wire_heights, messenger_heights, overlap_clearances, wire_sections
+
+    r = _one_variant(result, variant)
+    st, case = r.statics[0], r.cases[0]
+    sections = wire_sections(st)
+    wires = [WireHeight("contact", k, int(sections[k]) + 1, x, z) for k, (x, z) in enumerate(contact_wire_heights(st))]
+    wires += [WireHeight("messenger", -1, j + 1, x, z) for j, (x, z) in enumerate(messenger_heights(st))]
+    sx = np.asarray(r.support_x_m, float)
+    clear = overlap_clearances(case, st)
+    return StaticHeightsData(
+        case_name=case.name, support_x_m=sx, wires=wires,
+        overlaps_x_m=[(float(sx[c["first_span"] - 1]), float(sx[c["last_span"]])) for c in clear],
+        hand_overs_x_m=[(float(sx[c["hand_over_span"] - 1]), float(sx[c["hand_over_span"]])) for c in clear],
+        clearances=clear,
+    )
+
+
 # ------------------------------------------------------------------ figures
 
 
@@ -352,6 +418,11 @@ def contact_force_figure(data: ContactForceData):
         ax.plot(tr.x_m, tr.raw_N, color=c, lw=0.4, alpha=0.35, label=f"{lab}: raw")
         ax.plot(tr.x_m, tr.filtered_N, color=c, lw=1.3, label=f"{lab}: {data.lowpass_hz:g} Hz low pass",
                 gid=f"filtered-{tr.pantograph}")
+        wires = () if tr.wires_filtered_N is None else tr.wires_filtered_N
+        for k, fk in enumerate(wires):  # several contact wires: each wire's part, thin, under the total
+            ax.plot(tr.x_m, fk, color=_WIRE_COLOURS[k % len(_WIRE_COLOURS)], lw=0.7,
+                    ls=_PANTOGRAPH_STYLES[tr.pantograph % len(_PANTOGRAPH_STYLES)], alpha=0.9, zorder=1.5,
+                    label=f"{lab + ': ' if n > 1 else ''}wire {k}", gid=f"wire-{tr.pantograph}-{k}")
         st = tr.stats
         ax.hlines(st["mean_N"], x0, x1, colors=c, linestyles="-", lw=1.0, label=f"{lab}: Fm = {st['mean_N']:.1f} N")
         ax.hlines([st["stat_max_N"], st["stat_min_N"]], x0, x1, colors=c, linestyles="--", lw=1.0,
@@ -435,6 +506,43 @@ def head_trajectory_figure(data: HeadTrajectoryData):
     return fig
 
 
+def static_heights_figure(data: StaticHeightsData):
+    """The Figure of ``static_heights.png``: the messengers above, the contact wires below (own scales)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=FIGSIZE_IN, dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    top, ax = fig.subplots(2, 1, sharex=True, height_ratios=(1, 2))
+    for a in (top, ax):
+        for i, (x0, x1) in enumerate(data.overlaps_x_m):
+            a.axvspan(x0, x1, color="0.93", zorder=-2, label="overlap" if i == 0 and a is ax else None)
+        for i, (x0, x1) in enumerate(data.hand_overs_x_m):
+            a.axvspan(x0, x1, color="0.85", zorder=-1, label="hand-over span" if i == 0 and a is ax else None)
+        for i, x in enumerate(data.support_x_m):
+            a.axvline(x, color="0.75", lw=0.6, zorder=0, label="supports" if i == 0 and a is ax else None)
+    for w in data.wires:
+        if w.kind == "contact":
+            ax.plot(w.x_m, w.z_m, color=_WIRE_COLOURS[w.wire % len(_WIRE_COLOURS)], lw=1.1,
+                    label=f"contact wire {w.wire} (section {w.section})", gid=f"contact-{w.wire}")
+        else:
+            top.plot(w.x_m, w.z_m, color="0.35", lw=0.9,
+                     ls=_PANTOGRAPH_STYLES[(w.section - 1) % len(_PANTOGRAPH_STYLES)],
+                     label=f"messenger (section {w.section})", gid=f"messenger-{w.section}")
+    xs = np.concatenate([w.x_m for w in data.wires])
+    ax.set_xlim(float(xs.min()), float(xs.max()))
+    ax.set_xlabel("position x [m]")
+    ax.set_ylabel("contact wire z [m]")
+    top.set_ylabel("messenger z [m]")
+    notes = [f"overlap {c['overlap']} (spans {c['first_span']}-{c['last_span']}): out-of-running wire "
+             f">= {c['min_clearance_mm']:.1f} mm above the running one outside the hand-over span"
+             for c in data.clearances]
+    top.set_title(f"{data.case_name}: static heights of the wires" + "".join("\n" + t for t in notes), fontsize=10)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
+    top.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
+    return fig
+
+
 def _save_png(fig, path: Path) -> Path:
     """Write ``fig`` as PNG atomically (:mod:`warpcat.io.atomic`)."""
     from warpcat.io.atomic import atomic_write_with
@@ -446,13 +554,14 @@ def _save_png(fig, path: Path) -> Path:
 
 def plot_result(result, out_dir, variant: int = 0, window=None, lowpass_hz=None, support=None,
                 overwrite: bool = True) -> list[Path]:
-    """Write ``contact_force.png``, ``uplift.png`` and ``head_trajectory.png`` of one variant.
+    """Write ``contact_force.png``, ``uplift.png`` and ``head_trajectory.png`` of one variant, and for a
+    line of several contact wires ``static_heights.png``.
 
     Parameters
     ----------
     result : a :class:`warpcat.result.Result` (from :func:`warpcat.simulate`)
     out_dir : directory, created if missing, written as a whole (:class:`warpcat.io.outdir.ResultDir`:
-        one holding other files than the three PNGs is refused)
+        one holding other files than the PNGs of :data:`OWN_FILE_NAMES` is refused)
     overwrite : replace the plots in ``out_dir`` (False: refuse a directory that holds them)
     variant : which variant of the batch [-]
     window : (first, last) analysed spans, 1-based; None = the case's evaluation.analysis_spans
@@ -461,7 +570,7 @@ def plot_result(result, out_dir, variant: int = 0, window=None, lowpass_hz=None,
 
     Returns
     -------
-    list of the three written paths
+    list of the written paths (in the order of :data:`FILE_NAMES`, then :data:`WIRE_FILE_NAMES`)
 
     Raises
     ------
@@ -473,13 +582,16 @@ def plot_result(result, out_dir, variant: int = 0, window=None, lowpass_hz=None,
 
 
 def result_figures(result, variant: int = 0, window=None, lowpass_hz=None, support=None) -> list[tuple[str, object]]:
-    """The three figures of one variant, ``[(file name, matplotlib Figure)]`` in the order of
-    :data:`FILE_NAMES`; the parameters and errors as in :func:`plot_result` (nothing is written)."""
+    """The figures of one variant, ``[(file name, matplotlib Figure)]`` in the order of :data:`FILE_NAMES`,
+    then (a result of several contact wires) :data:`WIRE_FILE_NAMES`; the parameters and errors as in
+    :func:`plot_result` (nothing is written)."""
     cf = contact_force_data(result, variant, window, lowpass_hz)  # validates variant, window, status
     up = uplift_data(result, variant, support, window)
     hd = head_trajectory_data(result, variant, window)
-    figs = (contact_force_figure(cf), uplift_figure(up), head_trajectory_figure(hd))
-    return list(zip(FILE_NAMES, figs))
+    figs = list(zip(FILE_NAMES, (contact_force_figure(cf), uplift_figure(up), head_trajectory_figure(hd))))
+    if result.n_contact_wires > 1:
+        figs.append((WIRE_FILE_NAMES[0], static_heights_figure(static_heights_data(result, variant))))
+    return figs
 
 
 def save_figures(figures, directory) -> list[Path]:
@@ -493,13 +605,13 @@ def _result_dir(out_dir, overwrite: bool):
 
     if isinstance(out_dir, ResultDir):
         return out_dir
-    return ResultDir(out_dir, overwrite, FILE_NAMES, what="warpcat plot")
+    return ResultDir(out_dir, overwrite, OWN_FILE_NAMES, what="warpcat plot")
 
 
 def plot_case(case_or_name, speed_kmh, out_dir, device: str = "cpu", solver: str = "explicit",
               element_length_m=None, support=None, window=None, lowpass_hz=None, progress=None,
               overwrite: bool = True) -> list[Path]:
-    """Simulate one case (a Case, a shipped name or a TOML path) and write its three plots.
+    """Simulate one case (a Case, a shipped name or a TOML path) and write its plots (:func:`plot_result`).
 
     speed_kmh : [km/h], None = the case's scenario.speed_kmh; element_length_m : optional override
     of scenario.element_length_m [m]; progress : callback(done, total) of :func:`warpcat.simulate`;

@@ -65,6 +65,8 @@ class Result:
         pantograph p (non-finite head); NO_NODE when ok, (V,)
     failure_where: the place in words ("contact wire node 812 at x = 203.00 m"), "" when ok
     dt_s: time step [s]; timings: wall times of the phases [s]
+    layout: the kernel layout that ran (warpcat.engine.layouts); layout_note: why it is not the device's
+        usual one, "" if it is (or was asked for)
     """
 
     time_s: np.ndarray
@@ -93,6 +95,8 @@ class Result:
     contact_force_wire_N: np.ndarray = None
     uplift_x_m: np.ndarray = None
     uplift_wire: np.ndarray = None
+    layout: str = ""
+    layout_note: str = ""
 
     def __post_init__(self):
         # a result of one contact wire (every reference solver's): the wire's force is the total
@@ -140,7 +144,7 @@ class Result:
         sup = np.asarray(s0.topology.support_node)
         return cls(
             time_s=t, sample_rate_hz=1.0 / batch.sample_dt, head_x_m=head_x, contact_force_wire_N=force_wire,
-            uplift_x_m=np.asarray(s0.statics.X_m[sup, 0]) if W > 1 else None,
+            uplift_x_m=np.asarray(s0.statics.mesh.node_x_m[sup]) if W > 1 else None,
             uplift_wire=np.asarray(s0.topology.support_wire) if W > 1 else None,
             contact_force_N=rec["rec_force"], contact_loss_fraction=rec["rec_loss"],
             head_z_m=rec["rec_head_z"], stage_z_m=rec["rec_stage"], uplift_m=rec["rec_uplift"],

@@ -12,6 +12,12 @@ Procedure, for each variant and pantograph:
    the window attributed to this pantograph, vertical range of the head
    (unfiltered channels for the last three);
 4. the criteria of EN 50367 / EN 50119 (:func:`warpcat.analysis.check_criteria`).
+
+With ``per_wire=True`` rows of each contact wire's own force (``contact_force_wire_N``, filtered and
+windowed as the total) follow: their statistics only. The criteria judge the force on the head, the
+total; a single wire's force over a window that it leaves (an overlap's hand-over) or shares (a twin
+contact wire) is not a contact-force signal to judge, so its criteria columns are NaN (<NA> for the
+pass flags).
 """
 from __future__ import annotations
 
@@ -118,6 +124,7 @@ def evaluate(
     lowpass_hz: float | None = None,
     filter_order: int | None = None,
     criteria: dict | str | Path | None = None,
+    per_wire: bool = False,
 ) -> pd.DataFrame:
     """Evaluate a result: statistics and criteria per variant and pantograph (EN 50318/50367).
 
@@ -138,6 +145,8 @@ def evaluate(
         ``evaluation.filter_order`` (4 if there is no case)
     criteria : dict from :func:`load_criteria`, a path to a criteria TOML file, or
         None for the packaged ``warpcat/cases/criteria.toml``
+    per_wire : also the statistics of each contact wire's force (``result.contact_force_wire_N``,
+        (V, P, W, S) [N]; absent: the total is wire 0's), see "Returns"
 
     Returns
     -------
@@ -149,6 +158,16 @@ def evaluate(
     ``filter_order`` [-], ``n_samples_window`` [-], then the columns of
     :func:`check_criteria` (``target_mean_N``, ``mean_deviation_from_target_N``,
     ``crit_*_pass`` / ``crit_*_margin_*``, ``crit_all_pass``).
+
+    With ``per_wire``: a ``wire`` column after ``pantograph``, -1 on the rows above (the total on the
+    head, unchanged), and after all of them one row per (variant, pantograph, contact wire) with
+    ``wire`` = k (from 0): the force statistics (``mean_N`` .. ``actual_min_N``) of wire k's force,
+    filtered and windowed as the total, ``max_uplift_mm`` at wire k's own supports in the window (NaN
+    where it has none), ``loss_of_contact_percent`` and ``vertical_range_mm`` NaN (properties of the
+    head), the window and filter columns as the total's, and every criteria column NaN (<NA> for the
+    flags ``crit_*_pass`` and ``crit_stat_max_speed_in_scope``, which become pandas' nullable ``boolean``
+    columns): the criteria judge the total only. Over a window where one wire alone
+    touches the head, its rows equal the total's.
 
     Raises
     ------
@@ -190,7 +209,15 @@ def evaluate(
     if ids.shape != (V,):
         raise ValueError(f"result.variant_ids: expected shape ({V},), got {ids.shape}")
 
-    rows = []
+    force_wire_all = None
+    if per_wire:
+        fw = getattr(result, "contact_force_wire_N", None)
+        force_wire_all = force_all[:, :, None, :] if fw is None else np.asarray(fw, dtype=float)
+        if force_wire_all.ndim != 4 or force_wire_all.shape[:2] != (V, P) or force_wire_all.shape[3] != S:
+            raise ValueError(f"result.contact_force_wire_N: expected shape {(V, P, 'W', S)}, "
+                             f"got {force_wire_all.shape}")
+
+    rows, wire_rows = [], []
     for v in range(V):
         d_spans, d_fc, d_order = _evaluation_defaults(result, v)
         spans = window if window is not None else d_spans
@@ -231,4 +258,37 @@ def evaluate(
             }
             row.update(check_criteria(stats, float(speeds[v]), crit))
             rows.append(row)
-    return pd.DataFrame(rows)
+            if per_wire:
+                wire_rows += _wire_rows(row, force_wire_all[v, p], hx, mask, fs, fc, order, up_all[v], ux, uw,
+                                        (x0, x1), time_s)
+    df = pd.DataFrame(rows)
+    if not per_wire:
+        return df
+    df.insert(df.columns.get_loc("pantograph") + 1, "wire", -1)
+    out = pd.concat([df, pd.DataFrame(wire_rows, columns=df.columns)], ignore_index=True)
+    flags = [c for c in df.columns if df[c].dtype == bool]  # True/False on the total's rows, <NA> on the wires'
+    return out.astype({c: "boolean" for c in flags})
+
+
+#: the statistics of a contact wire's own force (the rest of its row is the total's or NaN)
+_FORCE_STATS = ("mean_N", "std_N", "stat_max_N", "stat_min_N", "actual_max_N", "actual_min_N")
+#: the columns a per-wire row copies from the total's
+_SHARED = ("variant", "pantograph", "speed_kmh", "window_first_span", "window_last_span", "lowpass_hz",
+           "filter_order", "n_samples_window")
+
+
+def _wire_rows(total: dict, force_wire, hx, mask, fs, fc, order, uplift_m, ux, uw, window_x_m, time_s) -> list[dict]:
+    """The rows of each contact wire's force for one variant and pantograph (see :func:`evaluate`)."""
+    out = []
+    for k in range(force_wire.shape[0]):
+        f_filt = filter_on_line(force_wire[k], hx, fs, fc, order, needed=mask)
+        row = {c: (None if (c.startswith("crit_") and c.endswith("_pass")) or c == "crit_stat_max_speed_in_scope"
+                   else np.nan) for c in total}
+        row.update({c: total[c] for c in _SHARED})
+        row.update(contact_force_statistics(f_filt, mask))
+        own = uw == k
+        row["max_uplift_mm"] = (1e3 * max_uplift_m(uplift_m[own], ux[own], hx, window_x_m, time_s) if own.any()
+                                else float("nan"))
+        row["wire"] = k
+        out.append(row)
+    return out

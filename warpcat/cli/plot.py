@@ -1,5 +1,6 @@
 """``warpcat plot CASE --out DIR``: simulate a case and write its contact-force, uplift and
-head-trajectory plots (PNG, :func:`warpcat.plotting.plot_case`)."""
+head-trajectory plots (PNG, :func:`warpcat.plotting.plot_case`), and for a line of several contact wires the
+static heights of its wires (``static_heights.png``)."""
 from __future__ import annotations
 
 import sys
@@ -9,11 +10,11 @@ from warpcat.cli.common import (add_overwrite, add_simulation, add_solver, case_
 
 
 def cmd_plot(args) -> int:
-    from warpcat.plotting import FILE_NAMES, plot_case
+    from warpcat.plotting import OWN_FILE_NAMES, plot_case
 
     case = case_from_args(args, **{"scenario.element_length_m": positive("--element-length", args.element_length),
                                    "scenario.pantographs": positive("--pantographs", args.pantographs, True)})
-    target = result_dir(args, FILE_NAMES, "warpcat plot")  # refused or unwritable: before the simulation
+    target = result_dir(args, OWN_FILE_NAMES, "warpcat plot")  # refused or unwritable: before the simulation
     speed = args.speed if args.speed is not None else case.scenario.speed_kmh
     if args.solver == "explicit":  # legal but probably not meant (warpcat.advice), before the run
         from warpcat.advice import run_warnings

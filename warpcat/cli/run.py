@@ -41,12 +41,15 @@ def cmd_run(args) -> int:
     res = warpcat.simulate(case, speed, device=args.device, solver=args.solver, layout=args.layout,
                            progress=progress_printer(f"{case.name} {speed:g} km/h ({args.solver})"))
     wall = time.perf_counter() - t0
+    if res.layout_note:
+        print(f"note: {res.layout_note}", file=sys.stderr)
     if res.status[0] != 0:
         where = res.failure_where[0] if res.failure_where else ""
         print(f"error: the simulation became unstable at t = {res.failure_time_s[0]:.4f} s"
               f"{', ' + where if where else ''}", file=sys.stderr)
         return 1
-    stats = warpcat.evaluate(res)
+    stats = warpcat.evaluate(res, per_wire=args.per_wire)
+    total = stats[stats["wire"] == -1] if args.per_wire else stats  # the criteria judge the total only
     out = target.path
     meta = dict(version=warpcat.__version__, case=case.name, speed_kmh=speed, device=args.device, solver=args.solver,
                 dt_s=res.dt_s, element_length_m=case.scenario.element_length_m,
@@ -70,8 +73,13 @@ def cmd_run(args) -> int:
         save_figures(figures, tmp)
 
     target.write(write)  # the directory as a whole: the old result or the new one, never a mix
-    print(stats[STAT_COLUMNS].to_string(index=False, float_format=lambda v: f"{v:.1f}"))
-    print(verdicts_text(stats))
+    print(total[STAT_COLUMNS].to_string(index=False, float_format=lambda v: f"{v:.1f}"))
+    if args.per_wire:
+        print("per contact wire (statistics only; the criteria judge the total):")
+        wires = stats[stats["wire"] >= 0]
+        print(wires[["pantograph", "wire"] + STAT_COLUMNS[1:]].to_string(index=False, float_format=lambda v: f"{v:.1f}",
+                                                                        na_rep="-"))
+    print(verdicts_text(total))
     print(f"dt = {res.dt_s:.3g} s, element {case.scenario.element_length_m} m, "
           f"wall {wall:.1f} s (statics {res.timings['statics_s']:.2f} s, dynamics {res.timings['dynamics_s']:.1f} s); "
           f"wrote {out}/{written[0]}, {', '.join(written[1:])}")
@@ -93,4 +101,7 @@ def add_parser(sub) -> None:
                    help="also write a CSV copy of each table (contact.csv, uplift.csv, droppers.csv, statistics.csv)")
     r.add_argument("--no-figures", action="store_true",
                    help="do not write the figures (contact_force.png, uplift.png, head_trajectory.png)")
+    r.add_argument("--per-wire", action="store_true",
+                   help="statistics.parquet also holds the statistics of each contact wire's force (column wire; "
+                        "-1 on the total's rows; the criteria judge the total only)")
     r.set_defaults(func=cmd_run)

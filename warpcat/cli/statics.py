@@ -16,14 +16,21 @@ def cmd_statics(args) -> int:
     json_path = output_file(args, "json")  # refused or unwritable: before the solve
     st = warpcat.statics(case)
     mid = case.catenary.spans // 2
+    m = st.mesh
+    several = m.n_contact_wires > 1
+    wire = _middle_wire(case, st, mid) if several else 0
+    rows = np.flatnonzero((np.asarray(m.dropper_span) == mid) & (np.asarray(m.dropper_wire) == wire))
+    length, force = st.dropper_lengths_m.reshape(-1), st.dropper_forces_N.reshape(-1)
+    z, zd = st.contact_height_at_droppers_m.reshape(-1), st.design_height_at_droppers_m.reshape(-1)
     print(f"{case.name}: static equilibrium, {st.mesh.n_nodes} nodes, residual {st.residual_N:.2e} N, "
           f"{st.newton_iterations} Newton iterations")
-    print(f"span {mid + 1} (middle): dropper  x [m]   length [m]  force [N]  contact z [mm]  design z [mm]")
-    for k in range(st.dropper_lengths_m.shape[1]):
+    where = f"span {mid + 1} (middle{f', contact wire {wire}' if several else ''}):"
+    print(f"{where} dropper  x [m]   length [m]  force [N]  contact z [mm]  design z [mm]")
+    for i in rows:
+        k = int(m.dropper_index[i])
         x = case.catenary.support_x_m[mid] + case.catenary.droppers.positions_m[k]
-        print(f"{k + 1:>27d} {x:7.2f} {st.dropper_lengths_m[mid, k]:11.4f} {st.dropper_forces_N[mid, k]:10.2f}"
-              f" {st.contact_height_at_droppers_m[mid, k] * 1e3:14.3f}"
-              f" {st.design_height_at_droppers_m[mid, k] * 1e3:14.3f}")
+        print(f"{k + 1:>{len(where) + 11 if several else 27}d} {x:7.2f} {length[i]:11.4f} {force[i]:10.2f}"
+              f" {z[i] * 1e3:14.3f} {zd[i] * 1e3:14.3f}")
     err = np.abs(st.contact_height_at_droppers_m - st.design_height_at_droppers_m).max()
     real = st.realisation
     if real is not None and real.changes_as_built:
@@ -36,6 +43,17 @@ def cmd_statics(args) -> int:
         print(f"largest contact-wire height departure from the form-found target at the droppers: {err * 1e3:.4f} mm")
     else:
         print(f"largest contact-wire height error at the droppers: {err * 1e3:.4f} mm")
+    table = clearances = None
+    if several:
+        from warpcat.wires import dropper_table, overlap_clearances
+
+        table, clearances = dropper_table(case, st), overlap_clearances(case, st)
+        print(_table_text(table))
+        for c in clearances:
+            print(f"overlap {c['overlap']} (spans {c['first_span']}-{c['last_span']}, hand-over in span "
+                  f"{c['hand_over_span']}): the out-of-running contact wire at least {c['min_clearance_mm']:.1f} mm "
+                  f"above the running one outside the hand-over span (x = {c['x_m']:.2f} m, section "
+                  f"{c['running_section']} running)")
     if json_path is not None:
         heights = {k: v for k, v in st.static_heights_m.items() if k != "stitch_wire"}
         doc = dict(
@@ -48,9 +66,47 @@ def cmd_statics(args) -> int:
             messenger_support_reaction_N=st.messenger_support_reaction_N.tolist(),
             static_heights_m={k: {"x_m": v[0].tolist(), "z_m": v[1].tolist()} for k, v in heights.items()},
         )
+        if several:
+            from warpcat.wires import contact_wire_heights, wire_sections
+
+            sections = wire_sections(st)
+            doc["wires"] = table
+            doc["contact_wire_heights_m"] = [
+                {"wire": k, "section": int(sections[k]) + 1, "x_m": x.tolist(), "z_m": zz.tolist()}
+                for k, (x, zz) in enumerate(contact_wire_heights(st))]
+            doc["overlap_clearances"] = clearances
         atomic_write_text(json_path, json.dumps(doc, indent=1))
         print(f"wrote {args.json}")
     return 0
+
+
+def _middle_wire(case, st, span: int) -> int:
+    """The contact wire whose droppers of ``span`` (from 0) the middle-span table lists: the first for which
+    it is an ordinary span, else the first with droppers there."""
+    from warpcat.wires import span_roles, wire_sections
+
+    m = st.mesh
+    sections = wire_sections(st)
+    there = [k for k in range(m.n_contact_wires) if np.any((m.dropper_span == span) & (m.dropper_wire == k))]
+    ordinary = [k for k in there if span_roles(case.catenary, int(sections[k])).get(span) == "ordinary"]
+    return (ordinary or there or [0])[0]
+
+
+#: the columns of the per-wire table: (key of :func:`warpcat.wires.dropper_table`, heading, width, format)
+_TABLE = (("wire", "wire", 4, "d"), ("section", "section", 7, "d"), ("span", "span", 4, "d"),
+          ("role", "role", -9, "s"), ("length_min_m", "length min [m]", 14, ".4f"),
+          ("length_max_m", "length max [m]", 14, ".4f"), ("max_height_error_mm", "|z - design| max [mm]", 21, ".4f"))
+
+
+def _table_text(table: list[dict]) -> str:
+    """The per-wire table: one line per (contact wire, span it has droppers in)."""
+    def cell(text, width):
+        return text.ljust(-width) if width < 0 else text.rjust(width)
+
+    lines = ["per contact wire and span:",
+             "  ".join(cell(h, w) for _, h, w, _ in _TABLE)]
+    lines += ["  ".join(cell(format(r[k], f), w) for k, _, w, f in _TABLE) for r in table]
+    return "\n".join(lines)
 
 
 def add_parser(sub) -> None:

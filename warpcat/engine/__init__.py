@@ -21,14 +21,15 @@ import numpy as np
 import warp as wp
 
 from warpcat.engine.batch import Batch
-from warpcat.engine.layouts import LAYOUTS, advance_steps, default_layout, make_stepper, run_to_end
+from warpcat.engine.layouts import LAYOUTS, advance_steps, default_layout, layout_choice, make_stepper, run_to_end
 from warpcat.engine.options import LayoutOptions
 from warpcat.errors import InputError
 from warpcat.model.system import build_systems
 from warpcat.result import Result
 from warpcat.spec.case import Case
 
-__all__ = ["simulate", "Batch", "LayoutOptions", "LAYOUTS", "SOLVERS", "default_layout", "make_stepper",
+__all__ = ["simulate", "Batch", "LayoutOptions", "LAYOUTS", "SOLVERS", "default_layout", "layout_choice",
+           "make_stepper",
            "advance_steps", "run_to_end", "init_warp", "check_device"]
 
 SOLVERS = ("explicit", "newmark")
@@ -148,9 +149,14 @@ def simulate(cases_or_case: Union[Case, Iterable[Case]], speed_kmh=None, device:
     timings["statics_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     batch = Batch(systems, device)
+    note = ""
+    if layout is None:
+        layout, note = layout_choice(systems, device, options)
     stepper = make_stepper(batch, layout, options)
     timings["setup_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     run_to_end(stepper, progress=progress)
     timings["dynamics_s"] = time.perf_counter() - t0
-    return Result.from_batch(batch, timings)
+    result = Result.from_batch(batch, timings)
+    result.layout, result.layout_note = stepper.name, note
+    return result

@@ -34,17 +34,25 @@ LAYOUTS: dict[str, type[Stepper]] = {s.name: s for s in (VariantStepper, ChainSt
 CHUNK_STEPS = 4000
 
 
-def default_layout(systems: Sequence[System], device: str, options: Optional[LayoutOptions] = None) -> str:
-    """The layout a batch of ``systems`` runs with on ``device`` unless asked: on the CPU the chain
+def layout_choice(systems: Sequence[System], device: str, options: Optional[LayoutOptions] = None) -> tuple[str, str]:
+    """The layout a batch of ``systems`` runs with on ``device`` unless asked, and a note ("" if none)
+    when it is not the device's usual one because that one cannot hold the batch: on the CPU the chain
     layout (SIMD along the wires) where the mesh has its structure, else the variant loop; on a GPU
     the block layout for float32 lines that it can hold (its speed and agreement are measured in
-    float32), else the gather layout."""
+    float32), else the gather layout (float64 runs there by design, without a note)."""
     options = options or LayoutOptions()
     if wp.get_device(device).is_cpu:
-        return "chain" if ChainStepper.unfit(systems, device, options) is None else "variant"
-    if systems[0].case.scenario.precision == "float32" and BlockStepper.unfit(systems, device, options) is None:
-        return "block"
-    return "gather"
+        why = ChainStepper.unfit(systems, device, options)
+        return ("chain", "") if why is None else ("variant", f'layout "variant": the chain layout needs {why}')
+    if systems[0].case.scenario.precision != "float32":
+        return "gather", ""
+    why = BlockStepper.unfit(systems, device, options)
+    return ("block", "") if why is None else ("gather", f'layout "gather": the block layout needs {why}')
+
+
+def default_layout(systems: Sequence[System], device: str, options: Optional[LayoutOptions] = None) -> str:
+    """The layout of :func:`layout_choice`."""
+    return layout_choice(systems, device, options)[0]
 
 
 def make_stepper(batch: Batch, layout: Optional[str] = None, options: Optional[LayoutOptions] = None) -> Stepper:

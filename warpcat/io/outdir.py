@@ -35,8 +35,9 @@ OLD_TAG = ".warpcat-old-"
 RUN_FILES = ("contact.parquet", "uplift.parquet", "droppers.parquet", "statistics.parquet")
 #: the CSV copies of ``run --csv``, one per table of :data:`RUN_FILES`
 RUN_CSV_FILES = tuple(name.replace(".parquet", ".csv") for name in RUN_FILES)
-#: the figures of ``run`` (those of ``plot``, :data:`warpcat.plotting.FILE_NAMES`)
-RUN_FIGURES = ("contact_force.png", "uplift.png", "head_trajectory.png")
+#: the figures of ``run`` (those of ``plot``, :data:`warpcat.plotting.OWN_FILE_NAMES`: ``static_heights.png`` for a
+#: line of several contact wires only)
+RUN_FIGURES = ("contact_force.png", "uplift.png", "head_trajectory.png", "static_heights.png")
 #: every file ``run`` may write: a run directory holds only these
 RUN_OWN_FILES = RUN_FILES + RUN_CSV_FILES + RUN_FIGURES
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from warpcat.model.classical import ClassicalStatics
 from warpcat.model.irregularity import Realisation
-from warpcat.model.mesh import Mesh
+from warpcat.model.mesh import Mesh, build_mesh
 from warpcat.model.statics import Bars, Statics
 
 
@@ -76,6 +76,13 @@ def merge_meshes(meshes: list[Mesh], line) -> Mesh:
         contact_offset_m=_cat([m.contact_offset_m for m in meshes]),
         uplift_nodes=_cat(uplift_nodes), uplift_wire=_cat(uplift_wire),
     )
+
+
+def line_mesh(cat, element_length_m: float) -> Mesh:
+    """The mesh of the CatenarySpec ``cat``: its sections' meshes merged, or its own for one section."""
+    if cat.sections is None:
+        return build_mesh(cat, element_length_m)
+    return merge_meshes([build_mesh(c, element_length_m) for c in cat.tension_sections], cat)
 
 
 def _merge_realisations(parts: list) -> Realisation | None:

@@ -111,14 +111,20 @@ class Statics:
 
     @property
     def static_heights_m(self) -> dict:
-        """Static height z [m] along x [m] of each wire: {"contact_wire": (x, z), ...}; a twin contact
-        wire is "contact_wire_1" (the first contact wire stays "contact_wire")."""
+        """Static height z [m] along x [m] of each wire: {"contact_wire": (x, z), ...}; a second contact
+        wire (a twin, or the next tension section's) is "contact_wire_1" and so on (the first contact
+        wire stays "contact_wire"), the messengers of further tension sections "messenger_wire_1", ...;
+        "stitch_wire" is a list of them."""
         out = {}
         wire_of = self.mesh.chain_wire_index()
+        messengers = 0
         for c, kind, w in zip(self.mesh.chains, self.mesh.chain_kind, wire_of):
             name = {CONTACT: "contact_wire", MESSENGER: "messenger_wire", STITCH: "stitch_wire"}[kind]
             if kind == CONTACT and w > 0:
                 name = f"contact_wire_{w}"
+            if kind == MESSENGER:
+                name = f"messenger_wire_{messengers}" if messengers else name
+                messengers += 1
             if kind == STITCH:
                 out.setdefault(name, []).append((self.X_m[c, 0], self.X_m[c, 2]))
             else:

@@ -156,12 +156,15 @@ SECTIONS = Section(
                                  "overlap's inner supports (beside the middle span)"),
         "raise_outer_m": Key(Number(OVERLAP_HEIGHT), required=True,
                              doc="the same at the overlap's outer supports"),
-        "anchor_height_m": Key(Number(OVERLAP_HEIGHT), required=True,
+        "anchor_height_m": Key(NumberOrList(OVERLAP_HEIGHT), required=True,
                                doc="height of the contact wire's anchor above the running height, at the support "
-                                   "beyond the overlap (the messenger's anchor: encumbrance_m higher)"),
-        "anchor_offset_m": Key(Number(OVERLAP_OFFSET), required=True,
+                                   "beyond the overlap (the messenger's anchor: encumbrance_m higher); one value for "
+                                   "every anchor, or one per anchor in their order along the line (per overlap: the "
+                                   "incoming section's anchor before it, then the outgoing section's beyond it)"),
+        "anchor_offset_m": Key(NumberOrList(OVERLAP_OFFSET), required=True,
                                doc="lateral offset of a section's wires at their anchor from the zig-zag, outwards "
-                                   "(the outgoing section to one side, the incoming one to the other)"),
+                                   "(the outgoing section to one side, the incoming one to the other); one value, "
+                                   "or one per anchor as anchor_height_m"),
         "overrides": Section(free=True, doc=(
             "the tension sections' own data: a table per section, named by its number from 1 "
             "([catenary.sections.overrides.2]), holding any of " + ", ".join(SECTION_OVERRIDE_KEYS) +

@@ -208,8 +208,10 @@ class SectionsSpec:
     raise_inner_m, raise_outer_m: design height of the out-of-running contact wire above the running
         height at the overlap's inner supports (next to the middle span) and at its outer supports [m]
     anchor_height_m: height of the contact wire's anchor above the running height [m] (the messenger's
-        anchor: encumbrance_m higher); the anchor is at the support beyond the overlap
-    anchor_offset_m: lateral offset of the wires at their anchor from the zig-zag, outwards [m]
+        anchor: encumbrance_m higher); the anchor is at the support beyond the overlap; one value for
+        every anchor or one per anchor (two per overlap: the incoming section's before it, then the
+        outgoing section's beyond it)
+    anchor_offset_m: lateral offset of the wires at their anchor from the zig-zag, outwards [m]; the same
     catenaries: the catenary of every section (its supports from its anchor, or the line's end, to the
         next; its rise and lateral-offset profiles; the section's own wire data), built from the line's
         with the section's overrides
@@ -220,8 +222,8 @@ class SectionsSpec:
     overlap_offset_m: float
     raise_inner_m: float
     raise_outer_m: float
-    anchor_height_m: float
-    anchor_offset_m: float
+    anchor_height_m: float | tuple
+    anchor_offset_m: float | tuple
     catenaries: tuple = ()
 
 

@@ -70,24 +70,33 @@ def section_profiles(support_x, span_lengths, first_spans, overlap_spans: int, s
     L = np.asarray(span_lengths, float)
     O = int(overlap_spans)
     o = [int(s) - 1 for s in first_spans]
-    half_d, a = sections.overlap_offset_m / 2, sections.anchor_offset_m
+    half_d = sections.overlap_offset_m / 2
+    heights = anchor_values(sections.anchor_height_m, len(o))
+    offsets = anchor_values(sections.anchor_offset_m, len(o))
     out = []
     for k in range(len(o) + 1):
         rise, offset = [], []
         if k > 0:  # incoming at overlap k - 1
             j = o[k - 1]
             m = j + (O - 1) // 2
-            rise += [(S[j - 1], sections.anchor_height_m), (S[j], sections.raise_outer_m)]
+            rise += [(S[j - 1], heights[2 * (k - 1)]), (S[j], sections.raise_outer_m)]
             rise += _transition(S[m] + L[m] / 2, -L[m] / 2, sections.raise_inner_m)[::-1]
-            offset += [(S[j - 1], a), (S[j], half_d), (S[j + O], half_d), (S[j + O + 1], 0.0)]
+            offset += [(S[j - 1], offsets[2 * (k - 1)]), (S[j], half_d), (S[j + O], half_d), (S[j + O + 1], 0.0)]
         if k < len(o):  # outgoing at overlap k
             j = o[k]
             m = j + (O - 1) // 2
             rise += _transition(S[m] + L[m] / 2, L[m] / 2, sections.raise_inner_m)
-            rise += [(S[j + O], sections.raise_outer_m), (S[j + O + 1], sections.anchor_height_m)]
-            offset += [(S[j - 1], 0.0), (S[j], -half_d), (S[j + O], -half_d), (S[j + O + 1], -a)]
+            rise += [(S[j + O], sections.raise_outer_m), (S[j + O + 1], heights[2 * k + 1])]
+            offset += [(S[j - 1], 0.0), (S[j], -half_d), (S[j + O], -half_d), (S[j + O + 1], -offsets[2 * k + 1])]
         out.append((tuple((float(x), float(z)) for x, z in rise), tuple((float(x), float(y)) for x, y in offset)))
     return out
+
+
+def anchor_values(value, n_overlaps: int) -> tuple:
+    """One value per anchor (two per overlap, along the line) from a number or such a list."""
+    if isinstance(value, (int, float)):
+        return (float(value),) * (2 * n_overlaps)
+    return tuple(float(v) for v in value)
 
 
 def section_seed(seed: int, k: int) -> int:
@@ -104,6 +113,13 @@ def section_catenaries(line, sections, per_section: list, src: str) -> tuple:
     [catenary.sections.overrides]); its spans, supports, rise and offset are set here."""
     field = "catenary.sections.overlap_first_spans"
     bounds = overlap_layout(line.spans, sections.overlap_first_spans, sections.overlap_spans, src, field)
+    n_anchors = 2 * len(sections.overlap_first_spans)
+    for key in ("anchor_height_m", "anchor_offset_m"):
+        value = getattr(sections, key)
+        if not isinstance(value, (int, float)) and len(value) != n_anchors:
+            raise InputError(src, f"catenary.sections.{key}", list(value),
+                             f"one number, or {n_anchors} (one per anchor: two per overlap, in their order along "
+                             "the line)")
     S = line.support_x_m
     profiles = section_profiles(S, line.span_lengths_m, sections.overlap_first_spans, sections.overlap_spans,
                                 sections)

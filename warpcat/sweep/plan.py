@@ -59,7 +59,7 @@ def _geometry(case) -> tuple:
     return (cat.type, cat.spans, cat.span_lengths_m, cat.droppers.positions_m,
             cat.stitch_wire.length_m if cat.stitch_wire is not None else None,
             cat.supports.steady_arm, cat.locator is not None, sc.element_length_m,
-            cat.twin_contact_wire is not None)
+            cat.twin_contact_wire is not None, repr(cat.sections))
 
 
 def _layout(case) -> tuple:
@@ -70,6 +70,7 @@ def _layout(case) -> tuple:
             cat.contact_wire.EI_N_m2 > 0, cat.messenger_wire.EI_N_m2 > 0,
             cat.stitch_wire.EI_N_m2 > 0 if cat.stitch_wire is not None else None,
             cat.twin_contact_wire.wire.EI_N_m2 > 0 if cat.twin_contact_wire is not None else None,
+            tuple(c.wire_ends for c in cat.tension_sections),
             sc.pantographs, case.pantograph.stages, sc.precision, sc.sample_rate_hz)
 
 
@@ -81,14 +82,15 @@ def _variant_bytes(case, mesh) -> float:
     bars = len(mesh.elem_i) + len(mesh.dropper_upper) + len(mesh.locator_pin)
     duration = (case.catenary.length_m + (sc.pantographs - 1) * sc.pantograph_spacing_m) / (sc.speed_kmh / 3.6)
     ns = duration * sc.sample_rate_hz
-    P, S, N = sc.pantographs, case.pantograph.stages, len(mesh.support_x_m)
-    per = n * 3 * 5 + n * 2 + bars * 12 + ns * (P * (3 + S) + N + 1)
+    P, S, N = sc.pantographs, case.pantograph.stages, len(mesh.support_points()[0])  # N: every wire's supports
+    W = mesh.n_contact_wires
+    per = n * 3 * 5 + n * 2 + bars * 12 + ns * (P * (3 + S + (W if W > 1 else 0)) + N + 1)
     return 2.0 * fsize * per  # x2: integer arrays, slack bookkeeping and headroom
 
 
 def plan_batches(spec: SweepSpec, design: pd.DataFrame, device: str = "cpu") -> tuple[np.ndarray, list[dict]]:
     """The batch of every variant and the batches' descriptions (batch, group, variants, est. memory)."""
-    from warpcat.model.mesh import build_mesh
+    from warpcat.model.line import line_mesh
 
     kind = device_kind(device)
     max_size = spec.execution.max_batch_size or DEFAULT_BATCH_SIZE[kind]
@@ -101,7 +103,7 @@ def plan_batches(spec: SweepSpec, design: pd.DataFrame, device: str = "cpu") -> 
             case = variant_case(spec, row)
             g = _geometry(case)
             if g not in meshes:
-                meshes[g] = build_mesh(case.catenary, case.scenario.element_length_m)
+                meshes[g] = line_mesh(case.catenary, case.scenario.element_length_m)
             mesh = meshes[g]
             key = (mesh.topology_key(), _layout(case))
             nbytes = _variant_bytes(case, mesh)

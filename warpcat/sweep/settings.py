@@ -61,7 +61,7 @@ def parse_evaluation(e: dict, base: Case, axes, derived, src: str, base_dir: Opt
             p = base_dir / p
         try:
             criteria = load_criteria(p)
-        except FileNotFoundError:
+        except (FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError):  # '' is the directory
             raise InputError(src, "evaluation.criteria", crit_value, "an existing criteria TOML file") from None
         except ValueError as exc:
             raise InputError(src, "evaluation.criteria", crit_value, f"a valid criteria file: {exc}") from None
