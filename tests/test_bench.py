@@ -33,7 +33,7 @@ def test_bench_quick_report(tmp_path, capsys):
     assert main(["bench", "--quick", "--json", str(out), "--markdown", str(md)]) == 0
     report = json.loads(out.read_text())
     workloads = {r["workload"] for r in report["rows"]}
-    assert {"full run", "variant loop", "batch", "spans", "mesh", "numpy step", "newmark run"} <= workloads
+    assert {"full run", "variant loop", "batch", "spans", "mesh", "long line", "numpy step", "newmark run"} <= workloads
     for r in report["rows"]:
         assert r["runs_per_s"] > 0 and math.isfinite(r["node_steps_per_s"]) and r["peak_host_mib"] > 0
         assert r["extrapolated"] == (r["steps_timed"] < r["steps_full_run"])
@@ -45,6 +45,8 @@ def test_bench_quick_report(tmp_path, capsys):
     assert all(math.isfinite(v) for v in g.values())
     assert md.read_text().count("\n| ") == len(report["rows"]) + 1
     assert "cost growth (fitted exponent, expected)" in md.read_text()
+    ll = report["long_line"]  # the three-section line beside the short one, in the same call
+    assert ll["nodes"] > 5 * ll["short_nodes"] and ll["share"] > 0 and "of the short line's" in md.read_text()
     st = report["statics"]  # the statics over worker processes (None with one usable core)
     if st is not None:
         assert st["all_built"] and st["lines"] == 8 and st["workers"] >= 2 and st["speedup"] > 0

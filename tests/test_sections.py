@@ -173,3 +173,59 @@ def test_uplift_is_recorded_at_every_support_of_every_wire(case, run):
     assert run.uplift_m.shape[1] == sum(c.spans + 1 for c in cats)
     for k, c in enumerate(cats):
         assert np.allclose(run.uplift_x_m[run.uplift_wire == k], c.support_x_m, atol=1e-6)
+
+
+def test_a_line_of_sections_as_built_and_with_twin_wires():
+    """Lines as built: every section its own seeded errors (independent streams from the line's seed),
+    the same seed the same line bit for bit; twin contact wires in every section."""
+    irr = {"catenary.irregularity.seed": 5, "catenary.irregularity.dropper_length_std_m": 0.005}
+    a, b = warpcat.statics(small_sections(**irr)), warpcat.statics(small_sections(**irr))
+    assert np.array_equal(a.X_m, b.X_m)
+    errors = [p.realisation.dropper_dL0_m for p in a.sections]
+    assert all(0.003 < np.sqrt(np.mean(e ** 2)) < 0.007 for e in errors)
+    assert not np.allclose(errors[0][:10], errors[1][:10])
+    twin = warpcat.statics(small_sections(**{"catenary.twin_contact_wire.spacing_m": 0.1}))
+    assert twin.mesh.n_contact_wires == 6
+    assert np.abs(twin.contact_height_at_droppers_m - twin.design_height_at_droppers_m).max() < 1e-4
+
+
+def test_a_rise_that_droppers_cannot_hold_is_refused_naming_the_section():
+    """A 1.5 m rise over half a span bends the wire upwards far beyond what its weight over its tension
+    allows between droppers that cannot push: form-finding refuses it and names the section."""
+    from warpcat.errors import SimulationError
+
+    case = small_sections(**{"catenary.sections": {**SECTIONS, "raise_inner_m": 1.5, "raise_outer_m": 1.6,
+                                                   "anchor_height_m": 1.7}})
+    with pytest.raises(SimulationError, match=r"tension section 1 \(its span 1 is span 1 of the line\).*cannot push"):
+        warpcat.statics(case)
+
+
+def test_the_elasticity_of_an_ordinary_span_is_the_one_section_lines():
+    """The static elasticity at the middle span of benchmark-55m-sections (an ordinary span of section 2)
+    against benchmark-55m's (the same wires, one section): the sections are independent, so an ordinary
+    span far from the anchors is the same line, to the share of the wires' length that differs."""
+    from warpcat.elasticity import static_elasticity
+
+    over = {"scenario.element_length_m": 1.0}
+    lines = warpcat.load_case("benchmark-55m-sections").with_overrides(over)
+    one = warpcat.load_case("benchmark-55m").with_overrides(over)
+    a, b = static_elasticity(lines), static_elasticity(one)
+    assert a.span == 14 and a.support == 13
+    assert a.midspan_mm_per_N == pytest.approx(b.midspan_mm_per_N, rel=0.01)
+    assert a.support_mm_per_N == pytest.approx(b.support_mm_per_N, rel=0.01)
+
+
+def test_a_sweep_over_the_overlap_geometry(tmp_path):
+    """Every variant its own line of sections: a sweep axis on a [catenary.sections] key; the plan groups
+    the variants by the merged mesh, and the raise of the out-of-running wire changes the statistics."""
+    from warpcat.sweep import run_sweep
+
+    spec = tmp_path / "s.toml"
+    spec.write_text('[sweep]\nbase = "benchmark-55m"\n[fixed]\ncatenary.spans = 13\n'
+                    'catenary.sections = { overlap_first_spans = [3, 8], overlap_offset_m = 0.2, raise_inner_m = 0.1, '
+                    'raise_outer_m = 0.3, anchor_height_m = 0.6, anchor_offset_m = 0.5 }\n'
+                    'scenario.element_length_m = 1.0\nevaluation.analysis_spans = [4, 5]\n'
+                    '[[axes]]\npath = "catenary.sections.raise_inner_m"\nvalues = [0.08, 0.12]\n')
+    summary = run_sweep(spec, tmp_path / "out", progress=False)
+    assert len(summary) == 2 and summary.std_N.notna().all()
+    assert summary.std_N.iloc[0] != summary.std_N.iloc[1]

@@ -20,9 +20,9 @@ def statics(case):
     """Static equilibrium of a case (a Case, a shipped case name or a TOML path):
     :class:`warpcat.model.statics.Statics` (dropper lengths etc.)."""
     from warpcat.api_checks import check_case
-    from warpcat.model.statics import solve_statics
+    from warpcat.model.line import solve_line_statics
 
-    return solve_statics(check_case(case, "case"))
+    return solve_line_statics(check_case(case, "case"))
 
 
 def simulate(cases_or_case, speed_kmh=None, device="cpu", progress=None, solver="explicit", threads=None,

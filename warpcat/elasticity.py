@@ -16,7 +16,9 @@ elasticity of a real line hardly feels (EI / (T L^2) ~ 1e-4). The classical esti
 catenary at mid-span is L / (4 (T_contact + T_messenger)) (wires as strings, rigid droppers).
 
 With a twin contact wire the pantograph presses both wires: the force is shared equally by the two
-wires' nodes at the same x, and the uplift is their mean.
+wires' nodes at the same x, and the uplift is their mean. On a line of tension sections the middle
+span is taken in the section that holds it farthest from its ends (the sections are independent: that
+section alone is the line there); spans and supports keep the line's numbering.
 """
 from __future__ import annotations
 
@@ -51,18 +53,36 @@ class Elasticity:
     method: str
 
 
+def section_of_middle_span(case: Case, st: Statics) -> tuple[Case, Statics, int]:
+    """The case, statics and first line support of the tension section that holds the middle span
+    (``spans // 2``, 0-based) farthest from its ends: the line itself for a line of one section."""
+    if st.sections is None:
+        return case, st, 0
+    from warpcat.model.line import section_first_supports
+    from warpcat.model.system import section_case
+
+    cat = case.catenary
+    mid = cat.spans // 2
+    best = max((min(mid - f, f + c.spans - 1 - mid), k) for k, (c, f) in
+               enumerate(zip(cat.tension_sections, section_first_supports(cat))) if f <= mid < f + c.spans)[1]
+    return (section_case(case, cat.tension_sections[best]), st.sections[best],
+            section_first_supports(cat)[best])
+
+
 def load_nodes(case: Case, st: Statics) -> tuple[int, Optional[int], int, Optional[int]]:
     """The contact-wire nodes where the force is applied: (mid-span node, support node or None, span
-    index 0-based, support index or None). The middle span is ``spans // 2`` (0-based, as in ``warpcat
+    index 0-based, support index or None; the nodes of a section's statics on a line of sections, see
+    :func:`section_of_middle_span`). The middle span is ``spans // 2`` (0-based, as in ``warpcat
     statics``), the support its left one when that is an interior support."""
     cat = case.catenary
-    mesh = st.mesh
     mid = cat.spans // 2
-    cw = mesh.contact_nodes
+    sec_case, part, first = section_of_middle_span(case, st)
+    cw = part.mesh.contact_nodes
     x_mid = cat.support_x_m[mid] + 0.5 * cat.span_lengths_m[mid]
-    node_mid = int(cw[np.argmin(np.abs(st.X_m[cw, 0] - x_mid))])
-    if 0 < mid < cat.spans:
-        return node_mid, int(mesh.support_contact_node[mid]), mid, mid
+    node_mid = int(cw[np.argmin(np.abs(part.X_m[cw, 0] - x_mid))])
+    local = mid - first
+    if 0 < local < sec_case.catenary.spans:
+        return node_mid, int(part.mesh.support_contact_node[local]), mid, mid
     return node_mid, None, mid, None
 
 
@@ -110,15 +130,16 @@ def static_elasticity(case: Case, statics: Optional[Statics] = None, force_N: fl
     support (module docstring); ``statics``: the case's static state (solved here if None);
     ``force_N``: the upward force [N] (> 0; for "linear" any force gives the same result)."""
     from warpcat.errors import InputError
-    from warpcat.model.statics import solve_statics
+    from warpcat.model.line import solve_line_statics
 
     if method not in METHODS:
         raise InputError("<api>", "method", method, f"one of {', '.join(METHODS)}")
     if not force_N > 0:
         raise InputError("<api>", "force_N", force_N, "a force > 0 N")
-    st = statics if statics is not None else solve_statics(case)
+    line_st = statics if statics is not None else solve_line_statics(case)
+    node_mid, node_sup, span, support = load_nodes(case, line_st)
+    case, st, _ = section_of_middle_span(case, line_st)  # the section that holds it (the line: itself)
     springs = _springs(case, st)
-    node_mid, node_sup, span, support = load_nodes(case, st)
     e_mid = 1e3 * _uplift_m(st, springs, node_mid, force_N, method) / force_N
     e_sup = None if node_sup is None else 1e3 * _uplift_m(st, springs, node_sup, force_N, method) / force_N
     return Elasticity(

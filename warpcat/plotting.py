@@ -33,6 +33,8 @@ from typing import Optional
 import numpy as np
 
 from warpcat.errors import InputError, SimulationError
+from warpcat.figure_style import DPI, FIGSIZE_IN, PANTOGRAPH_COLOURS, PANTOGRAPH_STYLES, WIRE_COLOURS, new_figure
+from warpcat.static_heights import StaticHeightsData, heights_data, static_heights_figure
 
 __all__ = [
     "FIGSIZE_IN", "DPI", "FILE_NAMES", "WIRE_FILE_NAMES", "OWN_FILE_NAMES", "result_figures", "save_figures",
@@ -42,21 +44,12 @@ __all__ = [
     "plot_result", "plot_case",
 ]
 
-#: figure size [in] and resolution [dots per inch]: every PNG is 1200 x 540 pixels
-FIGSIZE_IN = (10.0, 4.5)
-DPI = 120
 #: the figures of every result
 FILE_NAMES = ("contact_force.png", "uplift.png", "head_trajectory.png")
 #: the figures of a result of several contact wires only, after those of FILE_NAMES
 WIRE_FILE_NAMES = ("static_heights.png",)
 #: every file a plot directory may hold (a plot of one wire replaces one of several as a whole)
 OWN_FILE_NAMES = FILE_NAMES + WIRE_FILE_NAMES
-
-_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:cyan")
-#: the contact wires' own forces (contact_force.png) and heights (static_heights.png): a colour per wire,
-#: a line style per pantograph
-_WIRE_COLOURS = ("tab:green", "tab:purple", "tab:brown", "tab:olive", "tab:pink", "tab:cyan")
-_PANTOGRAPH_STYLES = ("-", (0, (4, 1.5)), (0, (1, 1)), (0, (6, 2, 1, 2)))
 
 
 # ------------------------------------------------------------------ data
@@ -326,62 +319,19 @@ def head_trajectory_data(result, variant: int = 0, window=None) -> HeadTrajector
                               window_x_m=wx, support_x_m=np.asarray(r.support_x_m, float), pantographs=heads)
 
 
-@dataclass(frozen=True)
-class WireHeight:
-    """One wire's static height along the line: ``kind`` "contact" or "messenger", ``wire`` (the contact
-    wire, from 0; -1 for a messenger), ``section`` (from 1), x_m [m], z_m [m]."""
-
-    kind: str
-    wire: int
-    section: int
-    x_m: np.ndarray
-    z_m: np.ndarray
-
-
-@dataclass(frozen=True)
-class StaticHeightsData:
-    """What ``static_heights.png`` shows: the static height of every contact wire and messenger
-    (:func:`warpcat.wires.contact_wire_heights`, :func:`warpcat.wires.messenger_heights`), the supports,
-    the overlaps ((x0, x1) [m] of their spans, (x0, x1) of the hand-over span) and their clearances
-    (:func:`warpcat.wires.overlap_clearances`)."""
-
-    case_name: str
-    support_x_m: np.ndarray
-    wires: list
-    overlaps_x_m: list
-    hand_overs_x_m: list
-    clearances: list
-
-
 def static_heights_data(result, variant: int = 0) -> StaticHeightsData:
-    """The static heights of one variant's wires, from its statics, as drawn in ``static_heights.png``."""
-    from warpcat.wires import contact_wire_heights, messenger_heights, overlap_clearances, wire_sections
-
+    """The static heights of one variant's wires, from its statics, as drawn in ``static_heights.png``
+    (:func:`warpcat.static_heights.heights_data`)."""
     r = _one_variant(result, variant)
-    st, case = r.statics[0], r.cases[0]
-    sections = wire_sections(st)
-    wires = [WireHeight("contact", k, int(sections[k]) + 1, x, z) for k, (x, z) in enumerate(contact_wire_heights(st))]
-    wires += [WireHeight("messenger", -1, j + 1, x, z) for j, (x, z) in enumerate(messenger_heights(st))]
-    sx = np.asarray(r.support_x_m, float)
-    clear = overlap_clearances(case, st)
-    return StaticHeightsData(
-        case_name=case.name, support_x_m=sx, wires=wires,
-        overlaps_x_m=[(float(sx[c["first_span"] - 1]), float(sx[c["last_span"]])) for c in clear],
-        hand_overs_x_m=[(float(sx[c["hand_over_span"] - 1]), float(sx[c["hand_over_span"]])) for c in clear],
-        clearances=clear,
-    )
+    return heights_data(r.cases[0], r.statics[0], r.support_x_m)
 
 
 # ------------------------------------------------------------------ figures
 
 
 def _figure():
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=FIGSIZE_IN, dpi=DPI, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig, fig.add_subplot()
+    fig, ax = new_figure()
+    return fig, ax
 
 
 def _label(p: int, n: int) -> str:
@@ -413,15 +363,15 @@ def contact_force_figure(data: ContactForceData):
     x0, x1 = data.window_x_m
     notes = []
     for tr in data.pantographs:
-        c = _COLOURS[tr.pantograph % len(_COLOURS)]
+        c = PANTOGRAPH_COLOURS[tr.pantograph % len(PANTOGRAPH_COLOURS)]
         lab = _label(tr.pantograph, n)
         ax.plot(tr.x_m, tr.raw_N, color=c, lw=0.4, alpha=0.35, label=f"{lab}: raw")
         ax.plot(tr.x_m, tr.filtered_N, color=c, lw=1.3, label=f"{lab}: {data.lowpass_hz:g} Hz low pass",
                 gid=f"filtered-{tr.pantograph}")
         wires = () if tr.wires_filtered_N is None else tr.wires_filtered_N
         for k, fk in enumerate(wires):  # several contact wires: each wire's part, thin, under the total
-            ax.plot(tr.x_m, fk, color=_WIRE_COLOURS[k % len(_WIRE_COLOURS)], lw=0.7,
-                    ls=_PANTOGRAPH_STYLES[tr.pantograph % len(_PANTOGRAPH_STYLES)], alpha=0.9, zorder=1.5,
+            ax.plot(tr.x_m, fk, color=WIRE_COLOURS[k % len(WIRE_COLOURS)], lw=0.7,
+                    ls=PANTOGRAPH_STYLES[tr.pantograph % len(PANTOGRAPH_STYLES)], alpha=0.9, zorder=1.5,
                     label=f"{lab + ': ' if n > 1 else ''}wire {k}", gid=f"wire-{tr.pantograph}-{k}")
         st = tr.stats
         ax.hlines(st["mean_N"], x0, x1, colors=c, linestyles="-", lw=1.0, label=f"{lab}: Fm = {st['mean_N']:.1f} N")
@@ -458,7 +408,7 @@ def uplift_figure(data: UpliftData):
     for p, t in enumerate(data.pass_time_s):
         if t is None:
             continue
-        ax.axvline(t, color=_COLOURS[p % len(_COLOURS)], ls="--", lw=1.0,
+        ax.axvline(t, color=PANTOGRAPH_COLOURS[p % len(PANTOGRAPH_COLOURS)], ls="--", lw=1.0,
                    label=f"{_label(p, n)} passes, t = {t:.3f} s")
     ax.plot([data.max_time_s], [data.max_uplift_mm], "v", color="tab:red", ms=6,
             label=f"max uplift {data.max_uplift_mm:.1f} mm")
@@ -484,7 +434,7 @@ def head_trajectory_figure(data: HeadTrajectoryData):
     x0, x1 = data.window_x_m
     notes = []
     for k, h in enumerate(data.pantographs):
-        c = _COLOURS[h.pantograph % len(_COLOURS)]
+        c = PANTOGRAPH_COLOURS[h.pantograph % len(PANTOGRAPH_COLOURS)]
         lab = _label(h.pantograph, n)
         ax.plot(h.x_m, h.dz_mm, color=c, lw=1.1, label=f"{lab}: head height", gid=f"head-{h.pantograph}")
         ax.hlines([h.min_mm, h.max_mm], x0, x1, colors=c, linestyles=":", lw=0.9)
@@ -503,43 +453,6 @@ def head_trajectory_figure(data: HeadTrajectoryData):
     ax.set_title(f"{data.case_name}, {data.speed_kmh:g} km/h: pantograph head trajectory\n"
                  f"vertical range over the window: " + ", ".join(notes), fontsize=10)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
-    return fig
-
-
-def static_heights_figure(data: StaticHeightsData):
-    """The Figure of ``static_heights.png``: the messengers above, the contact wires below (own scales)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=FIGSIZE_IN, dpi=DPI, layout="constrained")
-    FigureCanvasAgg(fig)
-    top, ax = fig.subplots(2, 1, sharex=True, height_ratios=(1, 2))
-    for a in (top, ax):
-        for i, (x0, x1) in enumerate(data.overlaps_x_m):
-            a.axvspan(x0, x1, color="0.93", zorder=-2, label="overlap" if i == 0 and a is ax else None)
-        for i, (x0, x1) in enumerate(data.hand_overs_x_m):
-            a.axvspan(x0, x1, color="0.85", zorder=-1, label="hand-over span" if i == 0 and a is ax else None)
-        for i, x in enumerate(data.support_x_m):
-            a.axvline(x, color="0.75", lw=0.6, zorder=0, label="supports" if i == 0 and a is ax else None)
-    for w in data.wires:
-        if w.kind == "contact":
-            ax.plot(w.x_m, w.z_m, color=_WIRE_COLOURS[w.wire % len(_WIRE_COLOURS)], lw=1.1,
-                    label=f"contact wire {w.wire} (section {w.section})", gid=f"contact-{w.wire}")
-        else:
-            top.plot(w.x_m, w.z_m, color="0.35", lw=0.9,
-                     ls=_PANTOGRAPH_STYLES[(w.section - 1) % len(_PANTOGRAPH_STYLES)],
-                     label=f"messenger (section {w.section})", gid=f"messenger-{w.section}")
-    xs = np.concatenate([w.x_m for w in data.wires])
-    ax.set_xlim(float(xs.min()), float(xs.max()))
-    ax.set_xlabel("position x [m]")
-    ax.set_ylabel("contact wire z [m]")
-    top.set_ylabel("messenger z [m]")
-    notes = [f"overlap {c['overlap']} (spans {c['first_span']}-{c['last_span']}): out-of-running wire "
-             f">= {c['min_clearance_mm']:.1f} mm above the running one outside the hand-over span"
-             for c in data.clearances]
-    top.set_title(f"{data.case_name}: static heights of the wires" + "".join("\n" + t for t in notes), fontsize=10)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
-    top.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
     return fig
 
 

@@ -17,6 +17,9 @@ How each number is measured:
   full-run dynamics time.
 - peak host memory: the process's maximum resident set [MiB]; device memory: total minus free
   memory of the device after the allocation of the batch [MiB] (CUDA only).
+- ``long line``: one variant of ``benchmark-55m-sections`` (three tension sections, several contact
+  wires, several times the nodes that fit one GPU block), beside the one-variant ``batch`` of the short
+  line: report key ``long_line``, its node-steps per second as a share of the short line's.
 - ``statics`` (report key ``statics``, not a row: no time steps): the engine systems of K distinct
   lines (contact-wire tensions), built one after the other in this process, then by a
   :class:`~warpcat.model.parallel.StaticsPool` of one process per usable core (started before the
@@ -47,6 +50,8 @@ from warpcat.result import Result
 
 FULL = dict(case="benchmark-55m", speed_kmh=320.0)
 QUICK_OVERRIDES = {"catenary.spans": 3, "evaluation.analysis_spans": [2, 2], "scenario.element_length_m": 0.5}
+#: the long-line workload's case: three tension sections with two overlaps (26 spans, 15,846 nodes at 0.25 m)
+LONG_LINE = "benchmark-55m-sections"
 
 
 @dataclass
@@ -286,6 +291,10 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
         add(measure_steps("cpu cores", base, v, 4 * steps, device, threads=n_thr))
     for n in spans:
         add(measure_steps("spans", {**base, "catenary.spans": n}, 1, steps, device))
+    # the long line beside the short one (batch, one variant), in the same call: its spans and sections
+    # are the case's (a quick run coarsens its mesh only)
+    mesh_only = {k: v for k, v in base.items() if k == "scenario.element_length_m"}
+    add(measure_steps("long line", mesh_only, 1, steps, device, layout=layout, case=LONG_LINE))
     for h in meshes:
         add(measure_steps("mesh", {**base, "scenario.element_length_m": h}, 1, steps, device))
     statics = measure_statics(base, 8 if quick else 32)
@@ -304,7 +313,20 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
         created=time.strftime("%Y-%m-%dT%H:%M:%S%z"), rows=[asdict(r) for r in rows], statics=statics,
     )
     report["growth"] = growth_exponents(report)
+    report["long_line"] = long_line_share(report)
     return report
+
+
+def long_line_share(report: dict) -> Optional[dict]:
+    """The long line's node-steps per second as a share of the short line's (the one-variant batch), on
+    the same device in the same call; None without both rows."""
+    rows = report["rows"]
+    long = next((r for r in rows if r["workload"] == "long line"), None)
+    short = next((r for r in rows if r["workload"] == "batch" and r["variants"] == 1), None)
+    if long is None or short is None:
+        return None
+    return dict(nodes=long["nodes"], short_nodes=short["nodes"], note=long["note"], short_note=short["note"],
+                share=long["node_steps_per_s"] / short["node_steps_per_s"])
 
 
 def growth_exponents(report: dict) -> dict:
@@ -350,6 +372,10 @@ def to_markdown(report: dict) -> str:
         lines += ["", f"statics of {st['lines']} distinct lines ({st['nodes']} nodes each): in this process "
                       f"{st['in_process_s']:.3g} s, {st['workers']} worker processes {st['pool_s']:.3g} s "
                       f"(**{st['speedup']:.2f}x**; their start {st['pool_start_s']:.2g} s)"]
+    ll = report.get("long_line")
+    if ll:
+        lines += ["", f"long line ({ll['nodes']} nodes, {ll['note']}): **{100 * ll['share']:.0f} %** of the short "
+                      f"line's node-steps per second ({ll['short_nodes']} nodes, {ll['short_note']})"]
     g = report.get("growth") or growth_exponents(report)
     expected = dict(full_run_vs_spans=2, full_run_vs_element=-2, step_vs_nodes=1)
     lines += ["", "cost growth (fitted exponent, expected): " + ", ".join(

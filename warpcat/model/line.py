@@ -2,9 +2,10 @@
 
 The tension sections of a line are mechanically independent (each has its own wires, anchors and
 tensioning; the masts of an overlap carry both sections' wires on separate cantilevers), so each is
-solved alone (:func:`warpcat.model.statics.solve_statics` of its catenary) and the line is their
-union: nodes, bars and droppers section after section, every index shifted by the nodes (bars,
-droppers, chains, contact wires) of the sections before it. Only the pantograph couples them.
+solved alone (:func:`solve_line_statics`: :func:`warpcat.model.statics.solve_statics` of its
+catenary) and the line is their union: nodes, bars and droppers section after section, every index
+shifted by the nodes (bars, droppers, chains, contact wires) of the sections before it. Only the
+pantograph couples them.
 
 Numbering on the merged line: spans and supports on the line's support grid (a section's dropper in
 its span s is in line span s + its first support); contact wires section after section, each
@@ -19,7 +20,30 @@ import numpy as np
 from warpcat.model.classical import ClassicalStatics
 from warpcat.model.irregularity import Realisation
 from warpcat.model.mesh import Mesh, build_mesh
-from warpcat.model.statics import Bars, Statics
+from warpcat.errors import SimulationError
+from warpcat.model.statics import Bars, Statics, solve_statics
+from warpcat.spec.case import Case
+
+
+def solve_line_statics(case_or_catenary, element_length_m: float | None = None) -> Statics:
+    """The static state of a case's line (or a CatenarySpec's): :func:`warpcat.model.statics.solve_statics`
+    of its one tension section, or of each of its sections, merged (:func:`merge_statics`). A section
+    that form-finding cannot hang is named in the SimulationError."""
+    if isinstance(case_or_catenary, Case):
+        cat = case_or_catenary.catenary
+        h = element_length_m or case_or_catenary.scenario.element_length_m
+    else:
+        cat, h = case_or_catenary, element_length_m
+    if cat.sections is None:
+        return solve_statics(cat, h)
+    parts = []
+    for k, (c, first) in enumerate(zip(cat.tension_sections, section_first_supports(cat))):
+        try:
+            parts.append(solve_statics(c, h))
+        except SimulationError as e:  # its spans and wires are the section's own: say which section
+            raise SimulationError(f"tension section {k + 1} (its span 1 is span {first + 1} of the line): {e}") \
+                from None
+    return merge_statics(parts, cat)
 
 
 def section_first_supports(line) -> list[int]:

@@ -218,18 +218,17 @@ def newton_equilibrium(X, bars, f_ext, fixed, tol_N=1e-4, max_iter=50, springs: 
 
 def solve_statics(case_or_catenary, element_length_m: float | None = None,
                   height_tol_m: float = 1e-5, max_corrections: int = 20) -> Statics:
-    """Static state of a case's catenary (module docstring). Units SI. A line of several tension
-    sections is solved section by section (they are independent) and merged (:mod:`warpcat.model.line`)."""
+    """Static state of a case's catenary of one tension section (module docstring). Units SI. A line of
+    several: :func:`warpcat.model.line.solve_line_statics`."""
     if isinstance(case_or_catenary, Case):
         cat = case_or_catenary.catenary
         h = element_length_m or case_or_catenary.scenario.element_length_m
     else:
         cat = case_or_catenary
         h = element_length_m or 0.25
-    if cat.sections is not None:
-        from warpcat.model.line import merge_statics  # (line.py builds on this module)
-
-        return merge_statics([solve_statics(c, h, height_tol_m, max_corrections) for c in cat.tension_sections], cat)
+    if cat.sections is not None:  # a programming error: lines of sections go through model/line.py
+        raise ValueError("solve_statics solves one tension section; a line of several: "
+                         "warpcat.model.line.solve_line_statics")
     mesh = build_mesh(cat, h)
     cls = classical_statics(cat, mesh)
     n = mesh.n_nodes
@@ -420,7 +419,7 @@ def _check_form_found(err: np.ndarray, mesh: Mesh, X: np.ndarray, bars: Bars, pr
             "check the pre-sag and the dropper positions")
     wire = ""
     if mesh.n_contact_wires > 1:
-        wire = f" of contact wire {int(mesh.dropper_wire[worst]) + 1}"
+        wire = f" of contact wire {int(mesh.dropper_wire[worst])}"  # an identifier: from 0
     raise SimulationError(
         f"static equilibrium: form-finding cannot hang the contact wire through its target heights: dropper "
         f"{mesh.dropper_index[worst] + 1}"

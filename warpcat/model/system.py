@@ -21,7 +21,8 @@ from warpcat.errors import InputError
 from warpcat.model.arrays import LineArrays, Topology, VariantParams
 from warpcat.model.irregularity import worn_bending_ratio
 from warpcat.model.mesh import CONTACT, MESSENGER, STITCH
-from warpcat.model.statics import BAR_DROPPER, BAR_WIRE, Statics, solve_statics
+from warpcat.model.line import solve_line_statics
+from warpcat.model.statics import BAR_DROPPER, BAR_WIRE, Statics
 from warpcat.spec.case import Case
 
 KMH = 1.0 / 3.6  # m/s per km/h
@@ -145,7 +146,7 @@ def dropper_index_of_bars(dropper_bar: np.ndarray, n_bars: int) -> np.ndarray:
 
 @functools.lru_cache(maxsize=32)
 def _statics_of(catenary_repr: str, catenary, element_length_m: float) -> Statics:
-    return solve_statics(catenary, element_length_m)
+    return solve_line_statics(catenary, element_length_m)
 
 
 def line_statics(case: Case) -> Statics:
