@@ -1,9 +1,10 @@
 """Recorded channels of a simulated batch, as arrays and as pandas DataFrames.
 
 Shapes lead with the variant axis V; P pantographs (0 = front), S stages (0 = head), W contact wires
-(0 = the case's first), N supports, U = W N uplift points (every support of every contact wire), D
-droppers, n samples at ``sample_rate_hz``. Numbering (docs/engine.md, "Numbering"): variants,
-pantographs, stages and supports from 0; spans and the droppers within a span from 1. Samples after
+(from 0: section after section, each section's in the case's order), N supports of the line, U uplift
+points (every support of every contact wire), D droppers, n samples at ``sample_rate_hz``. Numbering
+(docs/engine.md, "Numbering"): variants, pantographs, stages, contact wires and supports from 0; spans
+and the droppers within a span from 1. Samples after
 a variant's run ended (variants of a batch with different speeds) and samples while a pantograph is
 off the line are NaN in head_x_m.
 """
@@ -164,7 +165,7 @@ class Result:
     def contact(self, filtered: bool = False) -> pd.DataFrame:
         """Long table per variant (from 0), pantograph (from 0, the front one) and sample: time_s, x_m,
         contact_force_N (the total on the head), contact_force_wire_<k>_N (the part of contact wire k, from
-        0, in the case's order; with one wire, the total), contact_loss_fraction, head_z_m and
+        0, section after section; with one wire, the total), contact_loss_fraction, head_z_m and
         stage_<s>_z_m (only samples on the line).
 
         filtered: also ``contact_force_filtered_N``, beside the raw force, low-pass filtered with the
