@@ -3,9 +3,9 @@
 # tests/test_cuda.py (CPU against CUDA, the small line of tension sections and the twin line among
 # them), then benchmarks/sections_study.py on cuda:0 (benchmark-55m-sections at 250, 300, 350 km/h:
 # wall time, the statistics over the overlaps and over ordinary spans), then the cost of the longer
-# line beside the one-section benchmark: a batch of 64 variants of each, one launch each, float32
-# (the one-section line in the block layout, the three-section line in the gather layout it falls
-# back to). Results under $OUT: card.txt, test_cuda.txt, sections_study.txt (+ .csv, _handover.png),
+# line beside the one-section benchmark: a batch of 64 variants of each (the case's own line and speed),
+# float32 (the one-section line in the block layout, the three-section line in the gather layout it
+# falls back to). Results under $OUT: card.txt, test_cuda.txt, sections_study.txt (+ .csv, _handover.png),
 # line_cost.txt.
 . "$(dirname "$0")/gpu_session_common.sh"
 export PYTHONPATH=$SITE:$PWD
@@ -17,7 +17,7 @@ timeout "$(( $(left) - 5 ))" python - <<'PY' 2>&1 | grep -v "^Module\|^Warp" | t
 import time, warpcat
 for name in ("benchmark-55m", "benchmark-55m-sections"):
     case = warpcat.load_case(name)
-    cases = [case.with_overrides({"scenario.speed_kmh": 250.0 + 100.0 * k / 63}) for k in range(64)]
+    cases = [case] * 64  # one line, one speed: every variant runs the batch's every step
     warpcat.simulate(cases[:2], device="cuda:0")  # compile and load the kernels first
     t0 = time.perf_counter()
     r = warpcat.simulate(cases, device="cuda:0")

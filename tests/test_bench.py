@@ -45,6 +45,9 @@ def test_bench_quick_report(tmp_path, capsys):
     assert all(math.isfinite(v) for v in g.values())
     assert md.read_text().count("\n| ") == len(report["rows"]) + 1
     assert "cost growth (fitted exponent, expected)" in md.read_text()
+    own = report["own_lines"]  # a sweep of own lines end to end (values not asserted: no timing in tests)
+    assert own["variants"] == own["ok"] == 8 and own["run"]["batches_run"] >= 1
+    assert 0 < own["run"]["device_busy_fraction"] and "own-lines sweep" in md.read_text()
     ll = report["long_line"]  # the three-section line beside the short one, in the same call
     assert ll["nodes"] > 5 * ll["short_nodes"] and ll["share"] > 0 and "of the short line's" in md.read_text()
     st = report["statics"]  # the statics over worker processes (None with one usable core)

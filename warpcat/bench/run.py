@@ -17,6 +17,10 @@ How each number is measured:
   full-run dynamics time.
 - peak host memory: the process's maximum resident set [MiB]; device memory: total minus free
   memory of the device after the allocation of the batch [MiB] (CUDA only).
+- ``own lines`` (report key ``own_lines``, not a row): ``warpcat sweep`` of a Latin hypercube in which
+  every variant is its own line (contact-wire and messenger tension, pre-sag, contact-wire EI), end to
+  end into a temporary directory: variants per second of the wall time, and the manifest's ``run``
+  entry (the phases' sums, ``device_busy_fraction``).
 - ``long line``: one variant of ``benchmark-55m-sections`` (three tension sections, several contact
   wires, several times the nodes that fit one GPU block), beside the one-variant ``batch`` of the short
   line: report key ``long_line``, its node-steps per second as a share of the short line's.
@@ -245,6 +249,49 @@ def measure_statics(overrides: dict, lines: int) -> Optional[dict]:
                 lines_per_s_in_process=lines / in_process, lines_per_s_pool=lines / pooled, all_built=ok)
 
 
+#: the own-lines sweep workload: a Latin hypercube in which every variant is its own line (issue 20):
+#: (path, low, high) of each random axis
+OWN_LINES_AXES = (("catenary.contact_wire.tension_N", 18000.0, 26000.0),
+                  ("catenary.messenger_wire.tension_N", 13000.0, 19000.0),
+                  ("catenary.presag.midspan_m", 0.0, 0.08),
+                  ("catenary.contact_wire.EI_N_m2", 150.0, 250.0))
+
+
+def _toml_value(value) -> str:
+    """A case override's value in TOML (numbers, strings, lists of them)."""
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return repr(value)
+
+
+def measure_own_lines(overrides: dict, variants: int, device: str) -> dict:
+    """The own-lines sweep workload: ``warpcat sweep`` of a Latin hypercube of ``variants`` variants of
+    the full run's case and speed over :data:`OWN_LINES_AXES` (every variant its own line: its own
+    statics, arrays and records), end to end (expansion, statics, dynamics, evaluation, Parquet) into a
+    temporary directory. Returns the variants per second of the wall time and the manifest's ``run``
+    entry (the sums of the phases, ``device_busy_fraction``)."""
+    from warpcat.sweep import read_manifest, run_sweep
+
+    fixed = {"scenario.speed_kmh": FULL["speed_kmh"], **overrides}
+    text = [f'[sweep]\nbase = "{FULL["case"]}"\n', "[fixed]"]
+    text += [f"{k} = {_toml_value(v)}" for k, v in fixed.items()]
+    text += ["", "[sampling]", 'method = "lhs"', f"samples = {int(variants)}", "seed = 20"]
+    for path, low, high in OWN_LINES_AXES:
+        text += ["", "[[axes]]", f'path = "{path}"', 'distribution = "uniform"', f"low = {low!r}", f"high = {high!r}"]
+    text += ["", "[output]", f"max_variants = {int(variants)}"]
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = Path(tmp) / "own_lines.toml"
+        spec.write_text("\n".join(text) + "\n")
+        t0 = time.perf_counter()
+        summary = run_sweep(spec, Path(tmp) / "out", device=device, progress=False)
+        wall = time.perf_counter() - t0
+        run = read_manifest(Path(tmp) / "out").get("run", {})
+    return dict(variants=int(variants), axes=[a[0] for a in OWN_LINES_AXES], wall_s=wall,
+                variants_per_s=variants / wall, ok=int(summary["std_N"].notna().sum()), run=run)
+
+
 def _git_commit() -> str:
     try:
         return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
@@ -297,6 +344,9 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
     add(measure_steps("long line", mesh_only, 1, steps, device, layout=layout, case=LONG_LINE))
     for h in meshes:
         add(measure_steps("mesh", {**base, "scenario.element_length_m": h}, 1, steps, device))
+    own = measure_own_lines(base, 8 if quick else (16 if wp.get_device(device).is_cpu else 1024), device)
+    progress(f"{'own lines':12s} {own['variants']} variants, each its own line: {own['variants_per_s']:.3g} "
+             f"variants/s, device busy {own['run'].get('device_busy_fraction')}")
     statics = measure_statics(base, 8 if quick else 32)
     if statics is not None:
         progress(f"{'statics':12s} {statics['lines']} lines: in-process {statics['in_process_s']:.3g} s, "
@@ -311,6 +361,7 @@ def run_bench(device: str = "cpu", quick: bool = False, steps: Optional[int] = N
         device=device, device_name=dev.name, host=platform.processor() or platform.machine(),
         warp_version=wp.config.version, commit=_git_commit(), quick=quick, steps_timed=steps,
         created=time.strftime("%Y-%m-%dT%H:%M:%S%z"), rows=[asdict(r) for r in rows], statics=statics,
+        own_lines=own,
     )
     report["growth"] = growth_exponents(report)
     report["long_line"] = long_line_share(report)
@@ -372,6 +423,13 @@ def to_markdown(report: dict) -> str:
         lines += ["", f"statics of {st['lines']} distinct lines ({st['nodes']} nodes each): in this process "
                       f"{st['in_process_s']:.3g} s, {st['workers']} worker processes {st['pool_s']:.3g} s "
                       f"(**{st['speedup']:.2f}x**; their start {st['pool_start_s']:.2g} s)"]
+    own = report.get("own_lines")
+    if own:
+        run = own["run"]
+        lines += ["", f"own-lines sweep ({own['variants']} variants, each its own line, end to end): "
+                      f"**{own['variants_per_s']:.3g} variants/s** (wall {own['wall_s']:.3g} s: statics "
+                      f"{run.get('statics_s')} s, dynamics {run.get('dynamics_s')} s, evaluation "
+                      f"{run.get('evaluation_s')} s; device busy {run.get('device_busy_fraction')})"]
     ll = report.get("long_line")
     if ll:
         lines += ["", f"long line ({ll['nodes']} nodes, {ll['note']}): **{100 * ll['share']:.0f} %** of the short "
