@@ -161,7 +161,9 @@ def test_the_head_hands_over_inside_the_overlap_without_a_jump(run):
     assert worst(3, 4) <= ordinary and worst(8, 9) <= 1.2 * ordinary
 
 
-@pytest.mark.parametrize("layout", ["variant", pytest.param("gather", marks=pytest.mark.slow)])
+@pytest.mark.slow  # CI's slow step (the default suite runs the chain layout on this line, and the variant
+# loop against the chain layout on the twin line in tests/test_contact_wires.py)
+@pytest.mark.parametrize("layout", ["variant", "gather"])
 def test_the_layouts_agree_on_a_line_of_sections(case, run, layout):
     other = warpcat.simulate(case, layout=layout)
     for name in ("contact_force_N", "contact_force_wire_N", "uplift_m", "dropper_slack_time_s"):
@@ -215,6 +217,7 @@ def test_the_elasticity_of_an_ordinary_span_is_the_one_section_lines():
     assert a.support_mm_per_N == pytest.approx(b.support_mm_per_N, rel=0.01)
 
 
+@pytest.mark.slow  # CI's slow step: a sweep of two lines of sections end to end
 def test_a_sweep_over_the_overlap_geometry(tmp_path):
     """Every variant its own line of sections: a sweep axis on a [catenary.sections] key; the plan groups
     the variants by the merged mesh, and the raise of the out-of-running wire changes the statistics."""
