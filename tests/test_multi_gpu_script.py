@@ -1,6 +1,7 @@
 """benchmarks/multi_gpu_sweep.py (issue 9) on the CPU: two worker processes against one, a tiny line."""
 import importlib.util
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -20,6 +21,14 @@ def _script_module():
     return mod
 
 
+def _own_tracebacks(stderr: str) -> list[str]:
+    """The tracebacks in ``stderr`` with a frame in warpcat's own code (the package or the script). Dask
+    may log, while a cluster shuts down, a worker's failed heartbeat with a traceback of its own comm
+    internals only ("Failed to communicate with scheduler during heartbeat"): not a failure of the run."""
+    blocks = stderr.split("Traceback (most recent call last):")[1:]
+    return [b for b in blocks if re.search(r'File "[^"]*(/warpcat/|multi_gpu_sweep\.py)', b)]
+
+
 def test_cpu_workers_give_the_same_summary(tmp_path):
     pytest.importorskip("dask.distributed")
     out = tmp_path / "mg"
@@ -27,7 +36,7 @@ def test_cpu_workers_give_the_same_summary(tmp_path):
            "--spans", "3", "--element-length", "1.0", "--batch-size", "1", "--quiet", "--out", str(out)]
     r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-3000:]
-    assert "Traceback" not in r.stderr
+    assert _own_tracebacks(r.stderr) == [], r.stderr[-3000:]
     doc = json.loads((out / "multi_gpu_sweep.json").read_text())
     assert doc["device_kind"] == "cpu" and doc["variants"] == 4 and doc["batches"] == 4
     runs = {r["workers"]: r for r in doc["runs"]}
