@@ -135,19 +135,20 @@ def section_catenaries(line, sections, per_section: list, src: str) -> tuple:
     return tuple(out)
 
 
+def _profile_at(points, x) -> np.ndarray:
+    """A profile of (x [m], value) points interpolated linearly at x [m] (0 without points)."""
+    x = np.asarray(x, float)
+    if not points:
+        return np.zeros(x.shape)
+    px, pv = np.asarray(points, float).T
+    return np.interp(x, px, pv)
+
+
 def rise_at(cat, x) -> np.ndarray:
     """The design height of ``cat``'s contact wire above the running height at x [m] (0 without a rise)."""
-    x = np.asarray(x, float)
-    if not cat.rise_points_m:
-        return np.zeros(x.shape)
-    px, pz = np.asarray(cat.rise_points_m, float).T
-    return np.interp(x, px, pz)
+    return _profile_at(cat.rise_points_m, x)
 
 
 def offset_at(cat, x) -> np.ndarray:
     """The lateral offset of ``cat``'s wires from the zig-zag at x [m] (0 without an offset)."""
-    x = np.asarray(x, float)
-    if not cat.offset_points_m:
-        return np.zeros(x.shape)
-    px, py = np.asarray(cat.offset_points_m, float).T
-    return np.interp(x, px, py)
+    return _profile_at(cat.offset_points_m, x)
