@@ -17,7 +17,7 @@ import pandas as pd
 
 
 NO_NODE = 2 ** 31 - 1
-_KIND_NAMES = {0: "contact wire", 1: "messenger wire", 2: "stitch wire", 3: "steady-arm pin"}
+_KIND_NAMES = {0: "contact wire", 1: "messenger wire", 2: "stitch wire", 3: "steady-arm pin", 4: "yoke"}
 
 
 def failure_place(mesh, node: int, time_s: float, system=None) -> str:
@@ -210,7 +210,8 @@ class Result:
         })
 
     def droppers(self) -> pd.DataFrame:
-        """Per variant and dropper: ``variant`` (from 0), ``wire`` (the contact wire it holds, from 0),
+        """Per variant and dropper: ``variant`` (from 0), ``wire`` (the contact wire it holds, from 0; -1 for
+        a yoke's dropper, which holds both wires of a twin contact wire),
         ``span`` (from 1), ``dropper`` (its number within the span, from 1), x_m, static length and force,
         slack time and events."""
         rows = []

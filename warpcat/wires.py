@@ -84,18 +84,20 @@ def dropper_table(case, statics) -> list[dict]:
     m = statics.mesh
     sections = wire_sections(statics)
     length = np.asarray(statics.dropper_lengths_m).reshape(-1)
-    err = np.abs(np.asarray(statics.contact_height_at_droppers_m)
-                 - np.asarray(statics.design_height_at_droppers_m)).reshape(-1)
+    design = np.asarray(statics.design_height_at_droppers_m).reshape(-1)
+    X = np.asarray(statics.X_m)
     roles = [span_roles(case.catenary, s) for s in range(len(_parts(statics)))]
-    wire, span = np.asarray(m.dropper_wire), np.asarray(m.dropper_span)
+    span = np.asarray(m.dropper_span)
     rows = []
     for k in range(m.n_contact_wires):
         sec = int(sections[k])
-        for s in np.unique(span[wire == k]):
-            sel = (wire == k) & (span == s)
+        dropper, node = m.held_contact_nodes(k)  # a yoke's dropper holds both wires: each at its own clamp
+        err = np.abs(X[node, 2] - design[dropper])
+        for s in np.unique(span[dropper]):
+            sel = span[dropper] == s
             rows.append(dict(wire=k, section=sec + 1, span=int(s) + 1, role=roles[sec].get(int(s), "ordinary"),
-                             droppers=int(sel.sum()), length_min_m=float(length[sel].min()),
-                             length_max_m=float(length[sel].max()),
+                             droppers=int(sel.sum()), length_min_m=float(length[dropper[sel]].min()),
+                             length_max_m=float(length[dropper[sel]].max()),
                              max_height_error_mm=float(1e3 * err[sel].max())))
     return rows
 

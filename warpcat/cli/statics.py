@@ -19,19 +19,22 @@ def cmd_statics(args) -> int:
     m = st.mesh
     several = m.n_contact_wires > 1
     wire = _middle_wire(case, st, mid) if several else 0
-    rows = np.flatnonzero((np.asarray(m.dropper_span) == mid) & (np.asarray(m.dropper_wire) == wire))
+    held, node = m.held_contact_nodes(wire)  # the droppers that hold this wire, at its node (a yoke: its clamp)
+    keep = np.asarray(m.dropper_span)[held] == mid
+    rows, node = held[keep], node[keep]
     length, force = st.dropper_lengths_m.reshape(-1), st.dropper_forces_N.reshape(-1)
-    z, zd = st.contact_height_at_droppers_m.reshape(-1), st.design_height_at_droppers_m.reshape(-1)
+    zd = st.design_height_at_droppers_m.reshape(-1)
     print(f"{case.name}: static equilibrium, {st.mesh.n_nodes} nodes, residual {st.residual_N:.2e} N, "
           f"{st.newton_iterations} Newton iterations")
     where = f"span {mid + 1} (middle{f', contact wire {wire}' if several else ''}):"
     print(f"{where} dropper  x [m]   length [m]  force [N]  contact z [mm]  design z [mm]")
-    for i in rows:
+    for i, n in zip(rows, node):
         k = int(m.dropper_index[i])
         x = case.catenary.support_x_m[mid] + case.catenary.droppers.positions_m[k]
         print(f"{k + 1:>{len(where) + 11 if several else 27}d} {x:7.2f} {length[i]:11.4f} {force[i]:10.2f}"
-              f" {z[i] * 1e3:14.3f} {zd[i] * 1e3:14.3f}")
-    err = np.abs(st.contact_height_at_droppers_m - st.design_height_at_droppers_m).max()
+              f" {st.X_m[n, 2] * 1e3:14.3f} {zd[i] * 1e3:14.3f}")
+    all_held, all_nodes = m.held_contact_nodes()
+    err = np.abs(st.X_m[all_nodes, 2] - zd[all_held]).max()
     real = st.realisation
     if real is not None and real.changes_as_built:
         irr = case.catenary.irregularity
@@ -87,7 +90,7 @@ def _middle_wire(case, st, span: int) -> int:
 
     m = st.mesh
     sections = wire_sections(st)
-    there = [k for k in range(m.n_contact_wires) if np.any((m.dropper_span == span) & (m.dropper_wire == k))]
+    there = [k for k in range(m.n_contact_wires) if np.any(m.dropper_span[m.held_contact_nodes(k)[0]] == span)]
     ordinary = [k for k in there if span_roles(case.catenary, int(sections[k])).get(span) == "ordinary"]
     return (ordinary or there or [0])[0]
 

@@ -44,7 +44,7 @@ class Topology:
     cw_node: Any      #: the contact-wire nodes, wire after wire, each wire's in order along the line, (C,)
     cw_start: Any     #: where each contact wire's nodes start in cw_node, and C at the end, (W + 1,)
     support_node: Any  #: the contact-wire node at each support, wire after wire, (N,)
-    bar_kind: Any = host_only("BAR_WIRE, BAR_DROPPER or BAR_LOCATOR (model.statics) of each bar, (B,)")
+    bar_kind: Any = host_only("BAR_WIRE, BAR_DROPPER, BAR_LOCATOR or BAR_TIE (model.statics) of each bar, (B,)")
     dropper_bar: Any = host_only("the bar of each dropper, (D,)")
     support_wire: Any = host_only("the contact wire of each support point (support_node), (N,)")
 

@@ -14,7 +14,8 @@ reactions. The calculation, in the vertical plane:
    ends; between the last dropper of one span and the first of the next it hangs freely (the steady
    arm carries no static vertical load, the benchmark's convention) -> dropper forces; a twin contact
    wire is a second such cable, with its own weight and tension, held at the same design heights at its
-   own droppers;
+   own droppers (or, with yokes, both held at the yokes' droppers, each dropper carrying both wires'
+   loads and its yoke);
 2. stitch wires (stitched catenary): held at their clamps on the messenger, loaded by their droppers;
 3. messenger wire: held at the supports at the encumbrance height, loaded by the droppers (of both
    contact wires, which hang from the same nodes) and the stitch-wire clamps -> messenger height at
@@ -144,8 +145,7 @@ def classical_statics(cat: CatenarySpec, mesh: Mesh, iterations: int = 8) -> Cla
     dr = cat.droppers
     d_lower_x = x[mesh.dropper_lower]
     n_d = len(d_lower_x)
-    n_wires = mesh.n_contact_wires
-    design = -np.tile(presag_at_droppers(cat), cat.spans * n_wires)
+    design = -np.tile(presag_at_droppers(cat), n_d // len(cat.droppers.positions_m))
     sx = mesh.support_x_m
     line_start, line_end = sx[0], sx[-1]
     # a tension section of a longer line rises out of the running height towards its anchors: the
@@ -165,13 +165,17 @@ def classical_statics(cat: CatenarySpec, mesh: Mesh, iterations: int = 8) -> Cla
     F_low_wire = np.zeros(n_d)
     wire_of = mesh.dropper_wire if mesh.dropper_wire is not None else np.zeros(n_d, int)
     for w, (cw, spec) in enumerate(zip(mesh.contact_chains, cat.contact_wires)):
-        mine = wire_of == w
+        mine = (wire_of == w) | (wire_of < 0)  # its own droppers, or the yokes' (which hold both wires)
         held_x = np.concatenate([[line_start], d_lower_x[mine], [line_end]])
         held_z = np.concatenate([end_z[:1], design[mine], end_z[1:]])
         wc, Hc = spec.mass_per_length_kg_per_m * G, spec.tension_N
         z[cw], on_held = cable(held_x, held_z, wc, Hc, arm_x, arm_P, x[cw])
-        F_low_wire[mine] = on_held[1:-1]
+        F_low_wire[mine] += on_held[1:-1]
     clamp_c = dr.clamp_mass_contact_kg * G
+    if mesh.dropper_yoke_clamps is not None:  # a yoke's middle: at the design height, carrying its weight
+        yoke = wire_of < 0
+        z[mesh.dropper_lower[yoke]] = design[yoke]
+        clamp_c = clamp_c + np.where(yoke, cat.twin_contact_wire.yoke_mass_kg * G, 0.0)
     clamp_m = dr.clamp_mass_messenger_kg * G
 
     length = np.full(n_d, cat.encumbrance_m)

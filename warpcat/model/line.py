@@ -99,7 +99,17 @@ def merge_meshes(meshes: list[Mesh], line) -> Mesh:
         node_contact_wire=_shifted_where_set([m.node_contact_wire for m in meshes], wires),
         contact_offset_m=_cat([m.contact_offset_m for m in meshes]),
         uplift_nodes=_cat(uplift_nodes), uplift_wire=_cat(uplift_wire),
+        dropper_yoke_clamps=_yoke_clamps(meshes, nodes),
     )
+
+
+def _yoke_clamps(meshes: list[Mesh], nodes) -> np.ndarray | None:
+    """The sections' ``dropper_yoke_clamps`` merged (None: no section has yokes)."""
+    if all(m.dropper_yoke_clamps is None for m in meshes):
+        return None
+    parts = [m.dropper_yoke_clamps if m.dropper_yoke_clamps is not None
+             else np.full((len(m.dropper_lower), 2), -1) for m in meshes]
+    return _shifted_where_set(parts, nodes)
 
 
 def line_mesh(cat, element_length_m: float) -> Mesh:
@@ -126,6 +136,11 @@ def merge_statics(parts: list[Statics], line) -> Statics:
                 kind=_cat([p.bars.kind for p in parts]), k_N_per_m=_cat([p.bars.k_N_per_m for p in parts]),
                 L0_m=_cat([p.bars.L0_m for p in parts]), tension_only=_cat([p.bars.tension_only for p in parts]),
                 wire=_cat([p.bars.wire for p in parts]))
+    beams = [(p.bars, o) for p, o in zip(parts, nodes) if p.bars.beam_nodes is not None]
+    if beams:  # the yokes' bending of the sections that have yokes
+        bars.beam_nodes = _cat([b.beam_nodes for b, _ in beams], [o for _, o in beams])
+        bars.beam_abc = _cat([b.beam_abc for b, _ in beams])
+        bars.beam_EIw = _cat([b.beam_EIw for b, _ in beams])
     cls = ClassicalStatics(**{f.name: _cat([getattr(p.classical, f.name) for p in parts])
                               for f in dataclasses.fields(ClassicalStatics)})
     per_node = ("X_m", "mass_kg", "gravity_N", "external_N", "fixed_static", "fixed_dynamic", "tension_N",

@@ -21,7 +21,11 @@ Layout choices (documented in docs/engine.md):
   the first at the same x, laterally offset: wire k at y = zig-zag(x) + (k - 1/2) spacing; its chain
   comes last (chains: [contact 0, messenger, stitch..., contact 1]) and its nodes after all the others
   (then its locator pins), so that a single-wire line's numbering is unchanged; every dropper position
-  has one dropper per contact wire, both hanging from the same messenger (or stitch) node.
+  has one dropper per contact wire, both hanging from the same messenger (or stitch) node;
+- with shared droppers (``droppers = "yoke"``) every dropper position has one dropper, from the
+  messenger (or stitch) node to the middle node of a yoke: a chain of three nodes (contact wire 0's
+  node, the middle, contact wire 1's node) across the two wires, whose two elements and bending
+  triplet make it a short stiff beam; the middle nodes come after every other node.
 """
 from __future__ import annotations
 
@@ -33,7 +37,7 @@ import numpy as np
 from warpcat.spec.case import CatenarySpec
 from warpcat.spec.sections import offset_at
 
-CONTACT, MESSENGER, STITCH, PIN = 0, 1, 2, 3
+CONTACT, MESSENGER, STITCH, PIN, YOKE = 0, 1, 2, 3, 4
 WIRE_NAMES = ("contact_wire", "messenger_wire", "stitch_wire")
 
 
@@ -44,17 +48,21 @@ class Mesh:
     node_x_m, node_y_m: plan position of every node [m], shape (n_nodes,)
     node_kind: CONTACT, MESSENGER, STITCH or PIN per node, shape (n_nodes,)
     chains: node indices of every wire in order along x: [contact, messenger, stitch...], and with a
-        twin contact wire its chain last: [contact 0, messenger, stitch..., contact 1]
-    chain_kind: CONTACT / MESSENGER / STITCH of every chain
+        twin contact wire its chain next: [contact 0, messenger, stitch..., contact 1], then the yokes'
+        (three nodes each, across the wires)
+    chain_kind: CONTACT / MESSENGER / STITCH / YOKE of every chain
     elem_i, elem_j: end nodes of every wire element, shape (n_elem,), chain by chain
-    elem_kind: CONTACT / MESSENGER / STITCH of every element (CONTACT for both contact wires)
+    elem_kind: CONTACT / MESSENGER / STITCH / YOKE of every element (CONTACT for both contact wires)
     elem_wire: the chain index (into ``chains``) of every element, shape (n_elem,)
     dropper_upper, dropper_lower: node on the messenger (or stitch) wire and on the contact wire,
         shape (n_droppers,) = (W * spans * per_span,), contact wire by contact wire (wire-major), each
         span by span
     dropper_span, dropper_index: span (0-based) and position index within the span of each dropper
     dropper_on_stitch: whether the dropper hangs from a stitch wire
-    dropper_wire: the contact wire (0 or 1) each dropper holds, shape (n_droppers,)
+    dropper_wire: the contact wire (0 or 1) each dropper holds, -1 for a yoke's dropper (it holds both),
+        shape (n_droppers,)
+    dropper_yoke_clamps: the contact-wire nodes that each dropper's yoke is clamped to, (-1, -1) for a
+        dropper on one wire, shape (n_droppers, 2); None: no yokes
     support_x_m: support positions [m], shape (spans + 1,)
     support_contact_node, support_messenger_node: node of contact wire 0 / the messenger at each support
     support_contact_nodes: node of every contact wire at each support, shape (W, spans + 1)
@@ -97,6 +105,7 @@ class Mesh:
     contact_offset_m: np.ndarray = None
     uplift_nodes: np.ndarray = None
     uplift_wire: np.ndarray = None
+    dropper_yoke_clamps: np.ndarray = None
 
     @property
     def n_nodes(self) -> int:
@@ -110,6 +119,23 @@ class Mesh:
             return self.uplift_nodes, self.uplift_wire
         nodes = self.support_contact_nodes
         return nodes.reshape(-1), np.repeat(np.arange(nodes.shape[0]), nodes.shape[1])
+
+    def held_contact_nodes(self, wire: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Where the droppers hold the contact wires: (dropper, its contact-wire node), one pair per wire a
+        dropper holds (two for a yoke's dropper), in dropper order, shapes (H,); only those on contact
+        wire ``wire`` (from 0) where given."""
+        n = len(self.dropper_lower)
+        node = np.stack([self.dropper_lower, np.full(n, -1)], axis=1)
+        if self.dropper_yoke_clamps is not None:
+            yoke = self.dropper_yoke_clamps[:, 0] >= 0
+            node[yoke] = self.dropper_yoke_clamps[yoke]
+        dropper = np.repeat(np.arange(n)[:, None], 2, axis=1)
+        keep = node >= 0
+        dropper, node = dropper[keep], node[keep]
+        if wire is not None:
+            mine = self.node_contact_wire[node] == wire
+            dropper, node = dropper[mine], node[mine]
+        return dropper, node
 
     @property
     def contact_chain_index(self) -> list:
@@ -320,6 +346,27 @@ def build_mesh(cat: CatenarySpec, element_length_m: float = 0.25) -> Mesh:
         dropper_wire = np.concatenate([dropper_wire, np.full(n_d, w)])
         sup_all.append(base + sup_cw)
         add_pins(sup_all[-1])
+    yoke_clamps = None
+    if cat.twin_contact_wire is not None and cat.twin_contact_wire.yoke:
+        # one dropper per position (wire 0's), to a yoke's middle node between the two wires' nodes
+        n_d = len(dx)
+        clamps = np.stack([lower[:n_d], lower[n_d:2 * n_d]], axis=1)
+        mid = len(node_x) + np.arange(n_d)
+        node_x = np.concatenate([node_x, dx])
+        node_y = np.concatenate([node_y, 0.5 * (node_y[clamps[:, 0]] + node_y[clamps[:, 1]])])
+        node_kind = np.concatenate([node_kind, np.full(n_d, YOKE)])
+        node_cw = np.concatenate([node_cw, np.full(n_d, -1)])
+        for d in range(n_d):
+            chains.append(np.array([clamps[d, 0], mid[d], clamps[d, 1]]))
+            chain_kind.append(YOKE)
+        elem_i = np.concatenate([elem_i, np.stack([clamps[:, 0], mid], axis=1).reshape(-1)])
+        elem_j = np.concatenate([elem_j, np.stack([mid, clamps[:, 1]], axis=1).reshape(-1)])
+        elem_kind = np.concatenate([elem_kind, np.full(2 * n_d, YOKE)])
+        elem_wire = np.concatenate([elem_wire, np.repeat(len(chains) - n_d + np.arange(n_d), 2)])
+        upper, lower = upper[:n_d], mid
+        dspan, didx, don_stitch = dspan[:n_d], didx[:n_d], don_stitch[:n_d]
+        dropper_wire = np.full(n_d, -1)
+        yoke_clamps = clamps
 
     return Mesh(
         node_x_m=node_x, node_y_m=node_y, node_kind=node_kind, chains=chains, chain_kind=chain_kind,
@@ -330,5 +377,5 @@ def build_mesh(cat: CatenarySpec, element_length_m: float = 0.25) -> Mesh:
         locator_pin=np.asarray(pins, dtype=int), locator_tip=np.asarray(tips, dtype=int),
         stitch_support=stitch_supports, element_length_m=h,
         elem_wire=elem_wire, dropper_wire=dropper_wire, support_contact_nodes=np.stack(sup_all),
-        node_contact_wire=node_cw, contact_offset_m=offsets,
+        node_contact_wire=node_cw, contact_offset_m=offsets, dropper_yoke_clamps=yoke_clamps,
     )

@@ -31,20 +31,30 @@ import scipy.sparse.linalg as spla
 from warpcat.errors import SimulationError
 from warpcat.model.classical import G, ClassicalStatics, classical_statics, messenger_tension_changes
 from warpcat.model.irregularity import Realisation, realise
-from warpcat.model.mesh import CONTACT, MESSENGER, STITCH, Mesh, build_mesh
+from warpcat.model.mesh import CONTACT, MESSENGER, STITCH, YOKE, Mesh, build_mesh
 from warpcat.spec.case import Case
+from warpcat.spec.parts import WireSpec
 
-BAR_WIRE, BAR_DROPPER, BAR_LOCATOR = 0, 1, 2
+BAR_WIRE, BAR_DROPPER, BAR_LOCATOR, BAR_TIE = 0, 1, 2, 3
+#: axial stiffness of the ties that hold a yoke's middle to its wires along the line [N/m]: far above the
+#: dropper's geometric stiffness there (its tension over its length, some 1e2 N/m), far below a wire
+#: element's EA / h (above 1e7 N/m), whose axial stiffness the ties' path parallel to it changes by < 1e-3
+YOKE_TIE_STIFFNESS_N_PER_M = 1.0e4
 
 
 @dataclass
 class Bars:
-    """All two-node bars of the model: wire elements, droppers, locators.
+    """All two-node bars of the model: wire elements, droppers, locators; and the yokes' bending.
 
-    i, j: end nodes, shape (n_bars,); kind: BAR_WIRE / BAR_DROPPER / BAR_LOCATOR
+    i, j: end nodes, shape (n_bars,); kind: BAR_WIRE / BAR_DROPPER / BAR_LOCATOR / BAR_TIE (a yoke's)
     k_N_per_m: axial stiffness EA/L0 (or the given dropper stiffness) [N/m]
     L0_m: unstretched length [m]; tension_only: True for droppers
-    wire: CONTACT / MESSENGER / STITCH for wire elements, -1 otherwise
+    wire: CONTACT / MESSENGER / STITCH / YOKE for wire elements, -1 otherwise
+    beam_nodes, beam_abc, beam_EIw: the bending triplets of the yokes (twin contact wires on shared
+        droppers; None without): nodes (i, j, k), shape (m, 3), curvature weights [1/m^2], shape (m, 3),
+        EI times the length share [N m^3], shape (m,). A yoke is straight at rest, so its bending is
+        linear in the positions: kappa = sum_c a_c X_c in y and z, force -a_c EIw kappa on node c
+        (the same law as the dynamics' bending, which the wires' bending is left out of here).
     """
 
     i: np.ndarray
@@ -54,6 +64,9 @@ class Bars:
     L0_m: np.ndarray
     tension_only: np.ndarray
     wire: np.ndarray
+    beam_nodes: np.ndarray | None = None
+    beam_abc: np.ndarray | None = None
+    beam_EIw: np.ndarray | None = None
 
 
 @dataclass
@@ -67,7 +80,8 @@ class Statics:
     fixed_static, fixed_dynamic: fixed degrees of freedom, shape (n_nodes, 3)
     bars: the bars, with tension_N their static tension [N]
     dropper_lengths_m: static dropper length (clamp to clamp) [m], shape (spans, droppers per span);
-        with W > 1 contact wires (a twin contact wire) shape (W * spans, droppers per span), wire-major
+        with W > 1 contact wires (a twin contact wire on its own droppers) shape (W * spans, droppers per
+        span), wire-major
         (rows w * spans + s: contact wire w, span s), so that ``reshape(-1)`` is the mesh's dropper order;
         the same for the other per-dropper arrays below
     dropper_unstretched_m: unstretched dropper length [m], same shape
@@ -119,6 +133,8 @@ class Statics:
         wire_of = self.mesh.chain_wire_index()
         messengers = 0
         for c, kind, w in zip(self.mesh.chains, self.mesh.chain_kind, wire_of):
+            if kind == YOKE:  # a yoke across the wires, not a wire along the line
+                continue
             name = {CONTACT: "contact_wire", MESSENGER: "messenger_wire", STITCH: "stitch_wire"}[kind]
             if kind == CONTACT and w > 0:
                 name = f"contact_wire_{w}"
@@ -136,7 +152,8 @@ def bar_forces(X: np.ndarray, bars: Bars, tangent: bool = False):
     """Nodal forces of all bars at positions X [m]; optionally the tangent stiffness (sparse).
 
     Returns (force [N] shape (n,3), tension [N] shape (n_bars,), K or None).
-    Tension T = k (l - L0), clipped at 0 for tension-only bars; force on i: +T e, on j: -T e.
+    Tension T = k (l - L0), clipped at 0 for tension-only bars; force on i: +T e, on j: -T e; plus the
+    yokes' bending (``bars.beam_*``).
     """
     d = X[bars.j] - X[bars.i]
     l = np.linalg.norm(d, axis=1)
@@ -147,6 +164,7 @@ def bar_forces(X: np.ndarray, bars: Bars, tangent: bool = False):
     f = np.zeros_like(X)
     np.add.at(f, bars.i, T[:, None] * e)
     np.add.at(f, bars.j, -T[:, None] * e)
+    f += beam_forces(X, bars)
     if not tangent:
         return f, T, None
     n = len(X)
@@ -159,8 +177,76 @@ def bar_forces(X: np.ndarray, bars: Bars, tangent: bool = False):
                 rows.append(3 * a + p)
                 cols.append(3 * b + q)
                 vals.append(s * Ke[:, p, q])
+    if bars.beam_nodes is not None:  # the yokes' bending, linear in the positions
+        bn, a, EIw = bars.beam_nodes, bars.beam_abc, bars.beam_EIw
+        for p in (1, 2):
+            for c in range(3):
+                for d in range(3):
+                    rows.append(3 * bn[:, c] + p)
+                    cols.append(3 * bn[:, d] + p)
+                    vals.append(EIw * a[:, c] * a[:, d])
     K = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(3 * n, 3 * n))
     return f, T, K
+
+
+def beam_forces(X: np.ndarray, bars: Bars) -> np.ndarray:
+    """The yokes' bending forces at positions X [m] (``bars.beam_*``; zero without yokes) [N], shape (n, 3)."""
+    f = np.zeros_like(X)
+    if bars.beam_nodes is not None:
+        kappa = np.einsum("mc,mcp->mp", bars.beam_abc, X[bars.beam_nodes][:, :, 1:])
+        for c in range(3):
+            np.add.at(f[:, 1:], bars.beam_nodes[:, c], -(bars.beam_abc[:, c] * bars.beam_EIw)[:, None] * kappa)
+    return f
+
+
+def held_height(mesh: Mesh, X: np.ndarray) -> np.ndarray:
+    """The contact-wire height [m] that each dropper holds, shape (n_droppers,): its lower node's, or for a
+    yoke's dropper the mean of the yoke's two clamps (the yoke rolls freely: the dropper sets the mean)."""
+    z = X[mesh.dropper_lower, 2].copy()
+    clamps = mesh.dropper_yoke_clamps
+    if clamps is not None:
+        yoke = clamps[:, 0] >= 0
+        z[yoke] = X[clamps[yoke], 2].mean(axis=1)
+    return z
+
+
+def chain_triplets(X: np.ndarray, chain: np.ndarray):
+    """The bending triplets along a chain of nodes at positions X [m]: (i, j, k), shapes (q,); the weights
+    (a, b, c) of the three-node curvature kappa = a u_i + b u_j + c u_k [1/m^2], shape (q, 3), with
+    a = 2/((h1+h2) h1), c = 2/((h1+h2) h2), b = -(a+c); the triplet's length h1 + h2 [m], shape (q,) (its
+    length share is half of it)."""
+    h1 = np.linalg.norm(X[chain[1:-1]] - X[chain[:-2]], axis=1)
+    h2 = np.linalg.norm(X[chain[2:]] - X[chain[1:-1]], axis=1)
+    a = 2 / ((h1 + h2) * h1)
+    c = 2 / ((h1 + h2) * h2)
+    return chain[:-2], chain[1:-1], chain[2:], np.stack([a, -(a + c), c], axis=1), h1 + h2
+
+
+def yoke_ties(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """The ties of the yokes (:data:`YOKE_TIE_STIFFNESS_N_PER_M`): from every yoke's middle node to the nodes
+    before and after each of its two clamps on their wires, shapes (4 * yokes,). A yoke's bending (the
+    wires' law, in y and z) and its elements (along y) give its middle no stiffness along the line, where
+    a yoke clamped to the wires moves with them: the ties hold it there (and the wires to the messenger
+    through the dropper, as their own droppers would), without a path parallel to a clamp's own node."""
+    ti, tj = [], []
+    for w, chain in enumerate(mesh.contact_chains):
+        where = {int(n): k for k, n in enumerate(chain)}
+        for mid, clamps in zip(mesh.dropper_lower, mesh.dropper_yoke_clamps):
+            k = where[int(clamps[w])]
+            for nb in (chain[k - 1], chain[k + 1]):
+                ti.append(mid)
+                tj.append(nb)
+    return np.asarray(ti, int), np.asarray(tj, int)
+
+
+def yoke_wire(twin) -> WireSpec:
+    """The yoke of a twin contact wire on shared droppers as the "wire" of its three-node chain
+    (clamp, middle, clamp; mass on the middle node, no tension): its middle held against the mean of
+    its clamps by ``yoke_stiffness_N_per_m`` k both vertically and laterally. With h = spacing / 2 the
+    middle node's bending row is b^2 EI h = 32 EI / s^3 and its two elements EA / h each give 2 EA / h,
+    so EI = k s^3 / 32 and EA = k s / 4."""
+    k, s = twin.yoke_stiffness_N_per_m, twin.spacing_m
+    return WireSpec(mass_per_length_kg_per_m=0.0, tension_N=0.0, EA_N=k * s / 4, EI_N_m2=k * s ** 3 / 32)
 
 
 @dataclass(frozen=True)
@@ -247,6 +333,9 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
     L_d = np.linalg.norm(X[mesh.dropper_upper] - X[mesh.dropper_lower], axis=1)
     np.add.at(mass, mesh.dropper_lower, dr.mass_per_length_kg_per_m * L_d / 2 + dr.clamp_mass_contact_kg)
     np.add.at(mass, mesh.dropper_upper, dr.mass_per_length_kg_per_m * L_d / 2 + dr.clamp_mass_messenger_kg)
+    yoke = mesh.dropper_yoke_clamps is not None
+    if yoke:  # a yoke's mass on its middle node
+        mass[mesh.node_kind == YOKE] += cat.twin_contact_wire.yoke_mass_kg
     grav_mass[:] = mass
     interior = mesh.support_contact_nodes[:, 1:-1].reshape(-1)  # every contact wire's, wire-major
     if cat.supports.steady_arm == "spring":
@@ -284,7 +373,7 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
     fixed = np.zeros((n, 3), bool)
     ends = []
     for ci, (c, k) in enumerate(zip(mesh.chains, mesh.chain_kind)):
-        if k != STITCH:  # every contact wire and the messenger: their own tensioning
+        if k in (CONTACT, MESSENGER):  # every contact wire and the messenger: their own tensioning
             ends += [(c[0], c[1], ci), (c[-1], c[-2], ci)]
     comp = np.zeros((n, 3))
     for node, nb, ci in ends:
@@ -320,7 +409,19 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
         nl = len(tips)
         bi.append(tips); bj.append(pins); kind.append(np.full(nl, BAR_LOCATOR))
         k_ax.append(loc.EA_N / L0_l); L0.append(L0_l); t_only.append(np.zeros(nl, bool)); wire.append(np.full(nl, -1))
+    if yoke:  # the ties along the line from every yoke's middle to its clamps' neighbours on the wires
+        ti, tj = yoke_ties(mesh)
+        nt = len(ti)
+        bi.append(ti); bj.append(tj); kind.append(np.full(nt, BAR_TIE))
+        k_ax.append(np.full(nt, YOKE_TIE_STIFFNESS_N_PER_M)); L0.append(np.linalg.norm(X[tj] - X[ti], axis=1))
+        t_only.append(np.zeros(nt, bool)); wire.append(np.full(nt, -1))
     bars = Bars(*(np.concatenate(a) for a in (bi, bj, kind, k_ax, L0, t_only, wire)))
+    if yoke:
+        EI_yoke = chain_wire[mesh.chain_kind.index(YOKE)].EI_N_m2
+        trips = [chain_triplets(X, c) for c, k in zip(mesh.chains, mesh.chain_kind) if k == YOKE]
+        bars.beam_nodes = np.stack([np.concatenate([t[m] for t in trips]) for m in range(3)], axis=1)
+        bars.beam_abc = np.concatenate([t[3] for t in trips])
+        bars.beam_EIw = EI_yoke * np.concatenate([t[4] for t in trips]) / 2
     f_static = f_ext + comp
 
     # --- Newton, then dropper-length corrections (form-finding)
@@ -334,7 +435,7 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
     for correction in range(max_corrections + 1):
         X, res, it = newton_equilibrium(X, bars, f_static, fixed)
         iters += it
-        err = X[mesh.dropper_lower, 2] - design
+        err = held_height(mesh, X) - design
         if np.max(np.abs(err)) < height_tol_m or correction == max_corrections:
             break
         # contact wire too low (err < 0) -> shorten the dropper by the error
@@ -376,7 +477,7 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
     if cat.supports.messenger_support == "spring":
         fixed_dyn[sup_m, 2] = False
         external[sup_m, 2] += reaction[sup_m, 2]
-    shape = (mesh.n_contact_wires * cat.spans, len(dr.positions_m))
+    shape = (len(mesh.dropper_lower) // len(dr.positions_m), len(dr.positions_m))
     lengths = np.linalg.norm(X[mesh.dropper_upper] - X[mesh.dropper_lower], axis=1)
     return Statics(
         mesh=mesh, X_m=X, mass_kg=mass, gravity_N=f_ext, external_N=external,
@@ -384,7 +485,7 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
         dropper_lengths_m=lengths.reshape(shape),
         dropper_unstretched_m=bars.L0_m[is_dropper].reshape(shape),
         dropper_forces_N=T[is_dropper].reshape(shape),
-        contact_height_at_droppers_m=X[mesh.dropper_lower, 2].reshape(shape),
+        contact_height_at_droppers_m=held_height(mesh, X).reshape(shape),
         design_height_at_droppers_m=design.reshape(shape),
         messenger_height_at_droppers_m=X[mesh.dropper_upper, 2].reshape(shape),
         messenger_support_reaction_N=reaction[sup_m, 2],
@@ -398,6 +499,8 @@ def _chain_wires(cat, mesh: Mesh) -> list:
     (``cat.contact_wires[w]``), the messenger and the stitch wires theirs."""
     wire_of = mesh.chain_wire_index()
     other = {MESSENGER: cat.messenger_wire, STITCH: cat.stitch_wire}
+    if cat.twin_contact_wire is not None and cat.twin_contact_wire.yoke:
+        other[YOKE] = yoke_wire(cat.twin_contact_wire)
     return [cat.contact_wires[w] if k == CONTACT else other[k] for k, w in zip(mesh.chain_kind, wire_of)]
 
 
@@ -419,7 +522,8 @@ def _check_form_found(err: np.ndarray, mesh: Mesh, X: np.ndarray, bars: Bars, pr
             "check the pre-sag and the dropper positions")
     wire = ""
     if mesh.n_contact_wires > 1:
-        wire = f" of contact wire {int(mesh.dropper_wire[worst])}"  # an identifier: from 0
+        held = int(mesh.dropper_wire[worst])
+        wire = f" of contact wire {held}" if held >= 0 else " (a yoke's)"  # an identifier: from 0
     raise SimulationError(
         f"static equilibrium: form-finding cannot hang the contact wire through its target heights: dropper "
         f"{mesh.dropper_index[worst] + 1}"

@@ -20,9 +20,9 @@ import numpy as np
 from warpcat.errors import InputError
 from warpcat.model.arrays import LineArrays, Topology, VariantParams
 from warpcat.model.irregularity import worn_bending_ratio
-from warpcat.model.mesh import CONTACT, MESSENGER, STITCH
+from warpcat.model.mesh import CONTACT, MESSENGER, STITCH, YOKE
 from warpcat.model.line import solve_line_statics
-from warpcat.model.statics import BAR_DROPPER, BAR_WIRE, Statics
+from warpcat.model.statics import BAR_DROPPER, BAR_WIRE, Statics, beam_forces, chain_triplets, yoke_wire
 from warpcat.spec.case import Case
 
 KMH = 1.0 / 3.6  # m/s per km/h
@@ -58,14 +58,17 @@ class System:
 def _bending(statics: Statics, case: Case):
     """Bending triplets (i, j, k), coefficients (a, b, c) and EI*w [N m^3] of every wire.
 
-    Linearised curvature at node j of a chain: kappa = a u_i + b u_j + c u_k with
-    a = 2/((h1+h2) h1), c = 2/((h1+h2) h2), b = -(a+c); energy EI/2 kappa^2 w, w = (h1+h2)/2.
+    Linearised curvature at node j of a chain (:func:`warpcat.model.statics.chain_triplets`):
+    kappa = a u_i + b u_j + c u_k; energy EI/2 kappa^2 w. A yoke (a twin contact wire's shared dropper)
+    is a chain of three nodes with the EI of :func:`warpcat.model.statics.yoke_wire`.
     A worn contact wire's EI follows the wear at the triplet's middle node (model/irregularity.py).
     Each contact wire (a twin contact wire too) has its own EI.
     """
     cat = case.catenary
     EI = {CONTACT: cat.contact_wire.EI_N_m2, MESSENGER: cat.messenger_wire.EI_N_m2,
           STITCH: cat.stitch_wire.EI_N_m2 if cat.stitch_wire else 0.0}
+    if cat.twin_contact_wire is not None and cat.twin_contact_wire.yoke:
+        EI[YOKE] = yoke_wire(cat.twin_contact_wire).EI_N_m2
     X = statics.X_m
     real = statics.realisation
     I, J, K, abc, EIw = [], [], [], [], []
@@ -74,13 +77,10 @@ def _bending(statics: Statics, case: Case):
         EI_c = cat.contact_wires[w].EI_N_m2 if kind == CONTACT else EI[kind]
         if EI_c <= 0 or len(c) < 3:
             continue
-        h1 = np.linalg.norm(X[c[1:-1]] - X[c[:-2]], axis=1)
-        h2 = np.linalg.norm(X[c[2:]] - X[c[1:-1]], axis=1)
-        a = 2 / ((h1 + h2) * h1)
-        cc = 2 / ((h1 + h2) * h2)
-        I.append(c[:-2]); J.append(c[1:-1]); K.append(c[2:])
-        abc.append(np.stack([a, -(a + cc), cc], axis=1))
-        EIw.append(EI_c * (h1 + h2) / 2)
+        i, j, k, weights, length = chain_triplets(X, c)
+        I.append(i); J.append(j); K.append(k)
+        abc.append(weights)
+        EIw.append(EI_c * length / 2)
         if kind == CONTACT and real is not None and np.any(real.node_wear):
             EIw[-1] = EIw[-1] * worn_bending_ratio(real.node_wear[c[1:-1]])
     if not I:
@@ -256,8 +256,9 @@ def _section_part(st: Statics, case: Case) -> tuple[LineArrays, Topology]:
     ca = np.where(bars.kind == BAR_DROPPER, beta * bars.k_N_per_m, 0.0)
     bi, bj, bk, abc, EIw = _bending(st, case)
 
-    # static loads minus the static bar forces: ~0 at free DOFs (the statics residual)
-    f_static = st.external_N.copy()
+    # static loads minus the static bar forces: ~0 at free DOFs (the statics residual); a yoke's bending
+    # carries a static force (the dynamics' bending is linear about the static shape, from zero)
+    f_static = st.external_N + beam_forces(X, bars)
     e0T = (T0 / L)[:, None] * dX
     np.add.at(f_static, bars.i, e0T)
     np.add.at(f_static, bars.j, -e0T)

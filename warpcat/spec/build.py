@@ -66,7 +66,8 @@ def _build_twin(t: Optional[dict], contact: WireSpec) -> Optional[TwinContactWir
         return None
     keys = ("mass_per_length_kg_per_m", "tension_N", "EA_N", "EI_N_m2")
     wire = WireSpec(**{k: t[k] if t[k] is not None else getattr(contact, k) for k in keys})
-    return TwinContactWireSpec(spacing_m=t["spacing_m"], wire=wire)
+    return TwinContactWireSpec(spacing_m=t["spacing_m"], wire=wire, droppers=t["droppers"],
+                               yoke_mass_kg=t["yoke_mass_kg"], yoke_stiffness_N_per_m=t["yoke_stiffness_N_per_m"])
 
 
 def _span_lengths(c: dict, src: str) -> tuple[float, ...]:

@@ -14,7 +14,8 @@ from __future__ import annotations
 from dataclasses import fields
 from typing import Any
 
-from warpcat.spec.parts import EvaluationSpec, IrregularitySpec, LocatorSpec, PantographSpec, ScenarioSpec
+from warpcat.spec.parts import (EvaluationSpec, IrregularitySpec, LocatorSpec, PantographSpec, ScenarioSpec,
+                                TwinContactWireSpec)
 from warpcat.spec.schema import (
     ANY,
     AT_LEAST_ONE,
@@ -125,14 +126,27 @@ TWIN_CONTACT_WIRE = Section(
         "EA_N": Key(Number(WIRE_EA), doc="axial stiffness of the second contact wire", default_doc=_SAME_AS_CONTACT),
         "EI_N_m2": Key(Number(WIRE_EI), doc="bending stiffness of the second contact wire",
                        default_doc=_SAME_AS_CONTACT),
+        "droppers": Key(Choice(("own", "yoke")), default=_default(TwinContactWireSpec, "droppers"),
+                        doc='"own": each wire its own dropper at every dropper position; "yoke": one dropper per '
+                            "position, from the messenger (or stitch wire) to the middle of a yoke whose two ends "
+                            "are clamped to the two wires (the yoke pinned to the dropper, free to roll: each wire "
+                            "carries half the dropper's force; form-finding sets the yoke's middle to the design "
+                            "height); needs spacing_m > 0"),
+        "yoke_mass_kg": Key(Number(NON_NEGATIVE), default=_default(TwinContactWireSpec, "yoke_mass_kg"),
+                            doc='mass of one yoke with its two clamps (droppers = "yoke")'),
+        "yoke_stiffness_N_per_m": Key(
+            Number(POSITIVE), default=_default(TwinContactWireSpec, "yoke_stiffness_N_per_m"),
+            doc='stiffness of the yoke\'s middle against the mean of its clamps, vertically (bending) and '
+                'laterally (droppers = "yoke"); the yoke is rigid next to the dropper: a larger value changes '
+                "little but shortens the stable time step once it is stiffer than the wire elements"),
     },
     doc="A second contact wire in the same tension section (twin contact wire, as on DC and heavy-current AC "
         "lines), side by side with [catenary.contact_wire] over the whole line. Both wires have the same design "
         "heights (pre-sag) and their own droppers at every dropper position, hung from the same messenger (or "
-        "stitch-wire) node, each with the [catenary.droppers] data; their own steady arm at every interior "
-        "support (the [catenary.supports] spring or one [catenary.locator] each) and their own tensioning "
-        "(catenary.wire_ends). Every wire key left out takes the first contact wire's value. Without the "
-        "section the line has one contact wire.",
+        "stitch-wire) node, each with the [catenary.droppers] data (or shared droppers with a yoke: droppers = "
+        "'yoke'); their own steady arm at every interior support (the [catenary.supports] spring or one "
+        "[catenary.locator] each) and their own tensioning (catenary.wire_ends). Every wire key left out takes "
+        "the first contact wire's value. Without the section the line has one contact wire.",
 )
 
 #: the [catenary] tables and keys a tension section may give its own values of

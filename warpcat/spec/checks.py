@@ -145,6 +145,17 @@ def check_twin_contact_wire(cat: CatenarySpec, src: str) -> None:
             raise InputError(src, f"{base}.{key}", value, "must be a finite number > 0")
     if not (math.isfinite(w.EI_N_m2) and w.EI_N_m2 >= 0.0):
         raise InputError(src, f"{base}.EI_N_m2", w.EI_N_m2, "must be a finite number >= 0")
+    if twin.droppers not in ("own", "yoke"):
+        raise InputError(src, f"{base}.droppers", twin.droppers, '"own" or "yoke"')
+    if twin.yoke:
+        if twin.spacing_m <= 0.0:
+            raise InputError(src, f"{base}.spacing_m", twin.spacing_m,
+                             'must be > 0 with droppers = "yoke" (the yoke spans the two wires)')
+        if not (math.isfinite(twin.yoke_mass_kg) and twin.yoke_mass_kg >= 0.0):
+            raise InputError(src, f"{base}.yoke_mass_kg", twin.yoke_mass_kg, "must be a finite number >= 0")
+        if not (math.isfinite(twin.yoke_stiffness_N_per_m) and twin.yoke_stiffness_N_per_m > 0.0):
+            raise InputError(src, f"{base}.yoke_stiffness_N_per_m", twin.yoke_stiffness_N_per_m,
+                             "must be a finite number > 0")
 
 
 def check_size(cat: CatenarySpec, sc: ScenarioSpec, src: str) -> None:

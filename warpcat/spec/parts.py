@@ -45,10 +45,24 @@ class TwinContactWireSpec:
         Both wires have the same design heights (pre-sag), their own droppers at the same dropper positions
         (hung from the same messenger nodes, with the [catenary.droppers] data each), their own steady arms
         (the [catenary.supports] / [catenary.locator] data each) and their own tensioning.
+    droppers: "own" (each wire its own dropper at every dropper position, as above) or "yoke" (one dropper
+        per position, from the messenger to the middle of a yoke whose ends are clamped to the two wires).
+    yoke_mass_kg: mass of one yoke with its clamps [kg] ("yoke" only).
+    yoke_stiffness_N_per_m: stiffness of the yoke's middle against the mean of its two clamps, vertically
+        (bending) and laterally (axially) [N/m] ("yoke" only): the yoke is a short beam clamp - middle - clamp,
+        pinned to the dropper (free to roll), much stiffer than the dropper.
     """
 
     spacing_m: float
     wire: WireSpec
+    droppers: str = "own"
+    yoke_mass_kg: float = 0.5
+    yoke_stiffness_N_per_m: float = 1.0e7
+
+    @property
+    def yoke(self) -> bool:
+        """Whether the two wires hang from shared droppers with a yoke."""
+        return self.droppers == "yoke"
 
 
 @dataclass(frozen=True)
