@@ -54,13 +54,14 @@ def test_lines_as_built_agree_between_cpu_and_cuda(small_case):
 @pytest.mark.parametrize("precision", ["float32", "float64"])
 def test_a_line_of_sections_and_a_twin_line_agree_between_cpu_and_cuda(precision):
     """Several contact wires (the small line of three tension sections of tests/test_sections.py, and
-    the twin of the small benchmark): the default GPU layout (gather: the block layout holds one contact
-    wire, and says so) against the CPU's, to rounding."""
+    the twin of the small benchmark, on own droppers and on yokes): the default GPU layout (gather: the
+    block layout holds one contact wire, and says so) against the CPU's, to rounding."""
     from tests.conftest import small_benchmark
     from tests.test_sections import small_sections
 
-    for case in (small_sections(**{"scenario.precision": precision}),
-                 small_benchmark(**{"scenario.precision": precision, "catenary.twin_contact_wire.spacing_m": 0.1})):
+    twin = {"scenario.precision": precision, "catenary.twin_contact_wire.spacing_m": 0.1}
+    for case in (small_sections(**{"scenario.precision": precision}), small_benchmark(**twin),
+                 small_benchmark(**twin, **{"catenary.twin_contact_wire.droppers": "yoke"})):
         cpu = warpcat.simulate(case, 300.0, device="cpu")
         gpu = warpcat.simulate(case, 300.0, device="cuda:0")
         assert gpu.layout == "gather"

@@ -38,7 +38,7 @@ from warpcat.spec.parts import WireSpec
 BAR_WIRE, BAR_DROPPER, BAR_LOCATOR, BAR_TIE = 0, 1, 2, 3
 #: axial stiffness of the ties that hold a yoke's middle to its wires along the line [N/m]: far above the
 #: dropper's geometric stiffness there (its tension over its length, some 1e2 N/m), far below a wire
-#: element's EA / h (above 1e7 N/m), whose axial stiffness the ties' path parallel to it changes by < 1e-3
+#: element's EA / h (above 1e7 N/m); a numerical device, not a property of the yoke (:func:`yoke_ties`)
 YOKE_TIE_STIFFNESS_N_PER_M = 1.0e4
 
 
@@ -53,8 +53,8 @@ class Bars:
     beam_nodes, beam_abc, beam_EIw: the bending triplets of the yokes (twin contact wires on shared
         droppers; None without): nodes (i, j, k), shape (m, 3), curvature weights [1/m^2], shape (m, 3),
         EI times the length share [N m^3], shape (m,). A yoke is straight at rest, so its bending is
-        linear in the positions: kappa = sum_c a_c X_c in y and z, force -a_c EIw kappa on node c
-        (the same law as the dynamics' bending, which the wires' bending is left out of here).
+        linear in the positions: kappa = sum_c a_c X_c in y and z, force -a_c EIw kappa on node c (the
+        dynamics' bending law; the statics leaves out the wires' own bending).
     """
 
     i: np.ndarray
@@ -227,7 +227,9 @@ def yoke_ties(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     before and after each of its two clamps on their wires, shapes (4 * yokes,). A yoke's bending (the
     wires' law, in y and z) and its elements (along y) give its middle no stiffness along the line, where
     a yoke clamped to the wires moves with them: the ties hold it there (and the wires to the messenger
-    through the dropper, as their own droppers would), without a path parallel to a clamp's own node."""
+    through the dropper, as their own droppers would). Their path from a clamp's one neighbour through the
+    middle to the other runs beside the wire's two elements there, adding k h / EA < 1e-3 of their axial
+    stiffness."""
     ti, tj = [], []
     for w, chain in enumerate(mesh.contact_chains):
         where = {int(n): k for k, n in enumerate(chain)}
