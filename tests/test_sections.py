@@ -59,6 +59,44 @@ def test_each_anchor_may_have_its_own_height_and_offset():
     assert dict(cats[2].offset_points_m)[330.0] == pytest.approx(0.7)
 
 
+def test_an_anchor_span_may_have_its_own_length():
+    """Anchor spans of 50, 60, 45 and 65 m (the line's are 55 m): each anchor an anchor span beyond its
+    overlap's outer support, the span's droppers the line's layout stretched to its length, the wires
+    anchored there at their anchor height and offset, and every dropper at its design height."""
+    spans = [50.0, 60.0, 45.0, 65.0]
+    case = small_sections(**{"catenary.sections": {**SECTIONS, "anchor_span_m": spans}})
+    cats = case.catenary.tension_sections
+    # anchors: section 2's 50 m before support 2 (x = 110), section 1's 60 m beyond support 5 (275),
+    # section 3's 45 m before support 7 (385), section 2's 65 m beyond support 10 (550)
+    assert [c.x0_m for c in cats] == pytest.approx([0.0, 60.0, 340.0])
+    assert [c.support_x_m[-1] for c in cats] == pytest.approx([335.0, 615.0, 715.0])
+    assert cats[1].span_lengths_m[0] == 50.0 and cats[1].span_lengths_m[-1] == 65.0
+    assert cats[1].dropper_scale[0] == pytest.approx(50 / 55) and cats[1].dropper_scale[1:-1] == (1.0,) * 8
+    st = warpcat.statics(case)
+    part = st.sections[1]
+    first_span = part.mesh.dropper_span == 0
+    positions = np.asarray(case.catenary.droppers.positions_m)
+    assert part.mesh.node_x_m[part.mesh.dropper_lower[first_span]] == pytest.approx(60.0 + positions * 50 / 55)
+    # the contact wire's ends at the anchors: height, lateral offset (incoming to +, outgoing to -)
+    cw = part.mesh.contact_chains[0]
+    assert part.X_m[cw[0]] == pytest.approx([60.0, 0.5, 0.6], abs=1e-3)
+    assert part.X_m[cw[-1]] == pytest.approx([615.0, -0.5, 0.6], abs=1e-3)
+    err = np.abs(st.contact_height_at_droppers_m - st.design_height_at_droppers_m)
+    assert err.max() < 1e-4
+    # the span roles and the spans' numbering stay the line's
+    from warpcat.wires import span_roles
+    assert span_roles(case.catenary, 1)[1] == "anchor" and span_roles(case.catenary, 1)[10] == "anchor"
+    assert sorted(set(st.mesh.dropper_span[np.asarray(st.mesh.dropper_wire) == 1])) == list(range(1, 11))
+
+
+def test_anchor_spans_of_the_line_s_length_are_the_default_line():
+    """Anchor spans given as the line's own 55 m give the default line's statics (to rounding: the
+    anchor's position is then computed from the next support back)."""
+    a = warpcat.statics(small_sections())
+    b = warpcat.statics(small_sections(**{"catenary.sections": {**SECTIONS, "anchor_span_m": 55.0}}))
+    assert np.abs(a.X_m - b.X_m).max() < 1e-9
+
+
 def test_a_line_without_sections_is_its_own_one_section():
     cat = warpcat.load_case("benchmark-55m").catenary
     assert cat.sections is None and cat.tension_sections == (cat,)
@@ -70,6 +108,8 @@ def test_a_line_without_sections_is_its_own_one_section():
     ({"overlap_first_spans": [3, 10]}, "overlap_first_spans"),  # its anchor span beyond the line
     ({"overlap_spans": 4}, "overlap_spans"),
     ({"anchor_height_m": [0.5, 0.6]}, "anchor_height_m"),       # two overlaps: four anchors
+    ({"anchor_span_m": [50.0, 60.0]}, "anchor_span_m"),
+    ({"anchor_span_m": 5.0}, "anchor_span_m"),                   # shorter than any anchor span
     ({"overrides": {"4": {"wire_ends": "anchored"}}}, "overrides.4"),
     ({"overrides": {"2": {"droppers": {"EA_N": 1e5}}}}, "overrides.2.droppers"),
 ])

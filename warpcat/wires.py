@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from warpcat.spec.sections import section_bounds
+
 __all__ = ["ROLES", "wire_sections", "section_bounds", "span_roles", "dropper_table", "contact_wire_heights",
            "messenger_heights", "overlap_clearances"]
 
@@ -36,17 +38,6 @@ def wire_sections(statics) -> np.ndarray:
     """The tension section (from 0) of every contact wire of the line, shape (W,)."""
     parts = _parts(statics)
     return np.repeat(np.arange(len(parts)), [p.mesh.n_contact_wires for p in parts])
-
-
-def section_bounds(catenary) -> list[tuple[int, int]]:
-    """The (first, last) line support (from 0) of every tension section of ``catenary`` (a CatenarySpec)."""
-    sec = catenary.sections
-    if sec is None:
-        return [(0, int(catenary.spans))]
-    from warpcat.spec.sections import overlap_layout
-
-    return overlap_layout(int(catenary.spans), sec.overlap_first_spans, sec.overlap_spans, "<case>",
-                          "catenary.sections.overlap_first_spans")
 
 
 def _overlaps(catenary) -> list[tuple[int, int, int]]:

@@ -23,6 +23,7 @@ from warpcat.model.mesh import Mesh, build_mesh
 from warpcat.errors import SimulationError
 from warpcat.model.statics import Bars, Statics, solve_statics
 from warpcat.spec.case import Case
+from warpcat.spec.sections import section_bounds
 
 
 def solve_line_statics(case_or_catenary, element_length_m: float | None = None) -> Statics:
@@ -47,9 +48,9 @@ def solve_line_statics(case_or_catenary, element_length_m: float | None = None) 
 
 
 def section_first_supports(line) -> list[int]:
-    """The line support (from 0) at which each tension section of ``line`` (a CatenarySpec) starts."""
-    sx = np.asarray(line.support_x_m)
-    return [int(np.argmin(np.abs(sx - cat.x0_m))) for cat in line.tension_sections]
+    """The line support (from 0) at which each tension section of ``line`` (a CatenarySpec) starts (its
+    anchor span the line's span there, whatever its own length)."""
+    return [first for first, _ in section_bounds(line)]
 
 
 def _cat(arrays, offsets=None) -> np.ndarray:

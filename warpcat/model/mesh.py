@@ -208,7 +208,10 @@ def dropper_layout(cat: CatenarySpec):
     half = cat.stitch_wire.length_m / 2.0 if cat.type == "stitched" and cat.stitch_wire else 0.0
     xs, spans, idx, on_stitch, stitch_of = [], [], [], [], []
     for s in range(cat.spans):
+        stretch = cat.dropper_scale[s] if cat.dropper_scale else None  # an anchor span of its own length
         for k, p in enumerate(cat.droppers.positions_m):
+            if stretch is not None:
+                p = p * stretch
             x = sx[s] + p
             st = -1
             if half > 0.0:

@@ -375,7 +375,7 @@ def _build_sections(raw: dict, c: dict, line: CatenarySpec, src: str) -> Catenar
     spec = SectionsSpec(overlap_first_spans=tuple(sec["overlap_first_spans"]), overlap_spans=sec["overlap_spans"],
                         overlap_offset_m=sec["overlap_offset_m"], raise_inner_m=sec["raise_inner_m"],
                         raise_outer_m=sec["raise_outer_m"], anchor_height_m=sec["anchor_height_m"],
-                        anchor_offset_m=sec["anchor_offset_m"])
+                        anchor_offset_m=sec["anchor_offset_m"], anchor_span_m=sec["anchor_span_m"])
     catenaries = section_catenaries(line, spec, per_section, src)
     return dataclasses.replace(line, sections=dataclasses.replace(spec, catenaries=catenaries))
 

@@ -154,6 +154,7 @@ SECTION_OVERRIDE_KEYS = ("contact_wire", "twin_contact_wire", "messenger_wire", 
 
 # Overlap geometry: heights of decimetres (a wire raised by 2 m would not be an overlap).
 OVERLAP_HEIGHT = Check(lambda x: 0 <= x <= 2.0, "must be >= 0 and <= 2 m (real overlaps: 0.05-0.5 m, anchors to 1.5 m)")
+ANCHOR_SPAN = Check(lambda x: 10.0 <= x <= 100.0, "must be >= 10 and <= 100 m (real anchor spans: 20-70 m)")
 OVERLAP_OFFSET = Check(lambda x: 0 <= x <= 2.0, "must be >= 0 and <= 2 m (real overlaps: 0.1-0.2 m between the wires)")
 
 SECTIONS = Section(
@@ -171,14 +172,20 @@ SECTIONS = Section(
         "raise_outer_m": Key(Number(OVERLAP_HEIGHT), required=True,
                              doc="the same at the overlap's outer supports"),
         "anchor_height_m": Key(NumberOrList(OVERLAP_HEIGHT), required=True,
-                               doc="height of the contact wire's anchor above the running height, at the support "
-                                   "beyond the overlap (the messenger's anchor: encumbrance_m higher); one value for "
-                                   "every anchor, or one per anchor in their order along the line (per overlap: the "
-                                   "incoming section's anchor before it, then the outgoing section's beyond it)"),
+                               doc="height of the contact wire's anchor above the running height, at the end of "
+                                   "the anchor span beyond the overlap (the messenger's anchor: encumbrance_m "
+                                   "higher); one value for every anchor, or one per anchor in their order along the "
+                                   "line (per overlap: the incoming section's anchor before it, then the outgoing "
+                                   "section's beyond it)"),
         "anchor_offset_m": Key(NumberOrList(OVERLAP_OFFSET), required=True,
                                doc="lateral offset of a section's wires at their anchor from the zig-zag, outwards "
                                    "(the outgoing section to one side, the incoming one to the other); one value, "
                                    "or one per anchor as anchor_height_m"),
+        "anchor_span_m": Key(NumberOrList(ANCHOR_SPAN), default=None,
+                             doc="length of each anchor span, from the overlap's outer support to the anchor "
+                                 "(its droppers: the line's dropper layout there, stretched to this length); one "
+                                 "value, or one per anchor as anchor_height_m",
+                             default_doc="the line's span there: the anchor at its next support"),
         "overrides": Section(free=True, doc=(
             "the tension sections' own data: a table per section, named by its number from 1 "
             "([catenary.sections.overrides.2]), holding any of " + ", ".join(SECTION_OVERRIDE_KEYS) +

@@ -226,6 +226,8 @@ class SectionsSpec:
         every anchor or one per anchor (two per overlap: the incoming section's before it, then the
         outgoing section's beyond it)
     anchor_offset_m: lateral offset of the wires at their anchor from the zig-zag, outwards [m]; the same
+    anchor_span_m: length of each anchor span, from the overlap's outer support to the anchor [m]; None:
+        the line's span there (the anchor at the line's next support); one value or one per anchor
     catenaries: the catenary of every section (its supports from its anchor, or the line's end, to the
         next; its rise and lateral-offset profiles; the section's own wire data), built from the line's
         with the section's overrides
@@ -239,6 +241,7 @@ class SectionsSpec:
     anchor_height_m: float | tuple
     anchor_offset_m: float | tuple
     catenaries: tuple = ()
+    anchor_span_m: float | tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -264,6 +267,8 @@ class CatenarySpec:
         wire ends rise with it
     offset_points_m: lateral offset of the section's wires from the zig-zag, as (x [m], dy [m]) points,
         interpolated linearly (empty: none)
+    dropper_scale: per span, the factor on ``droppers.positions_m`` (empty: 1 in every span): an anchor
+        span of its own length keeps the dropper layout of the line's span there, stretched to its length
     """
 
     type: str
@@ -287,6 +292,7 @@ class CatenarySpec:
     stagger_first_sign: float = 1.0
     rise_points_m: tuple = ()
     offset_points_m: tuple = ()
+    dropper_scale: tuple = ()
 
     @property
     def tension_sections(self) -> tuple:

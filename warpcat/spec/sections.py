@@ -16,6 +16,9 @@ pre-sag comes on top, in every span):
   of the middle span.
 Both wires are at the running height at the middle of the middle span, where the head hands over.
 
+An anchor stands at the support beyond the overlap, or ``anchor_span_m`` beyond the overlap's outer
+support (an anchor span of its own length keeps the line's dropper layout there, stretched to it).
+
 Lateral offset from the zig-zag: the outgoing wire moves to -overlap_offset_m / 2 over the span
 before the overlap, stays there over the overlap and goes out to -anchor_offset_m at its anchor; the
 incoming wire mirrors it on the + side. The messenger (and stitch wires) of a section follow its
@@ -64,6 +67,29 @@ def _transition(x_mid: float, half: float, rise: float) -> list:
     return [(x_mid + half * t, rise * t * t) for t in s]
 
 
+def anchor_spans(span_lengths, first_spans, overlap_spans: int, sections) -> tuple:
+    """The length [m] of every anchor span (two per overlap, along the line): ``sections.anchor_span_m``,
+    or where it is None the line's span there (the anchor at the line's next support)."""
+    L = np.asarray(span_lengths, float)
+    O = int(overlap_spans)
+    o = [int(s) - 1 for s in first_spans]
+    if sections.anchor_span_m is not None:
+        return anchor_values(sections.anchor_span_m, len(o))
+    return tuple(float(v) for j in o for v in (L[j - 1], L[j + O]))
+
+
+def anchor_x(support_x, span_lengths, first_spans, overlap_spans: int, sections) -> tuple:
+    """The position [m] along the line of every anchor (two per overlap, along the line): the incoming
+    section's an anchor span before the overlap's first support, the outgoing one's beyond its last."""
+    S = np.asarray(support_x, float)
+    O = int(overlap_spans)
+    o = [int(s) - 1 for s in first_spans]
+    La = anchor_spans(span_lengths, first_spans, overlap_spans, sections)
+    if sections.anchor_span_m is None:  # at the line's supports, as they are
+        return tuple(float(x) for j in o for x in (S[j - 1], S[j + O + 1]))
+    return tuple(float(x) for i, j in enumerate(o) for x in (S[j] - La[2 * i], S[j + O] + La[2 * i + 1]))
+
+
 def section_profiles(support_x, span_lengths, first_spans, overlap_spans: int, sections) -> list[tuple]:
     """(rise points, offset points) of every section: ((x [m], dz [m]), ...), ((x [m], dy [m]), ...)."""
     S = np.asarray(support_x, float)
@@ -73,21 +99,24 @@ def section_profiles(support_x, span_lengths, first_spans, overlap_spans: int, s
     half_d = sections.overlap_offset_m / 2
     heights = anchor_values(sections.anchor_height_m, len(o))
     offsets = anchor_values(sections.anchor_offset_m, len(o))
+    xa = anchor_x(S, L, first_spans, O, sections)
     out = []
     for k in range(len(o) + 1):
         rise, offset = [], []
         if k > 0:  # incoming at overlap k - 1
             j = o[k - 1]
             m = j + (O - 1) // 2
-            rise += [(S[j - 1], heights[2 * (k - 1)]), (S[j], sections.raise_outer_m)]
+            a = xa[2 * (k - 1)]
+            rise += [(a, heights[2 * (k - 1)]), (S[j], sections.raise_outer_m)]
             rise += _transition(S[m] + L[m] / 2, -L[m] / 2, sections.raise_inner_m)[::-1]
-            offset += [(S[j - 1], offsets[2 * (k - 1)]), (S[j], half_d), (S[j + O], half_d), (S[j + O + 1], 0.0)]
+            offset += [(a, offsets[2 * (k - 1)]), (S[j], half_d), (S[j + O], half_d), (S[j + O + 1], 0.0)]
         if k < len(o):  # outgoing at overlap k
             j = o[k]
             m = j + (O - 1) // 2
+            a = xa[2 * k + 1]
             rise += _transition(S[m] + L[m] / 2, L[m] / 2, sections.raise_inner_m)
-            rise += [(S[j + O], sections.raise_outer_m), (S[j + O + 1], heights[2 * k + 1])]
-            offset += [(S[j - 1], 0.0), (S[j], -half_d), (S[j + O], -half_d), (S[j + O + 1], -offsets[2 * k + 1])]
+            rise += [(S[j + O], sections.raise_outer_m), (a, heights[2 * k + 1])]
+            offset += [(S[j - 1], 0.0), (S[j], -half_d), (S[j + O], -half_d), (a, -offsets[2 * k + 1])]
         out.append((tuple((float(x), float(z)) for x, z in rise), tuple((float(x), float(y)) for x, y in offset)))
     return out
 
@@ -114,25 +143,46 @@ def section_catenaries(line, sections, per_section: list, src: str) -> tuple:
     field = "catenary.sections.overlap_first_spans"
     bounds = overlap_layout(line.spans, sections.overlap_first_spans, sections.overlap_spans, src, field)
     n_anchors = 2 * len(sections.overlap_first_spans)
-    for key in ("anchor_height_m", "anchor_offset_m"):
+    for key in ("anchor_height_m", "anchor_offset_m", "anchor_span_m"):
         value = getattr(sections, key)
-        if not isinstance(value, (int, float)) and len(value) != n_anchors:
+        if value is not None and not isinstance(value, (int, float)) and len(value) != n_anchors:
             raise InputError(src, f"catenary.sections.{key}", list(value),
                              f"one number, or {n_anchors} (one per anchor: two per overlap, in their order along "
                              "the line)")
     S = line.support_x_m
     profiles = section_profiles(S, line.span_lengths_m, sections.overlap_first_spans, sections.overlap_spans,
                                 sections)
+    La = anchor_spans(line.span_lengths_m, sections.overlap_first_spans, sections.overlap_spans, sections)
     out = []
     for k, ((first, last), (rise, offset), own) in enumerate(zip(bounds, profiles, per_section)):
         irr = own.irregularity
         if irr is not None:
             irr = dataclasses.replace(irr, seed=section_seed(irr.seed, k))
+        lengths = list(line.span_lengths_m[first:last])
+        x0, scale = float(S[first]), ()
+        if sections.anchor_span_m is not None:  # anchor spans of their own length: stretch their droppers
+            scale = [1.0] * len(lengths)
+            if k > 0:
+                scale[0], lengths[0] = La[2 * k - 2] / lengths[0], La[2 * k - 2]
+                x0 = float(S[first + 1]) - lengths[0]
+            if k < len(bounds) - 1:
+                scale[-1], lengths[-1] = La[2 * k + 1] / lengths[-1], La[2 * k + 1]
+            scale = tuple(scale)
         out.append(dataclasses.replace(
-            own, spans=last - first, span_lengths_m=tuple(line.span_lengths_m[first:last]), x0_m=float(S[first]),
+            own, spans=last - first, span_lengths_m=tuple(lengths), x0_m=x0, dropper_scale=scale,
             stagger_first_sign=1.0 if first % 2 == 0 else -1.0, rise_points_m=rise, offset_points_m=offset,
             sections=None, irregularity=irr))
     return tuple(out)
+
+
+def section_bounds(line) -> list[tuple[int, int]]:
+    """The (first, last) line support (from 0) of every tension section of the CatenarySpec ``line``: the
+    anchor span of a section counts as the line's span there, whatever its own length."""
+    sec = line.sections
+    if sec is None:
+        return [(0, int(line.spans))]
+    return overlap_layout(int(line.spans), sec.overlap_first_spans, sec.overlap_spans, "<case>",
+                          "catenary.sections.overlap_first_spans")
 
 
 def _profile_at(points, x) -> np.ndarray:
