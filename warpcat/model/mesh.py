@@ -46,7 +46,7 @@ class Mesh:
     """Topology and plan geometry of one catenary.
 
     node_x_m, node_y_m: plan position of every node [m], shape (n_nodes,)
-    node_kind: CONTACT, MESSENGER, STITCH or PIN per node, shape (n_nodes,)
+    node_kind: CONTACT, MESSENGER, STITCH, PIN or YOKE (a yoke's middle) per node, shape (n_nodes,)
     chains: node indices of every wire in order along x: [contact, messenger, stitch...], and with a
         twin contact wire its chain next: [contact 0, messenger, stitch..., contact 1], then the yokes'
         (three nodes each, across the wires)
@@ -56,7 +56,7 @@ class Mesh:
     elem_wire: the chain index (into ``chains``) of every element, shape (n_elem,)
     dropper_upper, dropper_lower: node on the messenger (or stitch) wire and on the contact wire,
         shape (n_droppers,) = (W * spans * per_span,), contact wire by contact wire (wire-major), each
-        span by span
+        span by span; with yokes (spans * per_span,), the lower node a yoke's middle
     dropper_span, dropper_index: span (0-based) and position index within the span of each dropper
     dropper_on_stitch: whether the dropper hangs from a stitch wire
     dropper_wire: the contact wire (0 or 1) each dropper holds, -1 for a yoke's dropper (it holds both),

@@ -137,8 +137,9 @@ TWIN_CONTACT_WIRE = Section(
         "yoke_stiffness_N_per_m": Key(
             Number(POSITIVE), default=_default(TwinContactWireSpec, "yoke_stiffness_N_per_m"),
             doc='stiffness of the yoke\'s middle against the mean of its clamps, vertically (bending) and '
-                'laterally (droppers = "yoke"); the yoke is rigid next to the dropper: a larger value changes '
-                "little but shortens the stable time step once it is stiffer than the wire elements"),
+                'laterally (droppers = "yoke"); rigid next to a dropper (25-50 times its EA / L): a larger '
+                "value changes the results little (at first order in 1 / k) and shortens the stable time step "
+                "(the default by 17 % on benchmark-55m-twin)"),
     },
     doc="A second contact wire in the same tension section (twin contact wire, as on DC and heavy-current AC "
         "lines), side by side with [catenary.contact_wire] over the whole line. Both wires have the same design "
