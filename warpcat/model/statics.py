@@ -86,7 +86,7 @@ class Statics:
         the same for the other per-dropper arrays below
     dropper_unstretched_m: unstretched dropper length [m], same shape
     dropper_forces_N: static dropper tension [N], same shape
-    contact_height_at_droppers_m: achieved height [m]
+    contact_height_at_droppers_m: achieved height [m] (a yoke's dropper: the mean of its two clamps')
     design_height_at_droppers_m: form-finding's target height [m]: the design plus an imposed profile
     messenger_height_at_droppers_m: height of the dropper's upper clamp [m]
     messenger_support_reaction_N: vertical reaction at each messenger support [N], shape (spans+1,)

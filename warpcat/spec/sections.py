@@ -67,26 +67,16 @@ def _transition(x_mid: float, half: float, rise: float) -> list:
     return [(x_mid + half * t, rise * t * t) for t in s]
 
 
-def anchor_spans(span_lengths, first_spans, overlap_spans: int, sections) -> tuple:
-    """The length [m] of every anchor span (two per overlap, along the line): ``sections.anchor_span_m``,
-    or where it is None the line's span there (the anchor at the line's next support)."""
-    L = np.asarray(span_lengths, float)
-    O = int(overlap_spans)
-    o = [int(s) - 1 for s in first_spans]
-    if sections.anchor_span_m is not None:
-        return anchor_values(sections.anchor_span_m, len(o))
-    return tuple(float(v) for j in o for v in (L[j - 1], L[j + O]))
-
-
-def anchor_x(support_x, span_lengths, first_spans, overlap_spans: int, sections) -> tuple:
-    """The position [m] along the line of every anchor (two per overlap, along the line): the incoming
-    section's an anchor span before the overlap's first support, the outgoing one's beyond its last."""
+def anchor_x(support_x, first_spans, overlap_spans: int, sections) -> tuple:
+    """The position [m] along the line of every anchor (two per overlap, along the line): at the line's
+    support beyond the overlap, or ``sections.anchor_span_m`` beyond the overlap's outer support (the
+    incoming section's before its first support, the outgoing one's beyond its last)."""
     S = np.asarray(support_x, float)
     O = int(overlap_spans)
     o = [int(s) - 1 for s in first_spans]
-    La = anchor_spans(span_lengths, first_spans, overlap_spans, sections)
     if sections.anchor_span_m is None:  # at the line's supports, as they are
         return tuple(float(x) for j in o for x in (S[j - 1], S[j + O + 1]))
+    La = anchor_values(sections.anchor_span_m, len(o))
     return tuple(float(x) for i, j in enumerate(o) for x in (S[j] - La[2 * i], S[j + O] + La[2 * i + 1]))
 
 
@@ -99,7 +89,7 @@ def section_profiles(support_x, span_lengths, first_spans, overlap_spans: int, s
     half_d = sections.overlap_offset_m / 2
     heights = anchor_values(sections.anchor_height_m, len(o))
     offsets = anchor_values(sections.anchor_offset_m, len(o))
-    xa = anchor_x(S, L, first_spans, O, sections)
+    xa = anchor_x(S, first_spans, O, sections)
     out = []
     for k in range(len(o) + 1):
         rise, offset = [], []
@@ -152,7 +142,6 @@ def section_catenaries(line, sections, per_section: list, src: str) -> tuple:
     S = line.support_x_m
     profiles = section_profiles(S, line.span_lengths_m, sections.overlap_first_spans, sections.overlap_spans,
                                 sections)
-    La = anchor_spans(line.span_lengths_m, sections.overlap_first_spans, sections.overlap_spans, sections)
     out = []
     for k, ((first, last), (rise, offset), own) in enumerate(zip(bounds, profiles, per_section)):
         irr = own.irregularity
@@ -161,6 +150,7 @@ def section_catenaries(line, sections, per_section: list, src: str) -> tuple:
         lengths = list(line.span_lengths_m[first:last])
         x0, scale = float(S[first]), ()
         if sections.anchor_span_m is not None:  # anchor spans of their own length: stretch their droppers
+            La = anchor_values(sections.anchor_span_m, len(bounds) - 1)
             scale = [1.0] * len(lengths)
             if k > 0:
                 scale[0], lengths[0] = La[2 * k - 2] / lengths[0], La[2 * k - 2]
