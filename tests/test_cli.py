@@ -86,8 +86,8 @@ def test_set_changes_the_case_as_the_file_would(tmp_path, capsys):
     doc = json.loads(out.read_text())
     st = warpcat.statics(small_benchmark(**{"catenary.contact_wire.tension_N": 20000.0,
                                             "catenary.droppers.clamp_mass_kg": 0.2}))
-    assert np.array_equal(np.array(doc["dropper_lengths_m"]), st.dropper_lengths_m)
-    assert len(doc["dropper_lengths_m"]) == 3
+    assert np.array_equal(np.concatenate(doc["dropper_lengths_m"]), st.dropper_lengths_m)
+    assert len(doc["dropper_lengths_m"]) == 3 and doc["dropper_rows"] == [{"wire": 0, "span": s} for s in (1, 2, 3)]
 
 
 def test_set_takes_lists_and_bare_words(tmp_path, capsys):

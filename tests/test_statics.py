@@ -36,14 +36,13 @@ def test_cable_piecewise_tension_matches_two_subcables():
 def test_benchmark_droppers_match_closed_form_within_1mm():
     case = warpcat.load_case("benchmark-55m")
     st = warpcat.statics(case)
-    classical = st.classical.dropper_length_m.reshape(st.dropper_lengths_m.shape)
-    assert np.max(np.abs(st.dropper_lengths_m - classical)) < 1e-3
+    assert np.max(np.abs(st.dropper_lengths_m - st.classical.dropper_length_m)) < 1e-3
     # the contact wire passes through its design height at every dropper
     assert np.max(np.abs(st.contact_height_at_droppers_m - st.design_height_at_droppers_m)) < 1e-5
     assert st.residual_N < 1e-3
     # the restated benchmark dropper lengths (Bruni et al. 2015), middle span [m]
     restated = [1.017, 0.896, 0.810, 0.758, 0.741, 0.758, 0.810, 0.896, 1.017]
-    assert np.allclose(st.dropper_lengths_m[4], restated, atol=3e-3)
+    assert np.allclose(st.dropper_lengths_m[st.mesh.dropper_span == 4], restated, atol=3e-3)
 
 
 def test_stitched_statics_converges_to_the_design_heights():
@@ -51,8 +50,7 @@ def test_stitched_statics_converges_to_the_design_heights():
                                                         "scenario.element_length_m": 0.5})
     st = warpcat.statics(case)
     assert np.max(np.abs(st.contact_height_at_droppers_m - st.design_height_at_droppers_m)) < 1e-5
-    classical = st.classical.dropper_length_m.reshape(st.dropper_lengths_m.shape)
-    assert np.max(np.abs(st.dropper_lengths_m - classical)) < 1e-3
+    assert np.max(np.abs(st.dropper_lengths_m - st.classical.dropper_length_m)) < 1e-3
     assert (st.dropper_forces_N > 0).all()
 
 

@@ -171,7 +171,7 @@ def test_twin_mesh_appends_the_second_wire(hinged):
 def test_single_wire_statics_shapes(single_statics):
     st = single_statics
     S, P = 3, 9
-    assert st.dropper_lengths_m.shape == (S, P) and st.steady_arm_load_N.shape == (S - 1,)
+    assert st.dropper_lengths_m.shape == (S * P,) and st.steady_arm_load_N.shape == (S - 1,)
     assert set(st.static_heights_m) == {"contact_wire", "messenger_wire"}
 
 
@@ -180,15 +180,15 @@ def test_twin_statics_hangs_both_wires_at_their_design_heights(twin_statics):
     S, P = 3, 9
     for name in ("dropper_lengths_m", "dropper_unstretched_m", "dropper_forces_N", "contact_height_at_droppers_m",
                  "design_height_at_droppers_m", "messenger_height_at_droppers_m"):
-        assert getattr(st, name).shape == (2 * S, P), name
+        assert getattr(st, name).shape == (2 * S * P,), name
     assert st.steady_arm_load_N.shape == (2 * (S - 1),)
     assert np.max(np.abs(st.contact_height_at_droppers_m - st.design_height_at_droppers_m)) < 1e-4
     # each wire through the same design heights
-    assert np.array_equal(st.design_height_at_droppers_m[:S], st.design_height_at_droppers_m[S:])
+    assert np.array_equal(*st.design_height_at_droppers_m.reshape(2, -1))
     assert st.residual_N < 1e-3
     assert (st.dropper_forces_N > 0).all()
     # both droppers of a position hang from the same node
-    assert np.array_equal(st.messenger_height_at_droppers_m[:S], st.messenger_height_at_droppers_m[S:])
+    assert np.array_equal(*st.messenger_height_at_droppers_m.reshape(2, -1))
     heights = st.static_heights_m
     assert set(heights) == {"contact_wire", "messenger_wire", "contact_wire_1"}
     assert np.allclose(heights["contact_wire_1"][0], heights["contact_wire"][0], rtol=0, atol=1e-9)
@@ -204,7 +204,7 @@ def test_twin_classical_and_fe_dropper_lengths_agree(twin_statics):
     """As tests/test_statics.py checks for one wire (1 mm). The FE dropper is clamp to clamp and leans
     laterally from the messenger to its wire; the closed form is vertical: compare the vertical length."""
     st = twin_statics
-    classical = st.classical.dropper_length_m.reshape(st.dropper_lengths_m.shape)
+    classical = st.classical.dropper_length_m
     vertical = st.messenger_height_at_droppers_m - st.contact_height_at_droppers_m
     assert np.max(np.abs(vertical - classical)) < 1e-3
     # the 3-D length exceeds the vertical one by at most the lateral offset's share
@@ -234,9 +234,9 @@ def test_twin_wire_uses_its_own_data():
     tw = m.contact_chains[1]
     assert st.external_N[tw[-1], 0] == pytest.approx(18000.0, rel=1e-3)
     assert st.external_N[m.contact_chains[0][-1], 0] == pytest.approx(22000.0, rel=1e-3)
-    S = 3
     # the lighter wire needs smaller dropper forces
-    assert (st.dropper_forces_N[S:] < st.dropper_forces_N[:S]).all()
+    first, second = st.dropper_forces_N.reshape(2, -1)
+    assert (second < first).all()
     case = twin(catenary__twin_contact_wire__EI_N_m2=100.0)
     st2 = solve_statics(case)
     bi, bj, bk, abc, EIw = _bending(st2, case)
@@ -277,7 +277,6 @@ def test_two_half_wires_at_one_place_are_the_single_wire(single_statics):
     halved = _halved(case)
     assert halved.catenary.twin_contact_wire.wire == halved.catenary.contact_wire  # the defaults: the halves
     a, b = single_statics, solve_statics(halved)
-    S = case.catenary.spans
 
     def rel(x, y):
         return np.max(np.abs(x - y)) / np.max(np.abs(y))
@@ -286,7 +285,7 @@ def test_two_half_wires_at_one_place_are_the_single_wire(single_statics):
     assert rel(hb["contact_wire"][1], ha["contact_wire"][1]) < 1e-9
     assert rel(hb["contact_wire_1"][1], ha["contact_wire"][1]) < 1e-9
     assert rel(hb["messenger_wire"][1], ha["messenger_wire"][1]) < 1e-9
-    assert rel(b.dropper_forces_N[:S] + b.dropper_forces_N[S:], a.dropper_forces_N) < 1e-9
+    assert rel(b.dropper_forces_N.reshape(2, -1).sum(axis=0), a.dropper_forces_N) < 1e-9
     assert rel(b.messenger_support_reaction_N, a.messenger_support_reaction_N) < 1e-9
     cls = b.classical.dropper_force_N.reshape(2, -1)
     assert rel(cls[0] + cls[1], a.classical.dropper_force_N) < 1e-9

@@ -101,19 +101,19 @@ def test_a_yoke_mesh_has_one_dropper_per_position_to_a_yoke_across_the_wires():
 
 def test_a_yoke_line_hangs_both_wires_at_their_design_heights(yoke_statics):
     st = yoke_statics
-    design = st.design_height_at_droppers_m.reshape(-1)
+    design = st.design_height_at_droppers_m
     dropper, node = st.mesh.held_contact_nodes()
     assert len(node) == 2 * len(design)
     assert np.abs(st.X_m[node, 2] - design[dropper]).max() < 1e-4  # 0.1 mm, the issue's statics check
     assert st.residual_N < 1e-3
-    assert st.dropper_forces_N.shape == (3, 9) and (st.dropper_forces_N > 0).all()
+    assert st.dropper_forces_N.shape == (3 * 9,) and (st.dropper_forces_N > 0).all()
 
 
 def _vertical(st) -> np.ndarray:
     """The vertical component of every dropper's static tension [N]."""
     m = st.mesh
     d = st.X_m[m.dropper_upper] - st.X_m[m.dropper_lower]
-    return st.dropper_forces_N.reshape(-1) * d[:, 2] / np.linalg.norm(d, axis=1)
+    return st.dropper_forces_N * d[:, 2] / np.linalg.norm(d, axis=1)
 
 
 def test_a_yoke_dropper_carries_both_wires_and_its_yoke():
@@ -124,7 +124,7 @@ def test_a_yoke_dropper_carries_both_wires_and_its_yoke():
     a, b = solve_statics(own(), **tight), solve_statics(yoked(), **tight)
     dr = own().catenary.droppers
     n = len(b.mesh.dropper_lower)
-    La, Lb = a.dropper_lengths_m.reshape(-1), b.dropper_lengths_m.reshape(-1)
+    La, Lb = a.dropper_lengths_m, b.dropper_lengths_m
     Va, Vb = _vertical(a), _vertical(b)
     yoke_mass = yoked().catenary.twin_contact_wire.yoke_mass_kg
     own_lower = 2 * dr.clamp_mass_contact_kg + dr.mass_per_length_kg_per_m * (La[:n] + La[n:]) / 2
@@ -272,7 +272,7 @@ def test_a_line_of_sections_with_yoked_twin_wires_hangs_at_its_design_heights():
         {"catenary.twin_contact_wire.spacing_m": 0.1, "catenary.twin_contact_wire.droppers": "yoke",
          "scenario.element_length_m": 1.0})
     st = warpcat.statics(case)
-    design = st.design_height_at_droppers_m.reshape(-1)
+    design = st.design_height_at_droppers_m
     dropper, node = st.mesh.held_contact_nodes()
     assert st.mesh.n_contact_wires == 6 and len(node) == 2 * len(design)
     assert np.abs(st.X_m[node, 2] - design[dropper]).max() < 1e-4

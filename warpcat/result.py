@@ -221,8 +221,8 @@ class Result:
                 "variant": self.variant_ids[v], "wire": m.dropper_wire, "span": m.dropper_span + 1,
                 "dropper": m.dropper_index + 1,
                 "x_m": m.node_x_m[m.dropper_lower],
-                "static_length_m": st.dropper_lengths_m.reshape(-1),
-                "static_force_N": st.dropper_forces_N.reshape(-1),
+                "static_length_m": st.dropper_lengths_m,
+                "static_force_N": st.dropper_forces_N,
                 "slack_time_s": self.dropper_slack_time_s[v], "slack_events": self.dropper_slack_events[v],
             }))
         return pd.concat(rows, ignore_index=True)

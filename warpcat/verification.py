@@ -271,8 +271,8 @@ def check_dropper_statics(tol=1e-3) -> list[Check]:
     case = load_case("benchmark-55m")
     st = solve_statics(case)
     mid = case.catenary.spans // 2 - 1
-    fe = st.dropper_lengths_m[mid]
-    cf = st.classical.dropper_length_m.reshape(st.dropper_lengths_m.shape)[mid]
+    here = st.mesh.dropper_span == mid
+    fe, cf = st.dropper_lengths_m[here], st.classical.dropper_length_m[here]
     out = []
     for k in (0, len(fe) // 2):
         out.append(Check("benchmark-55m statics", f"dropper {k + 1} length, span {mid + 1} [m]", float(cf[k]),

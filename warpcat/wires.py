@@ -7,8 +7,9 @@ What ``warpcat statics`` reports per wire and ``warpcat plot`` draws (``static_h
   ``"overlap"`` (a span of an overlap), ``"hand-over"`` (the overlap's middle span, where the head
   passes from one wire to the other) or ``"anchor"`` (the span between an overlap and the wire's
   anchor). A twin contact wire's spans are all ordinary.
-* :func:`dropper_table`: one row per (contact wire, span it has droppers in): the dropper lengths'
-  range and the largest departure of the contact wire from its design height at the droppers.
+* :func:`dropper_table`: one row per (contact wire, span of its section): the dropper lengths' range
+  and the largest departure of the contact wire from its design height at the droppers (None for an
+  anchor span without droppers).
 * :func:`contact_wire_heights`, :func:`messenger_heights`: the static height of every wire along x.
 * :func:`overlap_clearances`: per overlap, the smallest height of the out-of-running wire above the
   running one over the overlap outside its hand-over span.
@@ -68,14 +69,15 @@ def span_roles(catenary, section: int = 0) -> dict[int, str]:
 
 
 def dropper_table(case, statics) -> list[dict]:
-    """One row per (contact wire, span it has droppers in), wire after wire along the line:
+    """One row per (contact wire, span of its tension section), wire after wire along the line:
     ``wire`` (from 0), ``section`` and ``span`` (from 1), ``role`` (:func:`span_roles`), ``droppers``
     (their count), ``length_min_m``, ``length_max_m`` (static dropper lengths [m]) and
-    ``max_height_error_mm`` (the largest |contact-wire height - design height| at its droppers [mm])."""
+    ``max_height_error_mm`` (the largest |contact-wire height - design height| at its droppers [mm]);
+    the last three None in a span without droppers (an anchor span's own layout may have none)."""
     m = statics.mesh
     sections = wire_sections(statics)
-    length = np.asarray(statics.dropper_lengths_m).reshape(-1)
-    design = np.asarray(statics.design_height_at_droppers_m).reshape(-1)
+    length = np.asarray(statics.dropper_lengths_m)
+    design = np.asarray(statics.design_height_at_droppers_m)
     X = np.asarray(statics.X_m)
     roles = [span_roles(case.catenary, s) for s in range(len(_parts(statics)))]
     span = np.asarray(m.dropper_span)
@@ -84,12 +86,15 @@ def dropper_table(case, statics) -> list[dict]:
         sec = int(sections[k])
         dropper, node = m.held_contact_nodes(k)  # a yoke's dropper holds both wires: each at its own clamp
         err = np.abs(X[node, 2] - design[dropper])
-        for s in np.unique(span[dropper]):
+        for s in sorted(roles[sec]):
             sel = span[dropper] == s
-            rows.append(dict(wire=k, section=sec + 1, span=int(s) + 1, role=roles[sec].get(int(s), "ordinary"),
-                             droppers=int(sel.sum()), length_min_m=float(length[dropper[sel]].min()),
-                             length_max_m=float(length[dropper[sel]].max()),
-                             max_height_error_mm=float(1e3 * err[sel].max())))
+            row = dict(wire=k, section=sec + 1, span=int(s) + 1, role=roles[sec][s], droppers=int(sel.sum()),
+                       length_min_m=None, length_max_m=None, max_height_error_mm=None)  # None: no droppers
+            if sel.any():
+                row.update(length_min_m=float(length[dropper[sel]].min()),
+                           length_max_m=float(length[dropper[sel]].max()),
+                           max_height_error_mm=float(1e3 * err[sel].max()))
+            rows.append(row)
     return rows
 
 

@@ -22,15 +22,14 @@ def cmd_statics(args) -> int:
     held, node = m.held_contact_nodes(wire)  # the droppers that hold this wire, at its node (a yoke: its clamp)
     keep = np.asarray(m.dropper_span)[held] == mid
     rows, node = held[keep], node[keep]
-    length, force = st.dropper_lengths_m.reshape(-1), st.dropper_forces_N.reshape(-1)
-    zd = st.design_height_at_droppers_m.reshape(-1)
+    length, force, zd = st.dropper_lengths_m, st.dropper_forces_N, st.design_height_at_droppers_m
     print(f"{case.name}: static equilibrium, {st.mesh.n_nodes} nodes, residual {st.residual_N:.2e} N, "
           f"{st.newton_iterations} Newton iterations")
     where = f"span {mid + 1} (middle{f', contact wire {wire}' if several else ''}):"
     print(f"{where} dropper  x [m]   length [m]  force [N]  contact z [mm]  design z [mm]")
     for i, n in zip(rows, node):
         k = int(m.dropper_index[i])
-        x = case.catenary.support_x_m[mid] + case.catenary.droppers.positions_m[k]
+        x = m.node_x_m[n]
         print(f"{k + 1:>{len(where) + 11 if several else 27}d} {x:7.2f} {length[i]:11.4f} {force[i]:10.2f}"
               f" {st.X_m[n, 2] * 1e3:14.3f} {zd[i] * 1e3:14.3f}")
     all_held, all_nodes = m.held_contact_nodes()
@@ -59,13 +58,19 @@ def cmd_statics(args) -> int:
                   f"{c['running_section']} running)")
     if json_path is not None:
         heights = {k: v for k, v in st.static_heights_m.items() if k != "stitch_wire"}
+        rows = st.dropper_rows()
+
+        def per_row(values) -> list:  # one list per (wire, span) row, as dropper_rows lists them
+            return [np.asarray(values)[r].tolist() for _, _, r in rows]
+
         doc = dict(
             case=case.name, element_length_m=st.mesh.element_length_m, residual_N=st.residual_N,
-            dropper_lengths_m=st.dropper_lengths_m.tolist(), dropper_unstretched_m=st.dropper_unstretched_m.tolist(),
-            dropper_forces_N=st.dropper_forces_N.tolist(),
-            contact_height_at_droppers_m=st.contact_height_at_droppers_m.tolist(),
-            design_height_at_droppers_m=st.design_height_at_droppers_m.tolist(),
-            classical_dropper_lengths_m=st.classical.dropper_length_m.reshape(st.dropper_lengths_m.shape).tolist(),
+            dropper_rows=[{"wire": w, "span": s + 1} for w, s, _ in rows],
+            dropper_lengths_m=per_row(st.dropper_lengths_m), dropper_unstretched_m=per_row(st.dropper_unstretched_m),
+            dropper_forces_N=per_row(st.dropper_forces_N),
+            contact_height_at_droppers_m=per_row(st.contact_height_at_droppers_m),
+            design_height_at_droppers_m=per_row(st.design_height_at_droppers_m),
+            classical_dropper_lengths_m=per_row(st.classical.dropper_length_m),
             messenger_support_reaction_N=st.messenger_support_reaction_N.tolist(),
             static_heights_m={k: {"x_m": v[0].tolist(), "z_m": v[1].tolist()} for k, v in heights.items()},
         )
@@ -97,18 +102,19 @@ def _middle_wire(case, st, span: int) -> int:
 
 #: the columns of the per-wire table: (key of :func:`warpcat.wires.dropper_table`, heading, width, format)
 _TABLE = (("wire", "wire", 4, "d"), ("section", "section", 7, "d"), ("span", "span", 4, "d"),
-          ("role", "role", -9, "s"), ("length_min_m", "length min [m]", 14, ".4f"),
+          ("role", "role", -9, "s"), ("droppers", "droppers", 8, "d"), ("length_min_m", "length min [m]", 14, ".4f"),
           ("length_max_m", "length max [m]", 14, ".4f"), ("max_height_error_mm", "|z - design| max [mm]", 21, ".4f"))
 
 
 def _table_text(table: list[dict]) -> str:
-    """The per-wire table: one line per (contact wire, span it has droppers in)."""
+    """The per-wire table: one line per (contact wire, span of its section)."""
     def cell(text, width):
         return text.ljust(-width) if width < 0 else text.rjust(width)
 
     lines = ["per contact wire and span:",
              "  ".join(cell(h, w) for _, h, w, _ in _TABLE)]
-    lines += ["  ".join(cell(format(r[k], f), w) for k, _, w, f in _TABLE) for r in table]
+    lines += ["  ".join(cell(format(r[k], f) if r[k] is not None else "-", w)
+                        for k, _, w, f in _TABLE) for r in table]
     return "\n".join(lines)
 
 

@@ -134,6 +134,28 @@ def presag_at_droppers(cat: CatenarySpec) -> np.ndarray:
     return 4.0 * cat.presag.midspan_m * (p - a) * (b - p) / (b - a) ** 2
 
 
+def contact_design_heights(cat: CatenarySpec, mesh: Mesh) -> np.ndarray:
+    """The contact wire's design height [m] at every dropper of ``mesh`` (of one tension section), shape
+    (n_droppers,): minus the pre-sag at the dropper's place in its span, plus the rise towards the anchors;
+    at the droppers of an anchor span with a layout of its own, its ``design_heights_m`` or the rise alone
+    (the pre-sag belongs to the line's dropper layout)."""
+    span, index = np.asarray(mesh.dropper_span), np.asarray(mesh.dropper_index)
+    own = np.zeros(len(span), bool)
+    if cat.own_droppers:
+        own = np.array([cat.own_droppers[s] is not None for s in span], bool)
+    design = np.zeros(len(span))
+    design[~own] = -presag_at_droppers(cat)[index[~own]]
+    x = mesh.node_x_m[mesh.dropper_lower]
+    if cat.rise_points_m:
+        design = design + rise_at(cat, x)
+    for s in np.unique(span[own]):
+        here = own & (span == s)
+        given = cat.own_droppers[s].design_heights_m
+        if given is not None:
+            design[here] = np.asarray(given, float)[index[here]]
+    return design
+
+
 def classical_statics(cat: CatenarySpec, mesh: Mesh, iterations: int = 8) -> ClassicalStatics:
     """Closed-form dropper lengths and design geometry of ``cat`` on ``mesh`` (module docstring).
 
@@ -145,7 +167,7 @@ def classical_statics(cat: CatenarySpec, mesh: Mesh, iterations: int = 8) -> Cla
     dr = cat.droppers
     d_lower_x = x[mesh.dropper_lower]
     n_d = len(d_lower_x)
-    design = -np.tile(presag_at_droppers(cat), n_d // len(cat.droppers.positions_m))
+    design = contact_design_heights(cat, mesh)
     sx = mesh.support_x_m
     line_start, line_end = sx[0], sx[-1]
     # a tension section of a longer line rises out of the running height towards its anchors: the
@@ -153,7 +175,6 @@ def classical_statics(cat: CatenarySpec, mesh: Mesh, iterations: int = 8) -> Cla
     end_z = [0.0, 0.0]
     messenger_z = np.full(len(sx), cat.encumbrance_m)
     if cat.rise_points_m:
-        design = design + rise_at(cat, d_lower_x)
         end_z = list(rise_at(cat, [line_start, line_end]))
         messenger_z = messenger_z + rise_at(cat, sx)
 

@@ -55,8 +55,9 @@ class Mesh:
     elem_kind: CONTACT / MESSENGER / STITCH / YOKE of every element (CONTACT for both contact wires)
     elem_wire: the chain index (into ``chains``) of every element, shape (n_elem,)
     dropper_upper, dropper_lower: node on the messenger (or stitch) wire and on the contact wire,
-        shape (n_droppers,) = (W * spans * per_span,), contact wire by contact wire (wire-major), each
-        span by span; with yokes (spans * per_span,), the lower node a yoke's middle
+        shape (n_droppers,) = (W * droppers of the spans,), contact wire by contact wire (wire-major), each
+        span by span (every span the line's droppers, an anchor span with its own layout its own); with
+        yokes (droppers of the spans,), the lower node a yoke's middle
     dropper_span, dropper_index: span (0-based) and position index within the span of each dropper
     dropper_on_stitch: whether the dropper hangs from a stitch wire
     dropper_wire: the contact wire (0 or 1) each dropper holds, -1 for a yoke's dropper (it holds both),
@@ -208,9 +209,10 @@ def dropper_layout(cat: CatenarySpec):
     half = cat.stitch_wire.length_m / 2.0 if cat.type == "stitched" and cat.stitch_wire else 0.0
     xs, spans, idx, on_stitch, stitch_of = [], [], [], [], []
     for s in range(cat.spans):
+        own = cat.own_droppers[s] if cat.own_droppers else None  # an anchor span's own layout
         stretch = cat.dropper_scale[s] if cat.dropper_scale else None  # an anchor span of its own length
-        for k, p in enumerate(cat.droppers.positions_m):
-            if stretch is not None:
+        for k, p in enumerate(own.positions_m if own is not None else cat.droppers.positions_m):
+            if stretch is not None and own is None:
                 p = p * stretch
             x = sx[s] + p
             st = -1

@@ -79,11 +79,10 @@ class Statics:
     external_N: constant external loads in the dynamics (gravity, compensation, spring preloads) [N]
     fixed_static, fixed_dynamic: fixed degrees of freedom, shape (n_nodes, 3)
     bars: the bars, with tension_N their static tension [N]
-    dropper_lengths_m: static dropper length (clamp to clamp) [m], shape (spans, droppers per span);
-        with W > 1 contact wires (a twin contact wire on its own droppers) shape (W * spans, droppers per
-        span), wire-major
-        (rows w * spans + s: contact wire w, span s), so that ``reshape(-1)`` is the mesh's dropper order;
-        the same for the other per-dropper arrays below
+    dropper_lengths_m: static dropper length (clamp to clamp) [m], shape (n_droppers,), in the mesh's
+        dropper order (span by span, and with W > 1 contact wires on their own droppers wire-major;
+        ``mesh.dropper_span``, ``dropper_index`` and ``dropper_wire`` say where each is, and
+        :meth:`dropper_rows` groups them by wire and span); the same for the other per-dropper arrays below
     dropper_unstretched_m: unstretched dropper length [m], same shape
     dropper_forces_N: static dropper tension [N], same shape
     contact_height_at_droppers_m: achieved height [m] (a yoke's dropper: the mean of its two clamps')
@@ -122,6 +121,16 @@ class Statics:
     realisation: Realisation | None = None
     steady_arm_load_N: np.ndarray | None = None
     sections: list | None = None
+
+    def dropper_rows(self) -> list[tuple[int, int, np.ndarray]]:
+        """The droppers grouped as the line lists them: (contact wire, span, their indices into the
+        per-dropper arrays) for every run of droppers of one wire (-1: a yoke's) in one span, in the mesh's
+        order (section by section; wire by wire; span by span). A span without droppers has no row."""
+        m = self.mesh
+        wire = np.asarray(m.dropper_wire) if m.dropper_wire is not None else np.zeros(len(m.dropper_span), int)
+        span = np.asarray(m.dropper_span)
+        new_row = np.flatnonzero((np.diff(wire) != 0) | (np.diff(span) != 0)) + 1
+        return [(int(wire[r[0]]), int(span[r[0]]), r) for r in np.split(np.arange(len(span)), new_row) if len(r)]
 
     @property
     def static_heights_m(self) -> dict:
@@ -479,17 +488,16 @@ def solve_statics(case_or_catenary, element_length_m: float | None = None,
     if cat.supports.messenger_support == "spring":
         fixed_dyn[sup_m, 2] = False
         external[sup_m, 2] += reaction[sup_m, 2]
-    shape = (len(mesh.dropper_lower) // len(dr.positions_m), len(dr.positions_m))
     lengths = np.linalg.norm(X[mesh.dropper_upper] - X[mesh.dropper_lower], axis=1)
     return Statics(
         mesh=mesh, X_m=X, mass_kg=mass, gravity_N=f_ext, external_N=external,
         fixed_static=fixed, fixed_dynamic=fixed_dyn, bars=bars, tension_N=T,
-        dropper_lengths_m=lengths.reshape(shape),
-        dropper_unstretched_m=bars.L0_m[is_dropper].reshape(shape),
-        dropper_forces_N=T[is_dropper].reshape(shape),
-        contact_height_at_droppers_m=held_height(mesh, X).reshape(shape),
-        design_height_at_droppers_m=design.reshape(shape),
-        messenger_height_at_droppers_m=X[mesh.dropper_upper, 2].reshape(shape),
+        dropper_lengths_m=lengths,
+        dropper_unstretched_m=bars.L0_m[is_dropper],
+        dropper_forces_N=T[is_dropper],
+        contact_height_at_droppers_m=held_height(mesh, X),
+        design_height_at_droppers_m=design,
+        messenger_height_at_droppers_m=X[mesh.dropper_upper, 2],
         messenger_support_reaction_N=reaction[sup_m, 2],
         classical=cls, residual_N=float(np.max(np.abs((f_static + f_bar)[~fixed]))),
         newton_iterations=iters, realisation=real, steady_arm_load_N=arm_load,

@@ -16,7 +16,8 @@ from typing import Optional
 
 from warpcat.errors import InputError
 from warpcat.spec.case_schema import MAX_WEAR_FRACTION, SCHEMA, SECTION_OVERRIDE_KEYS
-from warpcat.spec.checks import check_size, check_speeds, check_twin_contact_wire, check_wires
+from warpcat.spec.checks import (MIN_DROPPER_GAP_M, check_dropper_positions, check_size, check_speeds,
+                                 check_twin_contact_wire, check_wires)
 from warpcat.spec.parts import (
     CatenarySpec,
     DampingSpec,
@@ -37,11 +38,6 @@ from warpcat.spec.sections import section_catenaries
 from warpcat.spec.tables import read_table
 
 __all__ = ["case_fields", "MIN_DROPPER_GAP_M"]
-
-#: Smallest gap [m] of a dropper to a support or to the previous dropper: a shorter one makes a tiny
-#: wire element that the statics cannot resolve.
-MIN_DROPPER_GAP_M = 0.1
-
 
 def _given(section: Optional[dict], *keys: str) -> list[str]:
     """The keys of ``keys`` that were set in ``section`` (not None)."""
@@ -87,30 +83,7 @@ def _span_lengths(c: dict, src: str) -> tuple[float, ...]:
 def _build_droppers(d: dict, shortest_span: float, src: str) -> DropperSpec:
     """Droppers: positions strictly increasing inside the shortest span; exactly one stiffness."""
     pos = d["positions_m"]
-    for i, x in enumerate(pos):
-        if not 0.0 < x < shortest_span:
-            raise InputError(
-                src, f"catenary.droppers.positions_m[{i}]", x,
-                f"must lie inside the span: 0 < x < {shortest_span:g} m (the shortest span length)",
-            )
-        if i > 0 and x <= pos[i - 1]:
-            raise InputError(
-                src, f"catenary.droppers.positions_m[{i}]", x,
-                f"positions must be strictly increasing (previous position is {pos[i - 1]:g} m)",
-            )
-        gap = MIN_DROPPER_GAP_M
-        if x < gap or shortest_span - x < gap:
-            raise InputError(
-                src, f"catenary.droppers.positions_m[{i}]", x,
-                f"must be at least {gap:g} m from the supports (0 and {shortest_span:g} m, the shortest span "
-                "length): a shorter gap makes a tiny wire element that the statics cannot resolve",
-            )
-        if i > 0 and x - pos[i - 1] < gap:
-            raise InputError(
-                src, f"catenary.droppers.positions_m[{i}]", x,
-                f"must be at least {gap:g} m after the previous dropper ({pos[i - 1]:g} m): a shorter gap makes "
-                "a tiny wire element that the statics cannot resolve",
-            )
+    check_dropper_positions(pos, shortest_span, "the shortest span length", src, "catenary.droppers.positions_m")
     stiffness = _given(d, "EA_N", "stiffness_N_per_m")
     if len(stiffness) != 1:
         shown = MISSING if not stiffness else {k: d[k] for k in stiffness}
@@ -375,7 +348,9 @@ def _build_sections(raw: dict, c: dict, line: CatenarySpec, src: str) -> Catenar
     spec = SectionsSpec(overlap_first_spans=tuple(sec["overlap_first_spans"]), overlap_spans=sec["overlap_spans"],
                         overlap_offset_m=sec["overlap_offset_m"], raise_inner_m=sec["raise_inner_m"],
                         raise_outer_m=sec["raise_outer_m"], anchor_height_m=sec["anchor_height_m"],
-                        anchor_offset_m=sec["anchor_offset_m"], anchor_span_m=sec["anchor_span_m"])
+                        anchor_offset_m=sec["anchor_offset_m"], anchor_span_m=sec["anchor_span_m"],
+                        anchor_droppers_m=sec["anchor_droppers_m"],
+                        anchor_dropper_heights_m=sec["anchor_dropper_heights_m"])
     catenaries = section_catenaries(line, spec, per_section, src)
     return dataclasses.replace(line, sections=dataclasses.replace(spec, catenaries=catenaries))
 

@@ -28,6 +28,7 @@ from warpcat.spec.schema import (
     Key,
     Number,
     NumberList,
+    NumberListOrLists,
     NumberOrList,
     Section,
     Text,
@@ -156,6 +157,7 @@ SECTION_OVERRIDE_KEYS = ("contact_wire", "twin_contact_wire", "messenger_wire", 
 # Overlap geometry: heights of decimetres (a wire raised by 2 m would not be an overlap).
 OVERLAP_HEIGHT = Check(lambda x: 0 <= x <= 2.0, "must be >= 0 and <= 2 m (real overlaps: 0.05-0.5 m, anchors to 1.5 m)")
 ANCHOR_SPAN = Check(lambda x: 10.0 <= x <= 100.0, "must be >= 10 and <= 100 m (real anchor spans: 20-70 m)")
+ANCHOR_DROPPER = Check(lambda x: 0 < x < 100.0, "must be > 0 and < 100 m (inside the anchor span)")
 OVERLAP_OFFSET = Check(lambda x: 0 <= x <= 2.0, "must be >= 0 and <= 2 m (real overlaps: 0.1-0.2 m between the wires)")
 
 SECTIONS = Section(
@@ -187,6 +189,18 @@ SECTIONS = Section(
                                  "(its droppers: the line's dropper layout there, stretched to this length); one "
                                  "value, or one per anchor as anchor_height_m",
                              default_doc="the line's span there: the anchor at its next support"),
+        "anchor_droppers_m": Key(NumberListOrLists(ANCHOR_DROPPER), default=None,
+                                 doc="the anchor spans' own droppers: each one's distance from the overlap's "
+                                     "outer support towards the anchor, increasing, at least 0.1 m from either "
+                                     "end and from the next (an empty list: no droppers); one list for every "
+                                     "anchor span, or one list per anchor as anchor_height_m",
+                                 default_doc="the line's dropper layout, stretched to the anchor span's length"),
+        "anchor_dropper_heights_m": Key(NumberListOrLists(OVERLAP_HEIGHT), default=None,
+                                        doc="the contact wire's design height above the running height at each of "
+                                            "anchor_droppers_m (the same shape: one list for every anchor span, or "
+                                            "one per anchor); no pre-sag comes on top",
+                                        default_doc="the rise to the anchor (linear from raise_outer_m at the "
+                                                    "overlap's outer support to anchor_height_m), without pre-sag"),
         "overrides": Section(free=True, doc=(
             "the tension sections' own data: a table per section, named by its number from 1 "
             "([catenary.sections.overrides.2]), holding any of " + ", ".join(SECTION_OVERRIDE_KEYS) +

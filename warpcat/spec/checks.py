@@ -12,8 +12,12 @@ from warpcat.errors import InputError
 from warpcat.spec.parts import CatenarySpec, ScenarioSpec, WireSpec
 
 __all__ = ["wave_speed_kmh", "check_speeds", "check_reference_speeds", "check_wires", "check_twin_contact_wire",
-           "check_size", "MAX_STRAIN",
+           "check_size", "check_dropper_positions", "MAX_STRAIN", "MIN_DROPPER_GAP_M",
            "MAX_PRESAG_PER_SPAN", "MAX_ELEMENTS_PER_WIRE", "MAX_LINE_LENGTH_M"]
+
+#: Smallest gap [m] of a dropper to a support or to the previous dropper: a shorter one makes a tiny
+#: wire element that the statics cannot resolve.
+MIN_DROPPER_GAP_M = 0.1
 
 #: Largest pre-sag as a fraction of the shortest span (real lines: up to 1/1000; beyond about 1/100
 #: the droppers near mid-span would have to push).
@@ -176,3 +180,26 @@ def check_size(cat: CatenarySpec, sc: ScenarioSpec, src: str) -> None:
             f"gives {elements:.3g} elements per wire on a line of {cat.length_m:g} m (catenary.spans = {cat.spans} "
             f"times catenary.span_length_m); at most {MAX_ELEMENTS_PER_WIRE}: use longer elements or fewer spans",
         )
+
+
+def check_dropper_positions(pos, span_m: float, span_name: str, src: str, field: str) -> None:
+    """InputError naming ``field[i]`` unless the dropper positions ``pos`` [m] (from one end of a span of
+    ``span_m`` [m], which ``span_name`` names) increase strictly, inside the span, at least
+    MIN_DROPPER_GAP_M from its ends and from each other."""
+    for i, x in enumerate(pos):
+        if not 0.0 < x < span_m:
+            raise InputError(src, f"{field}[{i}]", x, f"must lie inside the span: 0 < x < {span_m:g} m ({span_name})")
+        if i > 0 and x <= pos[i - 1]:
+            raise InputError(src, f"{field}[{i}]", x,
+                             f"positions must be strictly increasing (previous position is {pos[i - 1]:g} m)")
+        gap = MIN_DROPPER_GAP_M
+        if x < gap or span_m - x < gap:
+            raise InputError(
+                src, f"{field}[{i}]", x,
+                f"must be at least {gap:g} m from the supports (0 and {span_m:g} m, {span_name}): a shorter gap "
+                "makes a tiny wire element that the statics cannot resolve")
+        if i > 0 and x - pos[i - 1] < gap:
+            raise InputError(
+                src, f"{field}[{i}]", x,
+                f"must be at least {gap:g} m after the previous dropper ({pos[i - 1]:g} m): a shorter gap makes "
+                "a tiny wire element that the statics cannot resolve")

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Optional
 
-__all__ = ["WireSpec", "TwinContactWireSpec", "SectionsSpec", "DropperSpec",
+__all__ = ["WireSpec", "TwinContactWireSpec", "SectionsSpec", "OwnDroppers", "DropperSpec",
            "SupportSpec", "LocatorSpec", "DampingSpec", "PresagSpec", "IrregularitySpec",
            "CatenarySpec", "PantographSpec", "ScenarioSpec", "EvaluationSpec"]
 
@@ -213,6 +213,21 @@ class IrregularitySpec:
 
 
 @dataclass(frozen=True)
+class OwnDroppers:
+    """The droppers of a span with a layout of its own (an anchor span's, ``anchor_droppers_m``).
+
+    positions_m: dropper positions from the span's left support [m], increasing, shape (n,) (empty: the
+        span has no droppers)
+    design_heights_m: the contact wire's design height above the running height at each dropper [m],
+        shape (n,); None: the section's rise profile there. No pre-sag comes on top: the line's pre-sag
+        belongs to its own dropper layout.
+    """
+
+    positions_m: tuple[float, ...]
+    design_heights_m: Optional[tuple[float, ...]] = None
+
+
+@dataclass(frozen=True)
 class SectionsSpec:
     """A line of several tension sections joined by overlaps ([catenary.sections]).
 
@@ -228,6 +243,11 @@ class SectionsSpec:
     anchor_offset_m: lateral offset of the wires at their anchor from the zig-zag, outwards [m]; the same
     anchor_span_m: length of each anchor span, from the overlap's outer support to the anchor [m]; None:
         the line's span there (the anchor at the line's next support); one value or one per anchor
+    anchor_droppers_m: the anchor spans' own droppers, one tuple per anchor of their distances [m] from the
+        overlap's outer support towards the anchor (empty: no droppers); None: the line's dropper layout,
+        stretched to the anchor span's length
+    anchor_dropper_heights_m: the contact wire's design height above the running height at each of
+        ``anchor_droppers_m`` [m], the same shape; None: the rise to the anchor there, without pre-sag
     catenaries: the catenary of every section (its supports from its anchor, or the line's end, to the
         next; its rise and lateral-offset profiles; the section's own wire data), built from the line's
         with the section's overrides
@@ -242,6 +262,8 @@ class SectionsSpec:
     anchor_offset_m: float | tuple
     catenaries: tuple = ()
     anchor_span_m: float | tuple | None = None
+    anchor_droppers_m: tuple | None = None
+    anchor_dropper_heights_m: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -269,6 +291,8 @@ class CatenarySpec:
         interpolated linearly (empty: none)
     dropper_scale: per span, the factor on ``droppers.positions_m`` (empty: 1 in every span): an anchor
         span of its own length keeps the dropper layout of the line's span there, stretched to its length
+    own_droppers: per span, None (the line's layout, ``droppers.positions_m`` and the pre-sag) or the
+        :class:`OwnDroppers` of an anchor span with a dropper layout of its own (empty: none has)
     """
 
     type: str
@@ -293,6 +317,7 @@ class CatenarySpec:
     rise_points_m: tuple = ()
     offset_points_m: tuple = ()
     dropper_scale: tuple = ()
+    own_droppers: tuple = ()
 
     @property
     def tension_sections(self) -> tuple:

@@ -1,10 +1,11 @@
 """Validation primitives shared by the case-file and the sweep-file parsers.
 
 A value kind (:class:`Number`, :class:`Integer`, :class:`Boolean`, :class:`Text`, :class:`Choice`,
-:class:`NumberList`, :class:`IntegerList`, :class:`NumberOrList`) parses one TOML value and applies
-a range condition (:class:`Check`); a :class:`Section` is a table of :class:`Key` entries and nested
-sections, read by :func:`read_section`. An unknown key is refused with :func:`unknown_key_hint`,
-which points at a close match or at a unit-suffix mistake (``tension_kN`` for ``tension_N``).
+:class:`NumberList`, :class:`IntegerList`, :class:`NumberOrList`, :class:`NumberListOrLists`) parses
+one TOML value and applies a range condition (:class:`Check`); a :class:`Section` is a table of
+:class:`Key` entries and nested sections, read by :func:`read_section`. An unknown key is refused
+with :func:`unknown_key_hint`, which points at a close match or at a unit-suffix mistake
+(``tension_kN`` for ``tension_N``).
 
 Every problem raises :class:`warpcat.errors.InputError` in one style:
 ``<file>: <dotted.field> = <value>: <what is allowed>``; ``parse(value, path, src)`` takes the
@@ -22,7 +23,8 @@ from typing import Any, Callable, Iterable, Optional, Union
 from warpcat.errors import InputError
 
 __all__ = ["MISSING", "Check", "POSITIVE", "NON_NEGATIVE", "ANY", "AT_LEAST_ONE", "is_number", "Number",
-           "Integer", "Boolean", "Text", "Choice", "NumberList", "IntegerList", "NumberOrList", "Kind", "Key",
+           "Integer", "Boolean", "Text", "Choice", "NumberList", "IntegerList", "NumberOrList",
+           "NumberListOrLists", "Kind", "Key",
            "Section", "unknown_key_hint", "check_keys", "join", "read_section"]
 
 
@@ -218,7 +220,26 @@ class NumberOrList:
         return Number(self.check).parse(value, path, src)
 
 
-Kind = Union[Number, Integer, Boolean, Text, Choice, NumberList, IntegerList, NumberOrList]
+@dataclass(frozen=True)
+class NumberListOrLists:
+    """A list of numbers (returned as a tuple of floats, empty allowed) or a non-empty list of such lists
+    (returned as a tuple of tuples): one list for every item of something, or one list per item."""
+
+    check: Check = ANY
+
+    def describe(self) -> str:
+        return f"a list of numbers, or a list of such lists (each number {self.check.text})"
+
+    def parse(self, value: Any, path: str, src: str) -> tuple:
+        values = _as_list(value, path, src, "numbers or of lists")
+        if values and all(isinstance(v, (list, tuple)) for v in values):
+            return tuple(NumberList(self.check).parse(v, f"{path}[{i}]", src) for i, v in enumerate(values))
+        if any(isinstance(v, (list, tuple)) for v in values):
+            raise InputError(src, path, value, f"expected {self.describe()}: not numbers and lists mixed")
+        return NumberList(self.check).parse(values, path, src)
+
+
+Kind = Union[Number, Integer, Boolean, Text, Choice, NumberList, IntegerList, NumberOrList, NumberListOrLists]
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,10 @@ pre-sag comes on top, in every span):
 Both wires are at the running height at the middle of the middle span, where the head hands over.
 
 An anchor stands at the support beyond the overlap, or ``anchor_span_m`` beyond the overlap's outer
-support (an anchor span of its own length keeps the line's dropper layout there, stretched to it).
+support (an anchor span of its own length keeps the line's dropper layout there, stretched to it). An
+anchor span may have droppers of its own (``anchor_droppers_m``: their distances from the overlap's outer
+support; none at all), held at the rise to the anchor or at ``anchor_dropper_heights_m``, without the
+line's pre-sag.
 
 Lateral offset from the zig-zag: the outgoing wire moves to -overlap_offset_m / 2 over the span
 before the overlap, stays there over the overlap and goes out to -anchor_offset_m at its anchor; the
@@ -31,6 +34,8 @@ import dataclasses
 import numpy as np
 
 from warpcat.errors import InputError
+from warpcat.spec.checks import check_dropper_positions
+from warpcat.spec.parts import OwnDroppers
 
 
 def overlap_layout(n_spans: int, first_spans, overlap_spans: int, src: str, field: str) -> list[tuple[int, int]]:
@@ -118,6 +123,51 @@ def anchor_values(value, n_overlaps: int) -> tuple:
     return tuple(float(v) for v in value)
 
 
+def _per_anchor(value, n_anchors: int, src: str, key: str) -> tuple | None:
+    """One tuple per anchor from a list of numbers (every anchor's) or a list of such lists (one per anchor)."""
+    if value is None:
+        return None
+    if value and isinstance(value[0], tuple):
+        if len(value) != n_anchors:
+            raise InputError(src, f"catenary.sections.{key}", [list(v) for v in value],
+                             f"one list for every anchor span, or {n_anchors} lists (one per anchor: two per overlap, "
+                             "in their order along the line)")
+        return tuple(value)
+    return (tuple(value),) * n_anchors
+
+
+def anchor_droppers(sections, anchor_span_lengths, src: str) -> tuple | None:
+    """The :class:`OwnDroppers` of every anchor span (two per overlap, along the line) from
+    ``sections.anchor_droppers_m``, their positions from the span's left support; None: the line's layout.
+
+    anchor_span_lengths: the length [m] of every anchor span. The case gives distances from the overlap's
+    outer support: the incoming section's anchor span has that support on its right."""
+    n = len(anchor_span_lengths)
+    given = _per_anchor(sections.anchor_droppers_m, n, src, "anchor_droppers_m")
+    heights = _per_anchor(sections.anchor_dropper_heights_m, n, src, "anchor_dropper_heights_m")
+    if given is None:
+        if heights is not None:
+            raise InputError(src, "catenary.sections.anchor_dropper_heights_m", sections.anchor_dropper_heights_m,
+                             "only with catenary.sections.anchor_droppers_m (the droppers they belong to)")
+        return None
+    nested = bool(sections.anchor_droppers_m) and isinstance(sections.anchor_droppers_m[0], tuple)
+    out = []
+    for a, (d, La) in enumerate(zip(given, anchor_span_lengths)):
+        field = f"catenary.sections.anchor_droppers_m{f'[{a}]' if nested else ''}"
+        check_dropper_positions(d, La, f"the length of anchor span {a + 1} along the line", src, field)
+        z = None
+        if heights is not None:
+            z = heights[a]
+            if len(z) != len(d):
+                raise InputError(src, "catenary.sections.anchor_dropper_heights_m", sections.anchor_dropper_heights_m,
+                                 f"one height per dropper of catenary.sections.anchor_droppers_m (anchor span "
+                                 f"{a + 1}: {len(d)} droppers, {len(z)} heights)")
+        if a % 2 == 0:  # the incoming section's: the anchor on the left, the overlap's outer support on the right
+            d, z = tuple(La - x for x in reversed(d)), (tuple(reversed(z)) if z is not None else None)
+        out.append(OwnDroppers(positions_m=tuple(float(x) for x in d), design_heights_m=z))
+    return tuple(out)
+
+
 def section_seed(seed: int, k: int) -> int:
     """The seed of section k's imperfections from the line's (section 0 keeps it): independent streams."""
     if k == 0:
@@ -142,6 +192,12 @@ def section_catenaries(line, sections, per_section: list, src: str) -> tuple:
     S = line.support_x_m
     profiles = section_profiles(S, line.span_lengths_m, sections.overlap_first_spans, sections.overlap_spans,
                                 sections)
+    if sections.anchor_span_m is not None:
+        span_of_anchor = anchor_values(sections.anchor_span_m, len(bounds) - 1)
+    else:  # the line's spans there: the incoming section's first, the outgoing one's last
+        span_of_anchor = [float(line.span_lengths_m[j]) for k in range(len(bounds) - 1)
+                          for j in (bounds[k + 1][0], bounds[k][1] - 1)]
+    own_layouts = anchor_droppers(sections, span_of_anchor, src)
     out = []
     for k, ((first, last), (rise, offset), own) in enumerate(zip(bounds, profiles, per_section)):
         irr = own.irregularity
@@ -158,8 +214,17 @@ def section_catenaries(line, sections, per_section: list, src: str) -> tuple:
             if k < len(bounds) - 1:
                 scale[-1], lengths[-1] = La[2 * k + 1] / lengths[-1], La[2 * k + 1]
             scale = tuple(scale)
+        own_droppers = ()
+        if own_layouts is not None:  # anchor spans with droppers of their own
+            own_droppers = [None] * len(lengths)
+            if k > 0:
+                own_droppers[0] = own_layouts[2 * k - 2]
+            if k < len(bounds) - 1:
+                own_droppers[-1] = own_layouts[2 * k + 1]
+            own_droppers = tuple(own_droppers)
         out.append(dataclasses.replace(
             own, spans=last - first, span_lengths_m=tuple(lengths), x0_m=x0, dropper_scale=scale,
+            own_droppers=own_droppers,
             stagger_first_sign=1.0 if first % 2 == 0 else -1.0, rise_points_m=rise, offset_points_m=offset,
             sections=None, irregularity=irr))
     return tuple(out)
