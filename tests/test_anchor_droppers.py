@@ -120,6 +120,24 @@ def test_an_anchor_span_without_droppers_hangs_as_the_closed_form_cable():
     assert (1, 1) not in rows and (1, 2) in rows and (0, 0) in rows
 
 
+def test_a_stitched_line_may_leave_a_stitch_wire_without_droppers_on_its_anchor_side():
+    """Wuhan-Guangzhou's stitched line: the stitch wire at the overlap's outer support holds droppers on the
+    overlap's side only when the anchor span has none; every dropper still at its design height."""
+    case = warpcat.load_case("wuguang").with_overrides({
+        "scenario.element_length_m": 1.0, "catenary.spans": 13, "evaluation.analysis_spans": [4, 5],
+        "catenary.sections": {**SECTIONS, "anchor_droppers_m": []}})
+    st = warpcat.statics(case)
+    part = st.sections[0]
+    last = case.catenary.tension_sections[0].spans - 1  # section 1's anchor span: no droppers
+    m = part.mesh
+    assert not (m.dropper_span == last).any()
+    outer = m.support_x_m[last]  # the overlap's outer support: its stitch wire holds droppers before it only
+    near = m.dropper_on_stitch & (np.abs(m.node_x_m[m.dropper_lower] - outer) < 10.0)
+    assert near.sum() >= 1 and (m.node_x_m[m.dropper_lower[near]] < outer).all()
+    assert np.abs(st.contact_height_at_droppers_m - st.design_height_at_droppers_m).max() < 1e-4
+    assert st.residual_N < 1e-3
+
+
 @pytest.mark.parametrize("change, field", [
     ({"anchor_droppers_m": [[5.0], [5.0]]}, "anchor_droppers_m"),             # two lists for four anchors
     ({"anchor_droppers_m": [5.0, 60.0]}, r"anchor_droppers_m\[1\]"),          # beyond the 55 m anchor span
