@@ -524,7 +524,7 @@ def test_the_manifest_says_where_the_wall_time_went(tmp_path, capsys):
         assert run[k] == pytest.approx(sum(b["timings"][k] for b in m["batches"]), abs=2e-3)
     assert 0 < run["dynamics_s"] < run["wall_s"]
     # the manifest rounds the times to 1 ms and the fraction to 1e-4, the fraction from the unrounded
-    # times: their ratio may differ by what 0.5 ms on each does to it (a tiny sweep's wall is 0.1-0.3 s)
+    # times: their ratio may differ by what 0.5 ms on each does to it (a tiny sweep's wall is under 1 s)
     busy = run["dynamics_s"] / run["wall_s"]
     rounding = 5e-4 / run["wall_s"] * (1.0 + busy) + 5e-5
     assert run["device_busy_fraction"] == pytest.approx(busy, abs=rounding)
