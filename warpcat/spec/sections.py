@@ -123,11 +123,16 @@ def anchor_values(value, n_overlaps: int) -> tuple:
     return tuple(float(v) for v in value)
 
 
+def _one_per_anchor(value) -> bool:
+    """Whether ``value`` (a NumberListOrLists) is a list of lists, one per anchor, not one list for all."""
+    return bool(value) and isinstance(value[0], tuple)
+
+
 def _per_anchor(value, n_anchors: int, src: str, key: str) -> tuple | None:
     """One tuple per anchor from a list of numbers (every anchor's) or a list of such lists (one per anchor)."""
     if value is None:
         return None
-    if value and isinstance(value[0], tuple):
+    if _one_per_anchor(value):
         if len(value) != n_anchors:
             raise InputError(src, f"catenary.sections.{key}", [list(v) for v in value],
                              f"one list for every anchor span, or {n_anchors} lists (one per anchor: two per overlap, "
@@ -150,7 +155,7 @@ def anchor_droppers(sections, anchor_span_lengths, src: str) -> tuple | None:
             raise InputError(src, "catenary.sections.anchor_dropper_heights_m", sections.anchor_dropper_heights_m,
                              "only with catenary.sections.anchor_droppers_m (the droppers they belong to)")
         return None
-    nested = bool(sections.anchor_droppers_m) and isinstance(sections.anchor_droppers_m[0], tuple)
+    nested = _one_per_anchor(sections.anchor_droppers_m)
     out = []
     for a, (d, La) in enumerate(zip(given, anchor_span_lengths)):
         field = f"catenary.sections.anchor_droppers_m{f'[{a}]' if nested else ''}"
@@ -206,7 +211,7 @@ def section_catenaries(line, sections, per_section: list, src: str) -> tuple:
         lengths = list(line.span_lengths_m[first:last])
         x0, scale = float(S[first]), ()
         if sections.anchor_span_m is not None:  # anchor spans of their own length: stretch their droppers
-            La = anchor_values(sections.anchor_span_m, len(bounds) - 1)
+            La = span_of_anchor
             scale = [1.0] * len(lengths)
             if k > 0:
                 scale[0], lengths[0] = La[2 * k - 2] / lengths[0], La[2 * k - 2]
