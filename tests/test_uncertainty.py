@@ -7,9 +7,9 @@ import pytest
 
 import warpcat
 from warpcat.cli import main
-from warpcat.uncertainty import (Uncertain, band_of, design, drivers, inside, overrides, rank_importance,
-                                 reference_targets, total_indices, uncertain_parameters, uncertainty,
-                                 uncertainty_as_json)
+from warpcat.uncertainty import (Uncertain, band_of, design, drivers, format_uncertainty, inside, overrides,
+                                 rank_importance, reference_targets, total_indices, uncertain_parameters,
+                                 uncertainty, uncertainty_as_json)
 
 SHORT = ["--spans", "4", "--set", "evaluation.analysis_spans=[2, 3]", "--set", "scenario.element_length_m=1.0"]
 
@@ -178,3 +178,114 @@ def test_cli_tiny_run_writes_the_table_and_the_json(tmp_path, capsys):
     assert rc == (0 if all(b["inside"] is not False for b in doc["bands"]) else 1)
     assert "below 256" in cap.err and "references inside the band" in cap.out and "p95" in cap.out
     assert doc["samples"] == 8 and len(doc["bands"]) == 8
+
+
+# --- the checkpoint of a long run --------------------------------------------------------------------
+
+
+def _bands(res):
+    return [(b.statistic, b.nominal, b.p5, b.p50, b.p95, b.n) for b in res.bands]
+
+
+def test_a_killed_run_resumed_from_its_checkpoint_gives_the_uninterrupted_result(tmp_path, monkeypatch):
+    # 8 samples and the nominal run in batches of 3: three engine batches
+    whole = uncertainty(short_en50318(), samples=8, batch=3)
+    ck = tmp_path / "ck"
+    calls = []
+    simulate = warpcat.simulate
+
+    def killed_at_the_second_batch(*args, **kwargs):
+        calls.append(len(args[0]))
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return simulate(*args, **kwargs)
+
+    monkeypatch.setattr(warpcat, "simulate", killed_at_the_second_batch)
+    with pytest.raises(KeyboardInterrupt):
+        uncertainty(short_en50318(), samples=8, batch=3, checkpoint=ck)
+    assert sorted(p.name for p in ck.iterdir()) == ["checkpoint.json", "speed-250-batch-00000.parquet"]
+
+    calls.clear()
+    monkeypatch.setattr(warpcat, "simulate", lambda *a, **k: calls.append(len(a[0])) or simulate(*a, **k))
+    resumed = uncertainty(short_en50318(), samples=8, batch=3, checkpoint=ck)
+    assert calls == [3, 3]   # only the two batches still missing ran
+    assert _bands(resumed) == _bands(whole)   # bit for bit
+    assert resumed.checkpoint["batches_reused"] == 1 and resumed.checkpoint["batches_run"] == 2
+    assert len(resumed.checkpoint["git_commits"]) >= 1
+
+    calls.clear()
+    again = uncertainty(short_en50318(), samples=8, batch=3, checkpoint=ck)
+    assert calls == [] and _bands(again) == _bands(whole) and again.checkpoint["batches_reused"] == 3
+    assert "checkpoint " in format_uncertainty(again)
+    assert json.loads(json.dumps(uncertainty_as_json(again)))["checkpoint"]["batches_reused"] == 3
+
+
+def _identity(**change):
+    from warpcat.uncertainty_checkpoint import identity
+
+    case = short_en50318()
+    params = uncertain_parameters(case)[:2]
+    values = np.array([[p.low, p.high] for p in params]).T
+    ident = identity(case, params, values, [250.0], 3, "cpu", "lhs", 0)
+    ident.update(change)
+    return ident
+
+
+def test_a_checkpoint_of_another_run_is_refused_naming_what_differs(tmp_path):
+    from warpcat.errors import InputError
+    from warpcat.uncertainty_checkpoint import Checkpoint
+
+    Checkpoint.open(tmp_path / "ck", _identity())
+    before = sorted(p.name for p in (tmp_path / "ck").iterdir())
+    Checkpoint.open(tmp_path / "ck", _identity())   # the same run: continued
+    for change, said in [(dict(seed=1, values_sha256="0" * 64), "seed: 0 there, 1 now"),
+                         (dict(batch=16), "batch: 3 there, 16 now"),
+                         (dict(device="cuda:0"), 'device: "cpu" there, "cuda:0" now'),
+                         (dict(case_sha256="f" * 64), "case_sha256")]:
+        with pytest.raises(InputError) as e:
+            Checkpoint.open(tmp_path / "ck", _identity(**change))
+        assert e.value.field == "checkpoint" and said in str(e.value) and "another directory" in str(e.value)
+    assert sorted(p.name for p in (tmp_path / "ck").iterdir()) == before
+
+
+def test_a_checkpoint_directory_that_holds_other_files_is_refused(tmp_path):
+    from warpcat.errors import InputError
+    from warpcat.uncertainty_checkpoint import Checkpoint
+
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("keep")
+    stray = tmp_path / "stray"
+    stray.mkdir()
+    (stray / "speed-250-batch-00000.parquet").write_bytes(b"")
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    for path, said in [(foreign, "notes.txt"), (stray, "without its checkpoint.json"), (a_file, "this is a file")]:
+        with pytest.raises(InputError) as e:
+            Checkpoint.open(path, _identity())
+        assert said in str(e.value) and e.value.field == "checkpoint"
+    assert (foreign / "notes.txt").read_text() == "keep" and sorted(p.name for p in foreign.iterdir()) == ["notes.txt"]
+
+
+def test_an_unreadable_batch_file_is_named_with_what_to_do(tmp_path):
+    from warpcat.errors import InputError
+    from warpcat.uncertainty_checkpoint import Checkpoint
+
+    ck = Checkpoint.open(tmp_path / "ck", _identity())
+    ck.batch_path(250.0, 0).write_bytes(b"not parquet")
+    with pytest.raises(InputError) as e:
+        ck.load(250.0, 0)
+    assert "speed-250-batch-00000.parquet" in str(e.value) and "delete it" in str(e.value)
+    assert ck.load(250.0, 1) is None
+
+
+def test_the_api_and_the_cli_refuse_a_bad_batch_and_a_checkpoint_without_uncertainty(tmp_path, capsys):
+    from warpcat.errors import InputError
+
+    for bad in (0, 2.5, True):
+        with pytest.raises(InputError, match="batch"):
+            uncertainty(short_en50318(), samples=8, batch=bad)
+    assert main(["validate", "en50318-2002", "--checkpoint", str(tmp_path / "ck")]) == 2
+    assert "--checkpoint" in capsys.readouterr().err and not (tmp_path / "ck").exists()
+    assert main(["validate", "en50318-2002", "--uncertainty", "--samples", "8", "--batch", "0"]) == 2
+    assert "--batch" in capsys.readouterr().err

@@ -80,6 +80,7 @@ class UncertaintyResult:
     bands: list           # [Band]
     unstable: dict        # speed -> number of unstable or invalid runs
     not_varied: list      # [(path, tag, reason)]
+    checkpoint: Optional[dict] = None  # the checkpoint's dir, batches reused and run, git commits (None: none)
 
 
 def uncertain_parameters(case, rel_range: float = 0.2) -> list[Uncertain]:
@@ -136,11 +137,11 @@ def overrides(case, params: list[Uncertain], values) -> dict:
 
 
 def run_design(case, params, values: np.ndarray, speed_kmh: float, device: str = "cpu", batch: int = 256,
-               progress=None) -> pd.DataFrame:
+               progress=None, checkpoint=None) -> pd.DataFrame:
     """Statistics of the nominal case (run -1) and of each row of ``values`` (runs 0..), one row per run and
-    pantograph: columns run, pantograph, ok, and the evaluate() columns of :data:`STATS`."""
-    import warpcat
-
+    pantograph: columns run, pantograph, ok, and the evaluate() columns of :data:`STATS`. checkpoint: a
+    :class:`~warpcat.uncertainty_checkpoint.Checkpoint` that keeps each finished batch and gives back those
+    already there."""
     cases, runs, rows = [case], [-1], []
     for r, vals in enumerate(values):
         try:
@@ -148,21 +149,59 @@ def run_design(case, params, values: np.ndarray, speed_kmh: float, device: str =
             runs.append(r)
         except Exception:  # an invalid drawn value is counted as a failed run, not fatal
             rows.append(dict(run=r, pantograph=0, ok=False))
+    starts = range(0, len(cases), batch)
+    kept = {k: checkpoint.load(speed_kmh, k) for k in range(len(starts))} if checkpoint is not None else {}
+    missing = [k for k in range(len(starts)) if kept.get(k) is None]
+    frames = [pd.DataFrame(rows, columns=["run", "pantograph", "ok"])]
+    for_batch = _batch_progress(progress, len(missing))
+    for j, k in enumerate(missing):
+        start = starts[k]
+        done = _run_batch(case, cases[start:start + batch], runs[start:start + batch], speed_kmh, device,
+                          for_batch(j))
+        if checkpoint is not None:
+            checkpoint.save(speed_kmh, k, done)
+        kept[k] = done
+    frames += [kept[k] for k in range(len(starts))]
+    table = pd.concat([f for f in frames if len(f)], ignore_index=True)
+    return table.sort_values(["run", "pantograph"], kind="stable").reset_index(drop=True)
+
+
+def _batch_progress(progress, n: int):
+    """``for_batch(j)``: the progress callback of batch ``j`` of the ``n`` batches to run, reporting a share of
+    all ``n`` (so that the ETA is that of the whole design at this speed) in units of the first batch's steps
+    (the batches' step counts differ a little: each steps with its own smallest time step)."""
+    unit = {}
+
+    def for_batch(j: int):
+        if progress is None:
+            return None
+
+        def report(done: int, total: int) -> None:
+            steps = unit.setdefault("steps", total)
+            progress(round((j + done / total) * steps), n * steps)
+
+        return report
+
+    return for_batch
+
+
+def _run_batch(case, chunk, runs, speed_kmh: float, device: str, progress) -> pd.DataFrame:
+    """One engine batch of :func:`run_design`: its rows (an unstable run is a row with ok False)."""
+    import warpcat
+
     cols = [c for _, c, _, _ in STATS]
-    for start in range(0, len(cases), batch):
-        chunk = cases[start:start + batch]
-        res = warpcat.simulate(chunk, speed_kmh, device=device, progress=progress)
-        stats = warpcat.evaluate(res)
-        for v in range(len(chunk)):
-            run = runs[start + v]
-            if res.status[v] != 0:
-                if run == -1:
-                    raise RuntimeError(f"{case.name} (nominal) at {speed_kmh:g} km/h became unstable")
-                rows.append(dict(run=run, pantograph=0, ok=False))
-                continue
-            for _, s in stats[stats["variant"] == v].iterrows():
-                rows.append(dict(run=run, pantograph=int(s["pantograph"]), ok=True, **{c: float(s[c]) for c in cols}))
-    return pd.DataFrame(rows).sort_values(["run", "pantograph"], kind="stable").reset_index(drop=True)
+    res = warpcat.simulate(chunk, speed_kmh, device=device, progress=progress)
+    stats = warpcat.evaluate(res)
+    rows = []
+    for v, run in enumerate(runs):
+        if res.status[v] != 0:
+            if run == -1:
+                raise RuntimeError(f"{case.name} (nominal) at {speed_kmh:g} km/h became unstable")
+            rows.append(dict(run=run, pantograph=0, ok=False))
+            continue
+        for _, s in stats[stats["variant"] == v].iterrows():
+            rows.append(dict(run=run, pantograph=int(s["pantograph"]), ok=True, **{c: float(s[c]) for c in cols}))
+    return pd.DataFrame(rows, columns=["run", "pantograph", "ok", *cols])
 
 
 def band_of(y, quantiles=QUANTILES) -> tuple[float, float, float]:
@@ -251,11 +290,13 @@ def reference_targets(case) -> list[tuple]:
 
 def uncertainty(case, samples: int = 256, method: str = "lhs", rel_range: float = 0.2, seed: int = 0,
                 device: str = "cpu", batch: int = 256, progress=None, top: int = 3,
-                only: Optional[list[str]] = None) -> UncertaintyResult:
+                only: Optional[list[str]] = None, checkpoint=None) -> UncertaintyResult:
     """Monte Carlo over the case's uncertain parameters (module docstring); ``samples`` runs per speed
     (``samples * (d + 2)`` for saltelli), in engine batches of ``batch`` variants. The case may be shortened
     (``with_overrides``): the file's tags and the unchanged case's references are used. only: sample just
-    these dotted paths (the others at their nominal values); top: how many drivers each band keeps."""
+    these dotted paths (the others at their nominal values); top: how many drivers each band keeps;
+    checkpoint: a directory that keeps every finished batch, so that the same call run again after a kill
+    runs only the batches still missing (:mod:`warpcat.uncertainty_checkpoint`)."""
     from warpcat.errors import InputError
 
     if method not in METHODS:
@@ -264,6 +305,8 @@ def uncertainty(case, samples: int = 256, method: str = "lhs", rel_range: float 
         raise InputError("<api>", "samples", samples, "an integer >= 2 (the number of Monte Carlo samples)")
     if not 0 < rel_range < 1:
         raise InputError("<api>", "rel_range", rel_range, "a fraction between 0 and 1, e.g. 0.2")
+    if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
+        raise InputError("<api>", "batch", batch, "an integer >= 1 (variants per engine batch)")
     params = [p for p in uncertain_parameters(case, rel_range) if only is None or p.path in only]
     if not params:
         raise InputError("<api>", "case", case.name, "a case file with uncertain (S, S/M, A) real values")
@@ -274,9 +317,16 @@ def uncertainty(case, samples: int = 256, method: str = "lhs", rel_range: float 
     values = lo + unit * (hi - lo)
     targets = reference_targets(case)
     names = [p.path for p in params]
+    speeds = list(dict.fromkeys(t[0] for t in targets))
+    store = None
+    if checkpoint is not None:
+        from warpcat.uncertainty_checkpoint import Checkpoint, identity
+
+        store = Checkpoint.open(checkpoint, identity(case, params, values, speeds, batch, device, method, seed))
     bands, unstable = [], {}
-    for speed in dict.fromkeys(t[0] for t in targets):
-        table = run_design(case, params, values, speed, device=device, batch=batch, progress=progress)
+    for speed in speeds:
+        table = run_design(case, params, values, speed, device=device, batch=batch, progress=progress,
+                           checkpoint=store)
         failed = table[~table["ok"]]["run"].unique()
         unstable[speed] = int(len(failed))
         for t_speed, p, pname, _key, col, unit_, label, ref, kind in targets:
@@ -294,7 +344,7 @@ def uncertainty(case, samples: int = 256, method: str = "lhs", rel_range: float 
     not_varied = [(p.path, p.tag, p.reason) for p in tagged_parameters(case.source)
                   if not p.varied and p.tag in ("S", "S/M", "A")]
     return UncertaintyResult(case.name, method, "ST" if method == "saltelli" else "rho^2", len(values), seed,
-                             params, bands, unstable, not_varied)
+                             params, bands, unstable, not_varied, None if store is None else store.summary())
 
 
 def _ref_text(ref) -> str:
@@ -326,6 +376,10 @@ def format_uncertainty(res: UncertaintyResult) -> str:
     lines.append("ranges: " + "; ".join(f"{p.path} [{p.low:.4g}, {p.high:.4g}]" for p in res.parameters))
     if res.not_varied:
         lines.append("not varied: " + "; ".join(f"{p} ({r})" for p, _t, r in res.not_varied))
+    if res.checkpoint is not None:
+        c = res.checkpoint
+        lines.append(f"checkpoint {c['dir']}: {c['batches_reused']} batches read back, {c['batches_run']} run "
+                     f"(git commits {', '.join(c['git_commits'])})")
     return "\n".join(lines)
 
 
@@ -338,4 +392,5 @@ def uncertainty_as_json(res: UncertaintyResult) -> dict:
         "bands": [dict(asdict(b), drivers=[{"parameter": n, "score": s} for n, s in b.drivers]) for b in res.bands],
         "unstable": {f"{k:g}": v for k, v in res.unstable.items()},
         "not_varied": [dict(parameter=p, tag=t, reason=r) for p, t, r in res.not_varied],
+        "checkpoint": res.checkpoint,
     })

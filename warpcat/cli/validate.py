@@ -19,7 +19,8 @@ def cmd_validate(args) -> int:
         raise InputError(COMMAND_LINE, "--uncertainty", True, "not together with --sensitivity: give one")
     if args.uncertainty:
         return _validate_uncertainty(args)
-    for flag, value in (("--samples", args.samples), ("--method", args.method), ("--seed", args.seed)):
+    for flag, value in (("--samples", args.samples), ("--method", args.method), ("--seed", args.seed),
+                        ("--checkpoint", args.checkpoint), ("--batch", args.batch)):
         if value is not None:
             raise InputError(COMMAND_LINE, flag, value, "only with --uncertainty")
     if args.sensitivity:
@@ -56,6 +57,9 @@ def _validate_sensitivity(args) -> int:
 
 #: the default and the smallest allowed --samples (below the default a warning says the band is rough)
 DEFAULT_SAMPLES, MIN_SAMPLES = 256, 8
+#: the default --batch: the variants of one engine batch (256 fills a GPU; with --checkpoint a smaller batch
+#: loses less to a kill)
+DEFAULT_BATCH = 256
 
 
 def _validate_uncertainty(args) -> int:
@@ -80,9 +84,12 @@ def _validate_uncertainty(args) -> int:
     if over:
         print(f"note: {case.name} changed by --set/--spans: its bands are compared with the reference values of "
               "the unchanged case", file=sys.stderr)
-    with flags_for(samples="--samples", method="--method", rel_range="--rel-change", case="CASE"):
+    batch = DEFAULT_BATCH if args.batch is None else args.batch
+    with flags_for(samples="--samples", method="--method", rel_range="--rel-change", case="CASE",
+                   batch="--batch", checkpoint="--checkpoint"):
         res = uncertainty(case, samples=samples, method=method, rel_range=args.rel_change, seed=seed,
-                          device=args.device, progress=progress_printer(f"{case.name} uncertainty"))
+                          device=args.device, batch=batch, checkpoint=args.checkpoint,
+                          progress=progress_printer(f"{case.name} uncertainty"))
     print(format_uncertainty(res))
     if json_path is not None:
         atomic_write_text(json_path, json.dumps(uncertainty_as_json(res), indent=1))
@@ -113,4 +120,9 @@ def add_parser(sub) -> None:
     va.add_argument("--method", help="design of --uncertainty: lhs (default; drivers by squared rank "
                                      "correlation), sobol, or saltelli (drivers by total Sobol' index)")
     va.add_argument("--seed", type=int, help="seed of the --uncertainty design (default 0)")
+    va.add_argument("--batch", type=int, metavar="N",
+                    help=f"variants per engine batch of --uncertainty (default {DEFAULT_BATCH})")
+    va.add_argument("--checkpoint", metavar="DIR",
+                    help="keep every finished batch of --uncertainty in DIR; the same command run again (after "
+                         "a kill, say) reads them back and runs only the batches still missing")
     va.set_defaults(func=cmd_validate)
