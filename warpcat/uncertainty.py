@@ -288,6 +288,20 @@ def reference_targets(case) -> list[tuple]:
     return out
 
 
+def drawn_design(case, samples: int, method: str, rel_range: float, seed: int, only=None):
+    """The sampled parameters ([:class:`Uncertain`]), the design in [0, 1] (runs, d) and the drawn values
+    (runs, d; each column in its parameter's unit) of :func:`uncertainty`."""
+    from warpcat.errors import InputError
+
+    params = [p for p in uncertain_parameters(case, rel_range) if only is None or p.path in only]
+    if not params:
+        raise InputError("<api>", "case", case.name, "a case file with uncertain (S, S/M, A) real values")
+    unit = design(len(params), int(samples), method, seed)
+    lo = np.array([p.low for p in params])
+    hi = np.array([p.high for p in params])
+    return params, unit, lo + unit * (hi - lo)
+
+
 def uncertainty(case, samples: int = 256, method: str = "lhs", rel_range: float = 0.2, seed: int = 0,
                 device: str = "cpu", batch: int = 256, progress=None, top: int = 3,
                 only: Optional[list[str]] = None, checkpoint=None) -> UncertaintyResult:
@@ -307,14 +321,7 @@ def uncertainty(case, samples: int = 256, method: str = "lhs", rel_range: float 
         raise InputError("<api>", "rel_range", rel_range, "a fraction between 0 and 1, e.g. 0.2")
     if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
         raise InputError("<api>", "batch", batch, "an integer >= 1 (variants per engine batch)")
-    params = [p for p in uncertain_parameters(case, rel_range) if only is None or p.path in only]
-    if not params:
-        raise InputError("<api>", "case", case.name, "a case file with uncertain (S, S/M, A) real values")
-    d = len(params)
-    unit = design(d, int(samples), method, seed)
-    lo = np.array([p.low for p in params])
-    hi = np.array([p.high for p in params])
-    values = lo + unit * (hi - lo)
+    params, unit, values = drawn_design(case, samples, method, rel_range, seed, only)
     targets = reference_targets(case)
     names = [p.path for p in params]
     speeds = list(dict.fromkeys(t[0] for t in targets))
@@ -327,24 +334,34 @@ def uncertainty(case, samples: int = 256, method: str = "lhs", rel_range: float 
     for speed in speeds:
         table = run_design(case, params, values, speed, device=device, batch=batch, progress=progress,
                            checkpoint=store)
-        failed = table[~table["ok"]]["run"].unique()
-        unstable[speed] = int(len(failed))
-        for t_speed, p, pname, _key, col, unit_, label, ref, kind in targets:
-            if t_speed != speed:
-                continue
-            rows = table[table["ok"] & (table["pantograph"] == p)].set_index("run")
-            nominal = float(rows.loc[-1, col])
-            y = np.full(len(values), np.nan)
-            sampled = rows.drop(index=-1)
-            y[sampled.index.to_numpy()] = sampled[col].to_numpy()
-            p5, p50, p95 = band_of(y)
-            score = total_indices(y, d, seed) if method == "saltelli" else rank_importance(unit, y)
-            bands.append(Band(speed, pname, label, unit_, nominal, p5, p50, p95, int(np.isfinite(y).sum()),
-                              ref, kind, inside(ref, p5, p95), drivers(names, score, top)))
+        speed_bands, unstable[speed] = bands_at(table, speed, targets, unit, names, method, seed, top)
+        bands += speed_bands
     not_varied = [(p.path, p.tag, p.reason) for p in tagged_parameters(case.source)
                   if not p.varied and p.tag in ("S", "S/M", "A")]
     return UncertaintyResult(case.name, method, "ST" if method == "saltelli" else "rho^2", len(values), seed,
                              params, bands, unstable, not_varied, None if store is None else store.summary())
+
+
+def bands_at(table: pd.DataFrame, speed: float, targets, unit: np.ndarray, names, method: str, seed: int,
+             top: int = 3) -> tuple[list, int]:
+    """The bands of every target at ``speed`` from the rows of :func:`run_design` (runs missing from ``table``
+    count as not run: left out like unstable ones), and the number of unstable or invalid runs. unit: the
+    design in [0, 1] (runs, d), whose rows the runs number; names: the parameters' paths."""
+    failed = table[~table["ok"]]["run"].unique()
+    bands = []
+    for t_speed, p, pname, _key, col, unit_, label, ref, kind in targets:
+        if t_speed != speed:
+            continue
+        rows = table[table["ok"] & (table["pantograph"] == p)].set_index("run")
+        nominal = float(rows.loc[-1, col])
+        y = np.full(len(unit), np.nan)
+        sampled = rows.drop(index=-1)
+        y[sampled.index.to_numpy()] = sampled[col].to_numpy()
+        p5, p50, p95 = band_of(y)
+        score = total_indices(y, unit.shape[1], seed) if method == "saltelli" else rank_importance(unit, y)
+        bands.append(Band(speed, pname, label, unit_, nominal, p5, p50, p95, int(np.isfinite(y).sum()),
+                          ref, kind, inside(ref, p5, p95), drivers(names, score, top)))
+    return bands, int(len(failed))
 
 
 def _ref_text(ref) -> str:

@@ -77,6 +77,7 @@ class Checkpoint:
     def __init__(self, path: Path, ident: dict):
         self.path = path
         self.identity = ident
+        self.commit = _git_commit()  # now, at the start: the code that runs (the checkout may move on meanwhile)
         self.reused = 0
         self.ran = 0
         self.commits: set[str] = set()
@@ -141,11 +142,10 @@ class Checkpoint:
 
     def save(self, speed: float, batch: int, rows: pd.DataFrame) -> None:
         """Write one batch's rows (atomically), with the version and git commit that computed them."""
-        commit = _git_commit()
         write_parquet(rows, self.batch_path(speed, batch),
-                      {"version": __version__, "git_commit": commit, "case": self.identity["case"],
+                      {"version": __version__, "git_commit": self.commit, "case": self.identity["case"],
                        "values_sha256": self.identity["values_sha256"], "batch": batch})
-        self.commits.add(commit)
+        self.commits.add(self.commit)
         self.ran += 1
 
     def summary(self) -> dict:
