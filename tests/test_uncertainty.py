@@ -289,3 +289,17 @@ def test_the_api_and_the_cli_refuse_a_bad_batch_and_a_checkpoint_without_uncerta
     assert "--checkpoint" in capsys.readouterr().err and not (tmp_path / "ck").exists()
     assert main(["validate", "en50318-2002", "--uncertainty", "--samples", "8", "--batch", "0"]) == 2
     assert "--batch" in capsys.readouterr().err
+
+
+def test_the_progress_of_the_batches_runs_once_from_zero_to_the_whole_design():
+    from warpcat.uncertainty import _batch_progress
+
+    seen = []
+    for_batch = _batch_progress(lambda done, total: seen.append((done, total)), 3)
+    for j, steps in enumerate((1000, 990, 1010)):   # each batch steps with its own time step
+        report = for_batch(j)
+        for done in (0, steps // 2, steps):
+            report(done, steps)
+    done = [d for d, _ in seen]
+    assert {t for _, t in seen} == {3000} and done == sorted(done) and done[0] == 0 and done[-1] == 3000
+    assert _batch_progress(None, 3)(0) is None
