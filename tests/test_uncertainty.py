@@ -265,6 +265,11 @@ def test_a_checkpoint_directory_that_holds_other_files_is_refused(tmp_path):
             Checkpoint.open(path, _identity())
         assert said in str(e.value) and e.value.field == "checkpoint"
     assert (foreign / "notes.txt").read_text() == "keep" and sorted(p.name for p in foreign.iterdir()) == ["notes.txt"]
+    # what a write killed before the marker was in place leaves: a temporary file of warpcat's own
+    killed = tmp_path / "killed"
+    killed.mkdir()
+    (killed / ".checkpoint.json.abc123.tmp").write_text("{")
+    assert Checkpoint.open(killed, _identity()).path == killed and (killed / "checkpoint.json").exists()
 
 
 def test_an_unreadable_batch_file_is_named_with_what_to_do(tmp_path):

@@ -1,6 +1,6 @@
 """The checkpoint of a long ``validate --uncertainty`` run: every engine batch kept on disk as it finishes.
 
-A 256-sample band of a full line is hours of CPU time (Wuhan-Guangzhou: about 40 s a run on 2 cores). With a
+A 256-sample band of a full line is hours of CPU time (Wuhan-Guangzhou: about 45 s a run on 2 cores). With a
 checkpoint directory (``--checkpoint DIR``, ``uncertainty(..., checkpoint=DIR)``) each finished batch's
 statistics are written at once, and the same command run again reads them back and runs only the batches
 still missing: a killed, interrupted or timed-out run loses at most the batch it was in.
@@ -99,7 +99,7 @@ class Checkpoint:
             listed = ", ".join(foreign[:8]) + (f" and {len(foreign) - 8} more" if len(foreign) > 8 else "")
             raise refuse(f"a new or empty directory, or the checkpoint of this uncertainty run; this one holds "
                          f"{listed}, which warpcat did not write there: choose another directory")
-        if entries and MARKER not in entries:
+        if MARKER not in entries and any(_BATCH.match(e) for e in entries):
             raise refuse(f"a new or empty directory, or the checkpoint of this uncertainty run; this one holds batch "
                          f"files without its {MARKER}: choose another directory")
         if MARKER in entries:
