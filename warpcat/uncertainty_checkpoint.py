@@ -29,14 +29,15 @@ import pandas as pd
 
 from warpcat.errors import InputError, OutputError
 from warpcat.io.atomic import TEMPORARY_NAME, atomic_write_text, write_parquet
-from warpcat.io.outdir import check_output_path
+from warpcat.io.outdir import check_output_path, listed
+from warpcat.sweep.store import git_commit
 from warpcat.version import __version__
 
 __all__ = ["Checkpoint", "identity", "MARKER"]
 
 #: the file that marks a checkpoint directory and says which run it belongs to
 MARKER = "checkpoint.json"
-_BATCH = re.compile(r"^speed-(?P<speed>[0-9.]+)-batch-(?P<batch>\d{5})\.parquet$")
+_BATCH = re.compile(r"^speed-[0-9.]+-batch-\d{5}\.parquet$")
 KIND = "warpcat validate --uncertainty checkpoint"
 
 
@@ -64,12 +65,6 @@ def identity(case, params, values: np.ndarray, speeds, batch: int, device: str, 
     }
 
 
-def _git_commit() -> str:
-    from warpcat.sweep.store import git_commit
-
-    return git_commit()
-
-
 class Checkpoint:
     """The checkpoint directory of one uncertainty run (module docstring). Made by :meth:`open`, which checks
     the directory and writes its marker; :meth:`load` and :meth:`save` read and write one batch's rows."""
@@ -77,28 +72,31 @@ class Checkpoint:
     def __init__(self, path: Path, ident: dict):
         self.path = path
         self.identity = ident
-        self.commit = _git_commit()  # now, at the start: the code that runs (the checkout may move on meanwhile)
+        self.commit = git_commit()  # now, at the start: the code that runs (the checkout may move on meanwhile)
         self.reused = 0
         self.ran = 0
         self.commits: set[str] = set()
 
     @classmethod
-    def open(cls, path, ident: dict, field: str = "checkpoint", file: str = "<api>") -> "Checkpoint":
+    def open(cls, path, ident: dict) -> "Checkpoint":
         """The checkpoint in ``path`` for the run ``ident``: a new or empty directory becomes one; the
-        directory of the same run is continued; anything else raises an InputError naming ``field``."""
-        p = check_output_path(path, field, file)
+        directory of the same run is continued; anything else raises an InputError naming ``checkpoint``
+        (the CLI: ``--checkpoint``)."""
+        p = check_output_path(path, "checkpoint")
 
         def refuse(allowed: str):
-            return InputError(file, field, str(p), allowed)
+            return InputError("<api>", "checkpoint", str(p), allowed)
 
         if p.exists() and not p.is_dir():
             raise refuse("a directory (this is a file)")
-        entries = sorted(e.name for e in p.iterdir()) if p.exists() else []
+        try:
+            entries = sorted(e.name for e in p.iterdir()) if p.exists() else []
+        except OSError as e:
+            raise OutputError(p, "read", e) from None
         foreign = [e for e in entries if e != MARKER and not _BATCH.match(e) and not TEMPORARY_NAME.match(e)]
         if foreign:
-            listed = ", ".join(foreign[:8]) + (f" and {len(foreign) - 8} more" if len(foreign) > 8 else "")
             raise refuse(f"a new or empty directory, or the checkpoint of this uncertainty run; this one holds "
-                         f"{listed}, which warpcat did not write there: choose another directory")
+                         f"{listed(foreign)}, which warpcat did not write there: choose another directory")
         if MARKER not in entries and any(_BATCH.match(e) for e in entries):
             raise refuse(f"a new or empty directory, or the checkpoint of this uncertainty run; this one holds batch "
                          f"files without its {MARKER}: choose another directory")

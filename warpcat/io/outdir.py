@@ -25,7 +25,7 @@ from typing import Callable, Sequence, TypeVar
 
 from warpcat.errors import InputError, OutputError
 
-__all__ = ["check_output_path", "check_output_file", "ResultDir", "RUN_FILES", "RUN_CSV_FILES", "RUN_FIGURES",
+__all__ = ["check_output_path", "check_output_file", "listed", "ResultDir", "RUN_FILES", "RUN_CSV_FILES", "RUN_FIGURES",
            "RUN_OWN_FILES", "NEW_TAG", "OLD_TAG"]
 
 #: the temporary siblings of a result directory: ``.NAME.warpcat-new-XXXX`` and ``.NAME.warpcat-old-XXXX``
@@ -96,6 +96,13 @@ def check_output_file(path, overwrite: bool, field: str, file: str = "<api>") ->
     return p
 
 
+def listed(names: Sequence[str], most: int = 8) -> str:
+    """The first ``most`` names, comma-separated, and how many more there are: how errors name what a directory
+    holds."""
+    more = f" and {len(names) - most} more" if len(names) > most else ""
+    return ", ".join(names[:most]) + more
+
+
 def _matches(name: str, own: Sequence[str]) -> bool:
     return any(fnmatch.fnmatchcase(name, pattern) for pattern in own)
 
@@ -137,12 +144,11 @@ class ResultDir:
         entries = self.existing()
         foreign = [e for e in entries if not (_matches(e, self.own) and (self.path / e).is_file())]
         if foreign:
-            listed = ", ".join(foreign[:8]) + (f" and {len(foreign) - 8} more" if len(foreign) > 8 else "")
             raise self._refuse(f"a new or empty directory, or one that holds only a result of {self.what}; this one "
-                               f"also holds {listed}, which {self.what} did not write and never deletes: "
+                               f"also holds {listed(foreign)}, which {self.what} did not write and never deletes: "
                                "choose another directory (or move them)")
         if entries and not self.overwrite:
-            raise self._refuse(f"a new or empty directory: this one holds a result ({', '.join(entries[:8])}); pass "
+            raise self._refuse(f"a new or empty directory: this one holds a result ({listed(entries)}); pass "
                                f"{_overwrite(self.file)} to replace it, or choose another directory")
         return entries
 

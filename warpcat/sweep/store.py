@@ -53,6 +53,7 @@ import pandas as pd
 
 from warpcat.errors import InputError, OutputError, WarpcatError, _os_error_text
 from warpcat.io.atomic import TEMPORARY_NAME, _remove_quietly, atomic_write_text
+from warpcat.io.outdir import listed
 from warpcat.sweep.lock import LOCK, acquire_lock, release_lock
 from warpcat.sweep.lock import check_writable as _check_writable
 from warpcat.sweep.lock import make_dir as _make_dir
@@ -205,7 +206,7 @@ def prepare_out_dir(out_dir, resume: bool, overwrite: bool) -> Optional[dict]:
                 return None
             raise InputError("<api>", "out_dir", str(out),
                              f"resume=True (--resume) needs a sweep directory with {MANIFEST}; this one has none "
-                             f"(it holds: {', '.join(entries[:8])})")
+                             f"(it holds: {listed(entries)})")
         _check_writable(out)
         _clean_temporaries(out)
         return read_manifest(out)
@@ -215,10 +216,9 @@ def prepare_out_dir(out_dir, resume: bool, overwrite: bool) -> Optional[dict]:
                          "in it, overwrite=True (--overwrite) to replace it, or choose another directory")
     own, foreign = sweep_files(out)
     if foreign:
-        more = f" and {len(foreign) - 8} more" if len(foreign) > 8 else ""
         raise InputError("<api>", "out_dir", str(out),
                          "overwrite=True (--overwrite) only deletes what warpcat wrote; this directory also holds "
-                         f"{', '.join(foreign[:8])}{more}, which it did not write (nothing was deleted): move them "
+                         f"{listed(foreign)}, which it did not write (nothing was deleted): move them "
                          "or choose another directory")
     _check_writable(out)
     _remove_own(out, own)
